@@ -1,0 +1,13 @@
+# vx_common: types, math, the volume model and its loaders; shared by every other part.
+add_library(vx_common STATIC
+  src/volume/volume.cpp
+  src/volume/phantom.cpp
+  src/io/dicom_series.cpp
+  src/io/nrrd_io.cpp
+  src/io/nifti_io.cpp
+  src/io/volume_io.cpp
+  src/io/volume_info.cpp)
+target_include_directories(vx_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(vx_common
+  PUBLIC nlohmann_json::nlohmann_json
+  PRIVATE vx_warnings DCMTK::dcmdata DCMTK::dcmimgle DCMTK::dcmjpeg DCMTK::dcmjpls vx_nifti vx_teem)
