@@ -32,12 +32,16 @@ endif()
 
 if(VOXCAST_WITH_CUDA)
   enable_language(CUDA)
+  # CMake 3.25 does not know nvcc's C++20 flag (CUDA_STANDARD 20 fails); nvcc 13 accepts it.
+  set(CMAKE_CUDA20_STANDARD_COMPILE_OPTION "-std=c++20")
+  set(CMAKE_CUDA20_EXTENSION_COMPILE_OPTION "-std=c++20")
   set(CMAKE_CUDA_STANDARD 20)
   set(CMAKE_CUDA_STANDARD_REQUIRED ON)
   find_package(CUDAToolkit REQUIRED)
 endif()
 
 include(cmake/VoxcastWarnings.cmake)
+include(cmake/VoxcastHeaderCheck.cmake)
 
 find_package(Threads REQUIRED)
 find_package(DCMTK REQUIRED CONFIG)
@@ -64,6 +68,7 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/kernels/CMakeLists.txt)  # TEMP until the 
   add_subdirectory(kernels)
 endif()
 add_subdirectory(apps)
+vx_add_header_check()
 
 if(VOXCAST_BUILD_TESTS)
   enable_testing()
