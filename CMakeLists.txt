@@ -64,18 +64,14 @@ target_include_directories(vx_teem SYSTEM INTERFACE ${TEEM_INCLUDE_DIR})
 target_link_libraries(vx_teem INTERFACE ${TEEM_LIBRARY})
 
 add_subdirectory(common)
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/kernels/CMakeLists.txt)  # TEMP until the ray caster lands
-  add_subdirectory(kernels)
-endif()
+add_subdirectory(kernels)
 add_subdirectory(apps)
 vx_add_header_check()
 
 if(VOXCAST_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tests/CMakeLists.txt)
-    add_subdirectory(tests)
-  endif()
+  add_subdirectory(tests)
 endif()
 
 message(STATUS "Voxcast: CUDA backend ${VOXCAST_WITH_CUDA} (architectures ${CMAKE_CUDA_ARCHITECTURES}), "

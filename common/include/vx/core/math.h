@@ -16,16 +16,25 @@ VX_HOSTDEV inline float vxAbs(float v) { return ::fabsf(v); }
 VX_HOSTDEV inline double vxAbs(double v) { return ::fabs(v); }
 VX_HOSTDEV inline float vxFloor(float v) { return ::floorf(v); }
 VX_HOSTDEV inline double vxFloor(double v) { return ::floor(v); }
+VX_HOSTDEV inline float vxCeil(float v) { return ::ceilf(v); }
+VX_HOSTDEV inline double vxCeil(double v) { return ::ceil(v); }
 VX_HOSTDEV inline float vxPow(float b, float e) { return ::powf(b, e); }
 VX_HOSTDEV inline double vxPow(double b, double e) { return ::pow(b, e); }
+VX_HOSTDEV inline float vxExpm1(float v) { return ::expm1f(v); }
+VX_HOSTDEV inline double vxExpm1(double v) { return ::expm1(v); }
+VX_HOSTDEV inline float vxLog1p(float v) { return ::log1pf(v); }
+VX_HOSTDEV inline double vxLog1p(double v) { return ::log1p(v); }
 template <class T> VX_HOSTDEV inline T vxMin(T a, T b) { return b < a ? b : a; }
 template <class T> VX_HOSTDEV inline T vxMax(T a, T b) { return a < b ? b : a; }
 template <class T> VX_HOSTDEV inline T vxClamp(T v, T lo, T hi) { return vxMin(vxMax(v, lo), hi); }
 
+/// A finite stand-in for +∞ that float and double both hold (e.g. DDA steps along unused axes).
+template <class Real> VX_HOSTDEV constexpr Real kHuge() { return Real(1e30); }
+
 template <class T>
 struct Vec3 {
     T x{}, y{}, z{};
-    VX_HOSTDEV constexpr Vec3() = default;
+    constexpr Vec3() = default;  // no VX_HOSTDEV: nvcc ignores it on defaulted members (20012)
     VX_HOSTDEV constexpr Vec3(T x_, T y_, T z_) : x(x_), y(y_), z(z_) {}
     template <class U>
     VX_HOSTDEV explicit constexpr Vec3(const Vec3<U>& o) : x(T(o.x)), y(T(o.y)), z(T(o.z)) {}
@@ -36,7 +45,7 @@ struct Vec3 {
 template <class T>
 struct Vec4 {
     T x{}, y{}, z{}, w{};
-    VX_HOSTDEV constexpr Vec4() = default;
+    constexpr Vec4() = default;
     VX_HOSTDEV constexpr Vec4(T x_, T y_, T z_, T w_) : x(x_), y(y_), z(z_), w(w_) {}
     VX_HOSTDEV constexpr Vec4(const Vec3<T>& v, T w_) : x(v.x), y(v.y), z(v.z), w(w_) {}
     template <class U>

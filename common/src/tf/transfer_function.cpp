@@ -1,0 +1,355 @@
+#include "vx/tf/transfer_function.h"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <stdexcept>
+
+namespace vx {
+
+namespace {
+
+Vec4d rgbaOf(const TfPoint& p) { return {p.r, p.g, p.b, p.a}; }
+Vec4d add(Vec4d a, Vec4d b) { return {a.x + b.x, a.y + b.y, a.z + b.z, a.w + b.w}; }
+Vec4d scale(Vec4d a, double s) { return {a.x * s, a.y * s, a.z * s, a.w * s}; }
+Vec4d lerp(Vec4d a, Vec4d b, double f) { return add(a, scale(add(b, scale(a, -1.0)), f)); }
+
+std::string pointLabel(std::size_t i) { return "transfer-function point " + std::to_string(i); }
+
+// Pre-multiplied colours may exceed α by rounding in hand-written files (e.g. 0.9 · 0.98).
+constexpr double kPremultipliedSlack = 1e-6;
+
+}  // namespace
+
+TransferFunction::TransferFunction() : TransferFunction({TfPoint{}}, 1.0, "transparent") {}
+
+TransferFunction::TransferFunction(std::vector<TfPoint> points, double unitDistance,
+                                   std::string name)
+    : mPoints(std::move(points)), mUnitDistance(unitDistance), mName(std::move(name)) {
+    if (mPoints.empty()) {
+        throw std::invalid_argument("A transfer function needs at least one point.");
+    }
+    if (!(unitDistance > 0.0) || !std::isfinite(unitDistance)) {
+        throw std::invalid_argument(
+            "The transfer function's unitDistance must be a positive, "
+            "finite length in mm.");
+    }
+    for (std::size_t i = 0; i < mPoints.size(); ++i) {
+        const TfPoint& p = mPoints[i];
+        for (double v : {p.x, p.a, p.r, p.g, p.b}) {
+            if (!std::isfinite(v)) {
+                throw std::invalid_argument(pointLabel(i) + " has a value that is not finite.");
+            }
+        }
+        if (p.a < 0.0 || p.a > 1.0) {
+            throw std::invalid_argument(pointLabel(i) + " has opacity a outside [0, 1].");
+        }
+        for (double c : {p.r, p.g, p.b}) {
+            if (c < 0.0 || c > p.a + kPremultipliedSlack) {
+                throw std::invalid_argument(pointLabel(i) +
+                                            " has a colour outside [0, a]; colours "
+                                            "must be pre-multiplied (r, g, b <= a).");
+            }
+        }
+        if (i > 0 && p.x < mPoints[i - 1].x) {
+            throw std::invalid_argument(pointLabel(i) +
+                                        " is not sorted: its x is below the "
+                                        "previous point's.");
+        }
+    }
+    mPrefix.resize(mPoints.size());
+    mPrefix[0] = Vec4d{};
+    for (std::size_t k = 1; k < mPoints.size(); ++k) {
+        const double w = mPoints[k].x - mPoints[k - 1].x;  // 0 at a step: no area
+        mPrefix[k] =
+            add(mPrefix[k - 1], scale(add(rgbaOf(mPoints[k - 1]), rgbaOf(mPoints[k])), 0.5 * w));
+    }
+}
+
+TransferFunction TransferFunction::fromJson(const std::string& text) {
+    nlohmann::json j;
+    try {
+        j = nlohmann::json::parse(text);
+    } catch (const nlohmann::json::exception& e) {
+        throw std::invalid_argument(std::string("The transfer function is not valid JSON: ") +
+                                    e.what());
+    }
+    if (!j.is_object()) throw std::invalid_argument("A transfer function must be a JSON object.");
+    if (!j.contains("schema") || !j["schema"].is_string() || j["schema"] != kTfSchema) {
+        throw std::invalid_argument(std::string("The transfer function's schema must be \"") +
+                                    kTfSchema + "\".");
+    }
+    double unit = 1.0;
+    if (j.contains("unitDistance")) {
+        if (!j["unitDistance"].is_number()) {
+            throw std::invalid_argument("The transfer function's unitDistance must be a number.");
+        }
+        unit = j["unitDistance"].get<double>();
+    }
+    std::string name;
+    if (j.contains("name")) {
+        if (!j["name"].is_string()) {
+            throw std::invalid_argument("The transfer function's name must be a string.");
+        }
+        name = j["name"].get<std::string>();
+    }
+    if (!j.contains("points") || !j["points"].is_array()) {
+        throw std::invalid_argument("The transfer function needs a \"points\" array.");
+    }
+    std::vector<TfPoint> points;
+    std::size_t i = 0;
+    for (const auto& p : j["points"]) {
+        if (!p.is_object()) throw std::invalid_argument(pointLabel(i) + " is not an object.");
+        TfPoint tp;
+        double* fields[5] = {&tp.x, &tp.a, &tp.r, &tp.g, &tp.b};
+        const char* names[5] = {"x", "a", "r", "g", "b"};
+        for (int f = 0; f < 5; ++f) {
+            if (!p.contains(names[f]) || !p[names[f]].is_number()) {
+                throw std::invalid_argument(pointLabel(i) + " needs a number \"" + names[f] +
+                                            "\".");
+            }
+            *fields[f] = p[names[f]].get<double>();
+        }
+        points.push_back(tp);
+        ++i;
+    }
+    return TransferFunction(std::move(points), unit, std::move(name));
+}
+
+TransferFunction TransferFunction::load(const std::filesystem::path& path) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) {
+        throw std::invalid_argument("Cannot open the transfer-function file " + path.string() +
+                                    ".");
+    }
+    std::stringstream ss;
+    ss << in.rdbuf();
+    try {
+        return fromJson(ss.str());
+    } catch (const std::invalid_argument& e) {
+        throw std::invalid_argument(path.string() + ": " + e.what());
+    }
+}
+
+std::string TransferFunction::toJson() const {
+    nlohmann::ordered_json j;
+    j["schema"] = kTfSchema;
+    j["name"] = mName;
+    j["unitDistance"] = mUnitDistance;
+    nlohmann::ordered_json pts = nlohmann::ordered_json::array();
+    for (const TfPoint& p : mPoints) {
+        pts.push_back({{"x", p.x}, {"a", p.a}, {"r", p.r}, {"g", p.g}, {"b", p.b}});
+    }
+    j["points"] = pts;
+    return j.dump(2);
+}
+
+void TransferFunction::save(const std::filesystem::path& path) const {
+    std::ofstream out(path, std::ios::binary);
+    if (!out) {
+        throw std::invalid_argument("Cannot write the transfer-function file " + path.string() +
+                                    ".");
+    }
+    out << toJson() << '\n';
+}
+
+Vec4d TransferFunction::evaluate(double x) const {
+    if (x < mPoints.front().x) return rgbaOf(mPoints.front());
+    if (x >= mPoints.back().x) return rgbaOf(mPoints.back());
+    // The last point with x_k <= x: at a step this picks the later point (right-continuous).
+    const auto it = std::upper_bound(mPoints.begin(), mPoints.end(), x,
+                                     [](double v, const TfPoint& p) { return v < p.x; });
+    const std::size_t k = std::size_t(it - mPoints.begin()) - 1;
+    const TfPoint& p0 = mPoints[k];
+    const TfPoint& p1 = mPoints[k + 1];  // p1.x > x >= p0.x, so the width is positive
+    return lerp(rgbaOf(p0), rgbaOf(p1), (x - p0.x) / (p1.x - p0.x));
+}
+
+Vec4d TransferFunction::integral(double x) const {
+    const TfPoint& first = mPoints.front();
+    if (x <= first.x) return scale(rgbaOf(first), x - first.x);
+    const TfPoint& last = mPoints.back();
+    if (x >= last.x) return add(mPrefix.back(), scale(rgbaOf(last), x - last.x));
+    const auto it = std::upper_bound(mPoints.begin(), mPoints.end(), x,
+                                     [](double v, const TfPoint& p) { return v < p.x; });
+    const std::size_t k = std::size_t(it - mPoints.begin()) - 1;
+    // Trapezoid from the right-hand value at x_k to T(x): exact for a linear piece.
+    return add(mPrefix[k], scale(add(rgbaOf(mPoints[k]), evaluate(x)), 0.5 * (x - mPoints[k].x)));
+}
+
+Vec4d TransferFunction::meanOver(double a, double b) const {
+    if (a > b) std::swap(a, b);
+    const double span = std::max({1.0, std::abs(a), std::abs(b), xMax() - xMin()});
+    // Below ~1e-9 of the scale, I(b) − I(a) is mostly rounding; the mean is T at the midpoint
+    // to well within float precision there.
+    if (b - a <= 1e-9 * span) return evaluate(0.5 * (a + b));
+    return scale(add(integral(b), scale(integral(a), -1.0)), 1.0 / (b - a));
+}
+
+double TransferFunction::maxOpacity(double lo, double hi) const {
+    if (lo > hi) std::swap(lo, hi);
+    double m = std::max(evaluate(lo).w, evaluate(hi).w);
+    for (std::size_t k = 0; k < mPoints.size(); ++k) {
+        const TfPoint& p = mPoints[k];
+        // At a step the left-hand value p.a is reached just below x = p.x.
+        if (p.x > lo && p.x < hi) m = std::max(m, p.a);
+        if (p.x == hi) m = std::max(m, p.a);
+    }
+    return m;
+}
+
+double TransferFunction::minOpacity(double lo, double hi) const {
+    if (lo > hi) std::swap(lo, hi);
+    double m = std::min(evaluate(lo).w, evaluate(hi).w);
+    for (const TfPoint& p : mPoints) {
+        if (p.x > lo && p.x <= hi) m = std::min(m, p.a);
+    }
+    return m;
+}
+
+TfLut1DView TfLut1D::view() const {
+    TfLut1DView v;
+    v.rgba = rgba.data();
+    v.n = int(rgba.size());
+    v.lo = lo;
+    v.scale = double(v.n - 1) / (hi - lo);
+    v.unitDistance = unitDistance;
+    return v;
+}
+
+TfLut2DView TfLut2D::view() const {
+    TfLut2DView v;
+    v.rgba = rgba.data();
+    v.n = n;
+    v.lo = lo;
+    v.scale = double(n - 1) / (hi - lo);
+    v.unitDistance = unitDistance;
+    return v;
+}
+
+namespace {
+
+void checkTableArgs(double& lo, double& hi, int n, const char* what) {
+    if (n < 2 || n > 65536) {
+        throw std::invalid_argument(std::string(what) + " needs between 2 and 65536 entries.");
+    }
+    if (!std::isfinite(lo) || !std::isfinite(hi) || hi < lo) {
+        throw std::invalid_argument(std::string(what) + " needs a finite range with lo <= hi.");
+    }
+    if (hi == lo) {
+        lo -= 0.5;
+        hi += 0.5;
+    }
+}
+
+Vec4f toFloat(const Vec4d& v) { return {float(v.x), float(v.y), float(v.z), float(v.w)}; }
+
+double gridX(double lo, double hi, int n, int k) {
+    return k == n - 1 ? hi : lo + (hi - lo) * double(k) / double(n - 1);
+}
+
+}  // namespace
+
+TfLut1D buildLut1D(const TransferFunction& tf, double lo, double hi, int n) {
+    checkTableArgs(lo, hi, n, "A 1D transfer-function table");
+    TfLut1D lut;
+    lut.lo = lo;
+    lut.hi = hi;
+    lut.unitDistance = float(tf.unitDistance());
+    lut.rgba.resize(std::size_t(n));
+    for (int k = 0; k < n; ++k)
+        lut.rgba[std::size_t(k)] = toFloat(tf.evaluate(gridX(lo, hi, n, k)));
+    return lut;
+}
+
+TfLut2D buildLut2D(const TransferFunction& tf, double lo, double hi, int n) {
+    checkTableArgs(lo, hi, n, "A pre-integrated transfer-function table");
+    if (n > 4096) {
+        throw std::invalid_argument("A pre-integrated table is limited to 4096 × 4096 entries.");
+    }
+    TfLut2D lut;
+    lut.n = n;
+    lut.lo = lo;
+    lut.hi = hi;
+    lut.unitDistance = float(tf.unitDistance());
+    std::vector<double> xs(static_cast<std::size_t>(n));
+    std::vector<Vec4d> prefix(static_cast<std::size_t>(n));
+    for (int k = 0; k < n; ++k) {
+        xs[std::size_t(k)] = gridX(lo, hi, n, k);
+        prefix[std::size_t(k)] = tf.integral(xs[std::size_t(k)]);
+    }
+    lut.rgba.resize(std::size_t(n) * std::size_t(n));
+    for (int i = 0; i < n; ++i) {
+        for (int j = 0; j < n; ++j) {
+            Vec4d v;
+            if (i == j) {
+                v = tf.evaluate(xs[std::size_t(i)]);
+            } else {
+                // Off the diagonal |x_j − x_i| ≥ one grid spacing: the division is
+                // well-conditioned.
+                const double w = xs[std::size_t(j)] - xs[std::size_t(i)];
+                v = scale(add(prefix[std::size_t(j)], scale(prefix[std::size_t(i)], -1.0)),
+                          1.0 / w);
+            }
+            lut.rgba[std::size_t(i) * std::size_t(n) + std::size_t(j)] = toFloat(v);
+        }
+    }
+    return lut;
+}
+
+TfRangeTable::TfRangeTable(const TfLut1D& lut, int bins) {
+    const int n = int(lut.rgba.size());
+    if (n < 2) throw std::invalid_argument("A range table needs a 1D table of 2 or more entries.");
+    if (bins < 1 || bins > 1024) {
+        throw std::invalid_argument("A range table needs between 1 and 1024 bins.");
+    }
+    mBins = bins;
+    mEntries = n;
+    mLo = lut.lo;
+    mScale = double(n - 1) / (lut.hi - lut.lo);
+    // Bin b covers entry coordinates [b·(n−1)/B, (b+1)·(n−1)/B]; linear interpolation inside it
+    // reads entries floor(lower) … ceil(upper).
+    std::vector<float> binMax(static_cast<std::size_t>(bins)),
+        binMin(static_cast<std::size_t>(bins));
+    for (int b = 0; b < bins; ++b) {
+        const int e0 = int(std::floor(double(b) * (n - 1) / bins));
+        const int e1 = std::min(n - 1, int(std::ceil(double(b + 1) * (n - 1) / bins)));
+        float mx = lut.rgba[std::size_t(e0)].w, mn = mx;
+        for (int e = e0; e <= e1; ++e) {
+            mx = std::max(mx, lut.rgba[std::size_t(e)].w);
+            mn = std::min(mn, lut.rgba[std::size_t(e)].w);
+        }
+        binMax[std::size_t(b)] = mx;
+        binMin[std::size_t(b)] = mn;
+    }
+    mMax.assign(std::size_t(bins) * std::size_t(bins), 0.0f);
+    mMin.assign(std::size_t(bins) * std::size_t(bins), 0.0f);
+    for (int i = 0; i < bins; ++i) {
+        float mx = binMax[std::size_t(i)], mn = binMin[std::size_t(i)];
+        for (int j = i; j < bins; ++j) {
+            mx = std::max(mx, binMax[std::size_t(j)]);
+            mn = std::min(mn, binMin[std::size_t(j)]);
+            mMax[std::size_t(i) * std::size_t(bins) + std::size_t(j)] = mx;
+            mMin[std::size_t(i) * std::size_t(bins) + std::size_t(j)] = mn;
+        }
+    }
+}
+
+int TfRangeTable::binOf(double v) const {
+    const double u = std::clamp((v - mLo) * mScale, 0.0, double(mEntries - 1));
+    return std::min(mBins - 1, int(std::floor(u * mBins / double(mEntries - 1))));
+}
+
+float TfRangeTable::maxOpacity(double vmin, double vmax) const {
+    if (vmin > vmax) std::swap(vmin, vmax);
+    return mMax[std::size_t(binOf(vmin)) * std::size_t(mBins) + std::size_t(binOf(vmax))];
+}
+
+float TfRangeTable::minOpacity(double vmin, double vmax) const {
+    if (vmin > vmax) std::swap(vmin, vmax);
+    return mMin[std::size_t(binOf(vmin)) * std::size_t(mBins) + std::size_t(binOf(vmax))];
+}
+
+}  // namespace vx

@@ -1,0 +1,42 @@
+#pragma once
+// A small fixed thread pool with a blocking parallelFor. Work items are claimed through an atomic
+// counter, so which thread renders a tile varies; results must not depend on it (each tile writes
+// only its own pixels and its own stats slot).
+
+#include <condition_variable>
+#include <cstdint>
+#include <functional>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+namespace vx {
+
+class ThreadPool {
+public:
+    /// `threads` ≤ 0: all hardware threads. The calling thread is one of them.
+    explicit ThreadPool(int threads);
+    ~ThreadPool();
+    ThreadPool(const ThreadPool&) = delete;
+    ThreadPool& operator=(const ThreadPool&) = delete;
+
+    /// Runs fn(0) … fn(count − 1) across the pool and returns when all are done. fn must not throw.
+    void parallelFor(int count, const std::function<void(int)>& fn);
+    int size() const { return int(mWorkers.size()) + 1; }
+
+private:
+    void workerLoop();
+    void runItems(std::unique_lock<std::mutex>& lock);
+
+    std::vector<std::thread> mWorkers;
+    std::mutex mMutex;
+    std::condition_variable mWake, mDoneCv;
+    const std::function<void(int)>* mFn = nullptr;
+    int mCount = 0;
+    int mNext = 0;
+    int mActive = 0;
+    std::uint64_t mGeneration = 0;
+    bool mStop = false;
+};
+
+}  // namespace vx

@@ -1,0 +1,276 @@
+#pragma once
+/// @file march.h
+/// THE hot loop, shared by every backend (DESIGN.md §4, STYLE.md G2): ray setup → clipRay →
+/// empty-space skipping → sampling → integration → one pixel. Templated over the sampler, the TF
+/// kind, the integration mode, the shading model and the arithmetic (float or double).
+///
+/// @warning Sample j sits at λ_j = λ_near + (j + jitter)·Δ for every j with λ_j ≤ λ_far (inclusive,
+/// up to a rounding tolerance), λ_near and λ_far being the clipped interval. Skipping only decides
+/// which j are evaluated; λ_j is always computed from j by this one formula, so images with
+/// skipping on and off see bit-identical samples.
+
+#include <cstdint>
+#include <type_traits>
+
+#include "vx/core/hostdev.h"
+#include "vx/core/math.h"
+#include "vx/geometry/camera.h"
+#include "vx/geometry/clip.h"
+#include "vx/kernels/frame_params.h"
+#include "vx/kernels/integrators.h"
+#include "vx/kernels/shading.h"
+#include "vx/kernels/skip.h"
+
+namespace vx {
+
+/// Per-pixel counters for RenderStats.
+struct PixelStats {
+    std::uint32_t taken = 0;    ///< volume samples evaluated (gradient taps not counted)
+    std::uint32_t skipped = 0;  ///< samples of the clipped interval that skipping left out
+};
+
+/// The sample positions of one ray.
+template <class Real>
+struct SampleGrid {
+    Real t0;      ///< λ_near
+    Real jitter;  ///< in [0, 1)
+    Real step;    ///< Δ
+    VX_HOSTDEV Real at(int j) const { return t0 + (Real(j) + jitter) * step; }
+    /// The smallest j ≥ 0 with at(j) ≥ t, consistent with at()'s own rounding.
+    VX_HOSTDEV int firstAtOrAfter(Real t) const {
+        int j = guess(t);
+        while (j > 0 && at(j - 1) >= t) --j;
+        while (at(j) < t) ++j;
+        return j;
+    }
+    /// The smallest j ≥ 0 with at(j) > t.
+    VX_HOSTDEV int firstAfter(Real t) const {
+        int j = guess(t);
+        while (j > 0 && at(j - 1) > t) --j;
+        while (at(j) <= t) ++j;
+        return j;
+    }
+
+private:
+    VX_HOSTDEV int guess(Real t) const {
+        const Real g = vxCeil((t - t0) / step - jitter);
+        return g > Real(0) ? int(vxMin(g, Real(1 << 30))) : 0;
+    }
+};
+
+/// Rounding tolerance for the inclusive far end, index units: ~10 float ulps at λ ≈ 1000, so a
+/// sample meant to sit on the far face is not lost to rounding (both precisions use the same one).
+template <class Real>
+VX_HOSTDEV inline Real inclusiveEnd(Real t1) {
+    return t1 + Real(1e-4) + Real(1e-6) * vxAbs(t1);
+}
+
+/// Evaluates composite samples one at a time, remembering the previous value for pre-integration.
+template <class Sampler, class Tf, class Shade, class Real>
+struct CompositeMarcher {
+    const FrameParams* fp;
+    const Sampler* sample;
+    Ray<Real> ray;
+    ShadeContext<Real> shade;
+    SampleGrid<Real> grid;
+    Real exponent;  ///< step length / unitDistance, for the opacity correction
+    Composite::State<Real> acc{};
+    int prevJ = -2;
+    Real prevV = Real(0);
+    std::uint32_t taken = 0;
+
+    /// Integrates sample j; true when early ray termination ends the ray.
+    VX_HOSTDEV bool process(int j) {
+        const Vec3<Real> p = ray.origin + ray.dir * grid.at(j);
+        const Real v = (*sample)(p);
+        ++taken;
+        Real prev = v;  // the first segment of a ray degenerates to T(v) = T2D(v, v)
+        if constexpr (Tf::kPreintegrated) {
+            if (j > 0) {
+                if (prevJ == j - 1) {
+                    prev = prevV;
+                } else {  // resuming after a skipped run: fetch the same sample skip-off saw
+                    prev = (*sample)(ray.origin + ray.dir * grid.at(j - 1));
+                    ++taken;
+                }
+            }
+            prevJ = j;
+            prevV = v;
+        }
+        Vec4<Real> src = Tf::classify(*fp, prev, v);
+        if (!(src.w > Real(0))) return false;
+        src = Shade::apply(src, *sample, p, shade);
+        src = correctOpacity(src, exponent);
+        Composite::blend(acc, src);
+        return Composite::done(acc, fp->ertThreshold);
+    }
+};
+
+/// Integrates samples j = 0 … count − 1 of `grid` along `r` (t: the clipped interval, its end
+/// already widened by inclusiveEnd()); returns pre-multiplied RGBA.
+/// @warning `count` is decided by the caller in double (renderPixel), so the float32 and float64
+/// paths integrate the same samples; only their arithmetic differs.
+template <class Sampler, class Tf, class Mode, class Shade, class Real>
+VX_HOSTDEV inline Vec4<Real> marchRay(const Ray<Real>& r, Interval<Real> t,
+                                      const SampleGrid<Real>& grid, int count,
+                                      const FrameParams& fp, const Sampler& sample,
+                                      const ShadeContext<Real>& shade, Real exponent,
+                                      PixelStats& stats) {
+    if (count <= 0) return Vec4<Real>{};
+    const int levels = fp.numSkipLevels;
+
+    if constexpr (Mode::kComposite) {
+        CompositeMarcher<Sampler, Tf, Shade, Real> m{&fp, &sample, r, shade, grid, exponent};
+        if (levels == 0) {
+            for (int j = 0; j < count; ++j) {
+                if (m.process(j)) break;
+            }
+            stats.taken += m.taken;
+            return m.acc.c;
+        }
+        // Coarse levels tighten [λ_near, λ_far]; the sample grid stays anchored at t.t0.
+        Real tn = t.t0, tf = t.t1;
+        for (int l = 0; l + 1 < levels; ++l) {
+            if (!tightenInterval(r, fp.skipLevels[l], tn, tf, grid.step, exponent,
+                                 fp.ertThreshold)) {
+                stats.skipped += std::uint32_t(count);
+                return Vec4<Real>{};
+            }
+        }
+        const bool tightenedEnd = tf < t.t1;
+        // The finest level is walked brick by brick while integrating.
+        const SkipLevelView& fine = fp.skipLevels[levels - 1];
+        int j = vxMin(grid.firstAtOrAfter(tn), count);
+        std::uint32_t skipped = std::uint32_t(j);
+        BrickDda<Real> dda(r, fine, tn, tf);
+        int brick = 0;
+        Real enter = tn, exit = tn;
+        bool finished = false;
+        while (!finished && dda.next(fine, brick, enter, exit)) {
+            if (fine.occupancy[brick] != kBrickTransparent) {
+                while (j < count && grid.at(j) <= exit) {
+                    if (m.process(j++)) {
+                        finished = true;
+                        break;
+                    }
+                }
+                // A pre-integrated segment that starts in this brick ends one sample later.
+                if constexpr (Tf::kPreintegrated) {
+                    if (!finished && j < count && m.process(j++)) finished = true;
+                }
+            } else {
+                const int after = vxMin(grid.firstAfter(exit), count);
+                if (after > j) {
+                    skipped += std::uint32_t(after - j);
+                    j = after;
+                }
+            }
+        }
+        // Rounding can end the walk a hair before its end; take what is left rather than lose it,
+        // unless a coarse level found the rest transparent.
+        while (!finished && j < count && (!tightenedEnd || grid.at(j) <= tf)) {
+            finished = m.process(j++);
+        }
+        if (!finished && count > j) skipped += std::uint32_t(count - j);
+        stats.taken += m.taken;
+        stats.skipped += skipped;
+        return m.acc.c;
+    } else {
+        typename Mode::template State<Real> s{};
+        int j = 0;
+        if (!Mode::kSkippable || levels == 0) {
+            for (; j < count; ++j) Mode::add(s, sample(r.origin + r.dir * grid.at(j)));
+            stats.taken += std::uint32_t(j);
+        } else {
+            // Walk the finest level; a brick whose [min, max] cannot change the running result is
+            // skipped exactly (MIP: max ≤ running max; MinIP: min ≥ running min).
+            const SkipLevelView& fine = fp.skipLevels[levels - 1];
+            BrickDda<Real> dda(r, fine, t.t0, t.t1);
+            int brick = 0;
+            Real enter = t.t0, exit = t.t0;
+            std::uint32_t taken = 0, skipped = 0;
+            while (dda.next(fine, brick, enter, exit)) {
+                const Real bmin = Real(fine.minMax[2 * brick]);
+                const Real bmax = Real(fine.minMax[2 * brick + 1]);
+                if (Mode::mayChange(s, bmin, bmax)) {
+                    for (; j < count && grid.at(j) <= exit; ++j, ++taken) {
+                        Mode::add(s, sample(r.origin + r.dir * grid.at(j)));
+                    }
+                } else {
+                    const int after = vxMin(grid.firstAfter(exit), count);
+                    if (after > j) {
+                        skipped += std::uint32_t(after - j);
+                        j = after;
+                    }
+                }
+            }
+            // Rounding may leave the last sample just past the walk's last exit.
+            for (; j < count; ++j, ++taken) {
+                Mode::add(s, sample(r.origin + r.dir * grid.at(j)));
+            }
+            stats.taken += taken;
+            stats.skipped += skipped;
+        }
+        if (s.n == 0) return Vec4<Real>{};
+        // The integrated value goes through the TF once, α as it is, never shaded (DESIGN.md §3).
+        return fp.tf1d.lookup(Mode::value(s));
+    }
+}
+
+/// Renders pixel i (x = i mod W, y = i div W, row 0 at the top) into rgba[0..3], pre-multiplied.
+template <class Sampler, class Tf, class Mode, class Shade, class Real>
+VX_HOSTDEV inline PixelStats renderPixel(int i, const FrameParams& fp, const Sampler& sample,
+                                         float* rgba) {
+    PixelStats stats;
+    const int px = i % fp.width;
+    const int py = i / fp.width;
+    // Ray setup, clipping and the sample count are decided in double for both paths, so float32
+    // and float64 integrate the same samples (a boundary sample cannot flip with the precision).
+    Ray<double> rayD;
+    Interval<double> tD = generateRay(fp.invP, px, py, rayD);
+    tD = clipRay(rayD, fp.nx, fp.ny, fp.nz, fp.planes, fp.numPlanes, tD);
+    float jitterF = 0.0f;
+    if (fp.jitter != nullptr && fp.jitterSize > 0) {
+        jitterF = fp.jitter[(py % fp.jitterSize) * fp.jitterSize + px % fp.jitterSize];
+    }
+    int count = 0;
+    if (!tD.empty()) {
+        tD.t1 = inclusiveEnd(tD.t1);
+        count = SampleGrid<double>{tD.t0, double(jitterF), double(fp.step)}.firstAfter(tD.t1);
+    }
+
+    Vec4<Real> c{};
+    if (count > 0) {
+        const Ray<Real> ray{Vec3<Real>(rayD.origin), Vec3<Real>(rayD.dir)};
+        const Interval<Real> t{Real(tD.t0), Real(tD.t1)};
+        const SampleGrid<Real> grid{t.t0, Real(jitterF), Real(fp.step)};
+        // Per-ray constants: physical step length (opacity correction) and the headlight.
+        const Vec3<Real> dirMm{Real(fp.indexToPatient.m[0][0]) * ray.dir.x +
+                                   Real(fp.indexToPatient.m[0][1]) * ray.dir.y +
+                                   Real(fp.indexToPatient.m[0][2]) * ray.dir.z,
+                               Real(fp.indexToPatient.m[1][0]) * ray.dir.x +
+                                   Real(fp.indexToPatient.m[1][1]) * ray.dir.y +
+                                   Real(fp.indexToPatient.m[1][2]) * ray.dir.z,
+                               Real(fp.indexToPatient.m[2][0]) * ray.dir.x +
+                                   Real(fp.indexToPatient.m[2][1]) * ray.dir.y +
+                                   Real(fp.indexToPatient.m[2][2]) * ray.dir.z};
+        const Real mmPerIndex = length(dirMm);
+        const Real exponent = Real(fp.step) * mmPerIndex / Real(fp.tf1d.unitDistance);
+        ShadeContext<Real> shade;
+        shade.toLight = mmPerIndex > Real(0) ? -(dirMm / mmPerIndex) : Vec3<Real>{};
+        for (int row = 0; row < 3; ++row) {
+            shade.gradRow[row] = Vec3<Real>(Real(fp.gradientToPatient.m[row][0]),
+                                            Real(fp.gradientToPatient.m[row][1]),
+                                            Real(fp.gradientToPatient.m[row][2]));
+        }
+        c = marchRay<Sampler, Tf, Mode, Shade, Real>(ray, t, grid, count, fp, sample, shade,
+                                                     exponent, stats);
+    }
+    rgba[0] = float(c.x);
+    rgba[1] = float(c.y);
+    rgba[2] = float(c.z);
+    rgba[3] = float(c.w);
+    return stats;
+}
+
+}  // namespace vx

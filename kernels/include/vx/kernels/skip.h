@@ -1,0 +1,122 @@
+#pragma once
+/// @file skip.h
+/// Empty-space skipping traversal (TR §4.2, STYLE.md G6): a 3D DDA over one level of bricks that
+/// yields [enter, exit] parameter intervals along a ray, and the per-level interval tightening.
+/// @warning Traversal only decides which samples are taken; it never moves one (march.h anchors the
+/// sample grid at the clipped λ_near).
+
+#include "vx/core/hostdev.h"
+#include "vx/core/math.h"
+#include "vx/geometry/clip.h"
+#include "vx/kernels/frame_params.h"
+
+namespace vx {
+
+/// Amanatides–Woo walk over the bricks of one level, front to back, within [t0, t1].
+template <class Real>
+class BrickDda {
+public:
+    VX_HOSTDEV BrickDda(const Ray<Real>& r, const SkipLevelView& lv, Real t0, Real t1)
+        : mT(t0), mT1(t1) {
+        const Real b = Real(lv.brickSize);
+        const int nb[3] = {lv.nbx, lv.nby, lv.nbz};
+        const Vec3<Real> p = r.origin + r.dir * t0;
+        for (int a = 0; a < 3; ++a) {
+            mN[a] = nb[a];
+            int c = int(vxFloor(p[a] / b));
+            c = vxClamp(c, 0, nb[a] - 1);
+            mCell[a] = c;
+            const Real d = r.dir[a];
+            if (d > Real(0)) {
+                mStep[a] = 1;
+                mNext[a] = (Real(c + 1) * b - r.origin[a]) / d;
+                mDelta[a] = b / d;
+            } else if (d < Real(0)) {
+                mStep[a] = -1;
+                mNext[a] = (Real(c) * b - r.origin[a]) / d;
+                mDelta[a] = -b / d;
+            } else {
+                mStep[a] = 0;
+                mNext[a] = kHuge<Real>();
+                mDelta[a] = kHuge<Real>();
+            }
+        }
+        mDone = !(t0 <= t1);
+    }
+
+    /// The next brick: its linear index and the part [enter, exit] of [t0, t1] inside it.
+    VX_HOSTDEV bool next(const SkipLevelView& lv, int& brick, Real& enter, Real& exit) {
+        if (mDone) return false;
+        int axis = 0;
+        if (mNext[1] < mNext[axis]) axis = 1;
+        if (mNext[2] < mNext[axis]) axis = 2;
+        enter = mT;
+        // Rounding can put the first crossing a hair before t0; never walk backwards.
+        exit = vxMax(enter, vxMin(mNext[axis], mT1));
+        brick = lv.index(mCell[0], mCell[1], mCell[2]);
+        if (exit >= mT1) {
+            mDone = true;
+        } else {
+            mT = exit;
+            mCell[axis] += mStep[axis];
+            mNext[axis] += mDelta[axis];
+            if (mCell[axis] < 0 || mCell[axis] >= mN[axis]) mDone = true;
+        }
+        return true;
+    }
+
+private:
+    Real mT, mT1;
+    Real mNext[3], mDelta[3];
+    int mCell[3], mStep[3], mN[3];
+    bool mDone;
+};
+
+/// Whether compositing through [enter, exit] of a brick whose α is at least `minAlpha` per
+/// unitDistance is sure to reach the early-termination threshold `ert` by the brick's exit: the
+/// chord holds at least ⌊(exit − enter)/Δ⌋ − 1 whole segments, each of corrected opacity
+/// α' = 1 − (1 − minAlpha)^exponent, whatever the sample phase, and earlier samples only add.
+template <class Real>
+VX_HOSTDEV inline bool brickEndsRay(float minAlpha, Real enter, Real exit, Real step,
+                                    Real exponent, float ert) {
+    if (!(ert < 1.0f) || !(minAlpha > 0.0f)) return false;
+    // Less one: the first sample's pre-integrated segment may begin outside the brick.
+    const Real samples = vxFloor((exit - enter) / step) - Real(1);
+    if (samples < Real(1)) return false;
+    // Transmittance after the chord: (1 − α')^samples = (1 − minAlpha)^(exponent·samples).
+    const Real logT = exponent * samples * vxLog1p(-Real(vxMin(minAlpha, 0.999999f)));
+    // A margin of 1e-3 in α absorbs float rounding of the accumulated colour.
+    return -vxExpm1(logT) >= Real(ert) + Real(1e-3);
+}
+
+/// Tightens [t0, t1] to the span from the first to the last non-transparent brick of `lv` (TR
+/// §4.2: λ_near := λ_f of the first, λ_far := λ_b of the last), and ends it at the first brick
+/// that is opaque enough to trigger early ray termination (`ert` < 1; `step` and `exponent` as in
+/// marchRay). Returns false when every brick along the ray is transparent.
+template <class Real>
+VX_HOSTDEV inline bool tightenInterval(const Ray<Real>& r, const SkipLevelView& lv, Real& t0,
+                                       Real& t1, Real step = Real(1), Real exponent = Real(1),
+                                       float ert = 1.0f) {
+    BrickDda<Real> dda(r, lv, t0, t1);
+    int brick = 0;
+    Real enter = t0, exit = t0;
+    bool any = false;
+    Real first = t0, last = t1;
+    while (dda.next(lv, brick, enter, exit)) {
+        if (lv.occupancy[brick] != kBrickTransparent) {
+            if (!any) first = enter;
+            last = exit;
+            any = true;
+            if (lv.minOpacity != nullptr &&
+                brickEndsRay(lv.minOpacity[brick], enter, exit, step, exponent, ert)) {
+                break;  // TR §4.2: "When an opaque brick is encountered, the ray may terminate."
+            }
+        }
+    }
+    if (!any) return false;
+    t0 = first;
+    t1 = last;
+    return true;
+}
+
+}  // namespace vx

@@ -1,0 +1,132 @@
+#pragma once
+// Shared helpers of the ray-caster tests: synthetic volumes, simple projections, image metrics.
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "vx/core/math.h"
+#include "vx/geometry/camera.h"
+#include "vx/kernels/cpu_renderer.h"
+#include "vx/tf/transfer_function.h"
+#include "vx/volume/volume.h"
+
+namespace vx::test {
+
+inline std::filesystem::path sharedDir() { return VOXCAST_SHARED_DIR; }
+inline std::filesystem::path presetPath(const std::string& name) {
+    return sharedDir() / "presets" / (name + ".json");
+}
+
+/// An Int16 volume filled by f(x, y, z), with the given spacing on the diagonal of IndexToPatient.
+inline Volume makeInt16Volume(std::array<int, 3> dims, Vec3d spacing,
+                              const std::function<int(int, int, int)>& f) {
+    Volume v(dims, ScalarType::Int16);
+    v.spacing = spacing;
+    v.indexToPatient = Mat4d::identity();
+    v.indexToPatient.m[0][0] = spacing.x;
+    v.indexToPatient.m[1][1] = spacing.y;
+    v.indexToPatient.m[2][2] = spacing.z;
+    auto& vox = v.voxels<std::int16_t>();
+    for (int z = 0; z < dims[2]; ++z)
+        for (int y = 0; y < dims[1]; ++y)
+            for (int x = 0; x < dims[0]; ++x)
+                vox[(std::size_t(z) * dims[1] + y) * dims[0] + x] =
+                    std::int16_t(std::clamp(f(x, y, z), -32768, 32767));
+    v.invalidateRange();
+    return v;
+}
+
+/// Deterministic value noise in [-1, 1] per integer voxel.
+inline double hashNoise(int x, int y, int z, std::uint32_t seed = 1) {
+    std::uint32_t h = std::uint32_t(x) * 73856093u ^ std::uint32_t(y) * 19349663u ^
+                      std::uint32_t(z) * 83492791u ^ seed * 2654435761u;
+    h ^= h >> 13;
+    h *= 0x5bd1e995u;
+    h ^= h >> 15;
+    return double(h & 0xffffff) / double(0x7fffff) - 1.0;
+}
+
+/// A CT-like torso in HU: air, couch, skin/fat, soft tissue with noise, lungs, contrast vessel,
+/// spine with cortical shell. Anisotropic spacing and a small in-plane rotation exercise M.
+inline Volume makeCtLikeVolume(std::array<int, 3> dims = {56, 60, 48}) {
+    Volume v = makeInt16Volume(dims, {0.9, 0.9, 1.6}, [&](int x, int y, int z) {
+        const double cx = 0.5 * (dims[0] - 1), cy = 0.5 * (dims[1] - 1);
+        const double u = (x - cx) / (0.42 * dims[0]), w = (y - cy) / (0.36 * dims[1]);
+        const double r = std::sqrt(u * u + w * w);
+        const double noise = 15.0 * hashNoise(x, y, z);
+        if (y > int(0.88 * dims[1])) return 250 + int(noise);  // the couch
+        if (r > 1.0) return -1000 + int(noise * 0.3);          // air
+        if (r > 0.9) return -100 + int(noise);                 // fat
+        const double lx = std::abs(u) - 0.45, ly = w + 0.1;
+        if (lx * lx / 0.06 + ly * ly / 0.15 < 1.0) return -850 + int(noise * 2);  // lungs
+        const double sx = u, sy = w - 0.6;
+        const double sr = std::sqrt(sx * sx + sy * sy);
+        if (sr < 0.12) return 1200 + int(noise);  // cortical bone
+        if (sr < 0.18) return 650 + int(noise);
+        const double vx = u + 0.15, vy = w + 0.25;
+        if (vx * vx + vy * vy < 0.01 + 0.002 * std::sin(z * 0.3)) return 320 + int(noise);
+        return 45 + int(noise) + int(20.0 * std::sin(0.2 * x + 0.13 * z));
+    });
+    // A 10° rotation about the superior axis plus an offset: oblique, as real series can be.
+    const double c = std::cos(10.0 * 3.14159265358979 / 180.0),
+                 s = std::sin(10.0 * 3.14159265358979 / 180.0);
+    Mat4d rot = Mat4d::identity();
+    rot.m[0][0] = c;
+    rot.m[0][1] = -s;
+    rot.m[1][0] = s;
+    rot.m[1][1] = c;
+    rot.m[0][3] = -120.0;
+    rot.m[1][3] = 40.0;
+    rot.m[2][3] = -300.0;
+    v.indexToPatient = rot * v.indexToPatient;
+    return v;
+}
+
+/// Orthographic P looking along +z: pixel centres span x ∈ (0, nx−1), y ∈ (0, ny−1) exactly, near
+/// plane z = −1, far plane z = nz. Ray (px, py) runs at x = (px + 0.5)(nx−1)/W.
+inline Mat4d axisAlignedProjection(const std::array<int, 3>& dims, int w, int h) {
+    Mat4d p = Mat4d::identity();
+    p.m[0][0] = double(w) / double(dims[0] - 1);
+    p.m[1][1] = double(h) / double(dims[1] - 1);
+    p.m[2][2] = 1.0 / double(dims[2] + 1);
+    p.m[2][3] = 1.0 / double(dims[2] + 1);
+    return p;
+}
+
+inline float maxAbsDiff(const std::vector<float>& a, const std::vector<float>& b) {
+    float m = 0.0f;
+    for (std::size_t i = 0; i < a.size(); ++i) m = std::max(m, std::abs(a[i] - b[i]));
+    return m;
+}
+
+inline double meanAbsDiff(const std::vector<float>& a, const std::vector<float>& b) {
+    double s = 0.0;
+    for (std::size_t i = 0; i < a.size(); ++i) s += std::abs(double(a[i]) - double(b[i]));
+    return a.empty() ? 0.0 : s / double(a.size());
+}
+
+inline double meanAlpha(const std::vector<float>& img) {
+    double s = 0.0;
+    for (std::size_t i = 3; i < img.size(); i += 4) s += img[i];
+    return s / double(img.size() / 4);
+}
+
+/// A transfer function with constant opacity a and grey pre-multiplied colour c·a.
+inline TransferFunction constantTf(double a, double grey = 0.5) {
+    return TransferFunction(
+        {{-4000, a, grey * a, grey * a, grey * a}, {4000, a, grey * a, grey * a, grey * a}});
+}
+
+/// The four stand-in presets' names.
+inline const std::array<std::string, 4>& presetNames() {
+    static const std::array<std::string, 4> n{"internal", "muscle", "bones", "native"};
+    return n;
+}
+
+}  // namespace vx::test
