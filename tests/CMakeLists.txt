@@ -25,7 +25,11 @@ function(vx_add_gtest name)
                        PROPERTIES FIXTURES_REQUIRED test_data TIMEOUT 300)
 endfunction()
 
+# VTK, the reference renderer and benchmark peer (tests/render, tests/bench only).
+find_package(VTK 9.1 COMPONENTS CommonCore CommonDataModel RenderingCore RenderingOpenGL2 RenderingVolume
+                                RenderingVolumeOpenGL2 InteractionStyle)
+
 add_subdirectory(common)
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/kernels/CMakeLists.txt)  # TEMP until the ray caster lands
-  add_subdirectory(kernels)
-endif()
+add_subdirectory(kernels)
+add_subdirectory(render)
+add_subdirectory(bench)

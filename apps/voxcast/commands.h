@@ -14,6 +14,9 @@ struct Command {
 
 Command addInfoCommand(CLI::App& app);
 Command addPhantomCommand(CLI::App& app);
+Command addRenderCommand(CLI::App& app);
+Command addBenchCommand(CLI::App& app);
+Command addConvertCommand(CLI::App& app);
 
 /// Progress and warnings of long steps go to stderr, so stdout stays machine-readable.
 void progressToStderr(double fraction, const std::string& step);

@@ -29,7 +29,10 @@ int main(int argc, char** argv) {
                  "Each subcommand has its own --help."};
     app.set_version_flag("--version", "voxcast 0.1.0");
     app.require_subcommand(1);
-    const vx::cli::Command commands[] = {vx::cli::addInfoCommand(app), vx::cli::addPhantomCommand(app)};
+    const vx::cli::Command commands[] = {vx::cli::addInfoCommand(app), vx::cli::addPhantomCommand(app),
+                                         vx::cli::addRenderCommand(app),
+                                         vx::cli::addBenchCommand(app),
+                                         vx::cli::addConvertCommand(app)};
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
@@ -38,6 +41,9 @@ int main(int argc, char** argv) {
     try {
         for (const auto& c : commands)
             if (c.app->parsed()) return c.run();
+    } catch (const std::invalid_argument& e) {  // a bad option or request
+        std::fprintf(stderr, "voxcast: %s\n", e.what());
+        return 2;
     } catch (const vx::LoadError& e) {
         std::fprintf(stderr, "voxcast: %s\n", e.what());
         return 2;

@@ -1,12 +1,16 @@
 // `voxcast` as a user runs it: JSON on stdout, progress on stderr, clear errors and exit codes.
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdio>
+#include <fstream>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include "support/synthetic_dicom.h"
 #include "support/test_data.h"
+#include "vx/codec/png.h"
 
 namespace fs = std::filesystem;
 
@@ -100,6 +104,93 @@ TEST(Cli, InfoOnTheRealTorso) {
     EXPECT_EQ(j["dims"], nlohmann::json({512, 512, 134}));
     EXPECT_EQ(j["valueRange"], nlohmann::json({-1000.0, 1988.0}));
     EXPECT_EQ(j["modality"], "CT");
+}
+
+}  // namespace
+}  // namespace vx
+
+namespace vx {
+namespace {
+
+/// A small phantom on disk, written once per test process and removed at its exit.
+const std::string& phantomFile() {
+    static const test::TempDir dir("cli-phantom");
+    static const std::string path = [] {
+        const fs::path p = dir.path / "phantom.nrrd";
+        const RunResult r = runVoxcast("phantom --out " + p.string() + " --dims 48 48 32");
+        if (r.exitCode != 0) throw std::runtime_error("phantom failed: " + r.err);
+        return p.string();
+    }();
+    return path;
+}
+
+TEST(CliRender, WritesAPngAndTheRawFloatFrame) {
+    test::TempDir tmp("cli-render");
+    const std::string png = (tmp.path / "f.png").string(), raw = (tmp.path / "f.raw").string();
+    const RunResult r = runVoxcast("render " + phantomFile() + " --out " + png + " --raw " + raw +
+                                   " --size 40x30 --preset ct-bone --view 20,10");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    const Image8 img = readPng(png);
+    EXPECT_EQ(img.width, 40);
+    EXPECT_EQ(img.height, 30);
+    EXPECT_EQ(fs::file_size(raw), 40u * 30u * 4u * sizeof(float));
+    // The PNG is the raw frame over black, quantised.
+    std::ifstream in(raw, std::ios::binary);
+    std::vector<float> rgba(40 * 30 * 4);
+    in.read(reinterpret_cast<char*>(rgba.data()), static_cast<std::streamsize>(rgba.size() * sizeof(float)));
+    int lit = 0;
+    for (int i = 0; i < 40 * 30; ++i) {
+        EXPECT_NEAR(img.pixels[i * 3], std::round(std::clamp(rgba[i * 4], 0.f, 1.f) * 255.f), 0.5);
+        lit += img.pixels[i * 3] > 10;
+    }
+    EXPECT_GT(lit, 20);  // bone is visible
+}
+
+TEST(CliRender, ProjectionFileAndModes) {
+    test::TempDir tmp("cli-proj");
+    // An orthographic P: volume x → image x, y → y, z → depth (48 voxels deep → z ∈ [0, 1]).
+    const fs::path p = tmp.path / "p.json";
+    std::ofstream(p) << R"({"matrix": [1,0,0,0.5, 0,1,0,0.5, 0,0,0.03125,0.01, 0,0,0,1]})";
+    for (const char* mode : {"mip", "minip", "average", "composite"}) {
+        const RunResult r = runVoxcast("render " + phantomFile() + " --out " + (tmp.path / "m.png").string() +
+                                       " --projection " + p.string() + " --size 48x48 --mode " + mode);
+        EXPECT_EQ(r.exitCode, 0) << mode << ": " << r.err;
+    }
+}
+
+TEST(CliRender, BadOptionsAreRefusedWithTheReason) {
+    test::TempDir tmp("cli-bad");
+    const std::string out = " --out " + (tmp.path / "x.png").string();
+    const std::string vol = phantomFile();
+    struct Case {
+        std::string args, expect;
+    };
+    const fs::path nanP = tmp.path / "nan.json";
+    std::ofstream(nanP) << R"({"matrix": [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,0]})";  // singular
+    for (const Case& c : std::vector<Case>{
+             {"render " + vol + out + " --size 0x10", ""},
+             {"render " + vol + out + " --size big", "WxH"},
+             {"render " + vol + out + " --mode xray", "--mode"},
+             {"render " + vol + out + " --clip 1,2,3", "--clip"},
+             {"render " + vol + out + " --clip 1,2,3,nan", "--clip"},
+             {"render " + vol + out + " --step 0", ""},
+             {"render " + vol + out + " --ert 1.5", ""},
+             {"render " + vol + out + " --preset no-such-preset", "no preset named"},
+             {"render " + vol + out + " --preset ../../etc/passwd", "not a preset name"},
+             {"render " + vol + out + " --tf /nonexistent.json", "nonexistent.json"},
+             {"render " + vol + out + " --projection " + nanP.string(), ""},
+             {"render " + vol + out + " --view 1,2,3,4", ""},
+             {"render " + vol + out + " --backend gpu", "--backend"},
+             {"render " + vol + out + " --backend cuda", "CUDA"},
+             {"render /nonexistent" + out, "no such file"},
+         }) {
+        const RunResult r = runVoxcast(c.args);
+        EXPECT_NE(r.exitCode, 0) << c.args;
+        EXPECT_NE(r.exitCode, -1) << c.args << " crashed";
+        EXPECT_GE(r.exitCode, 1) << c.args;
+        EXPECT_LE(r.exitCode, 2) << c.args << ": " << r.err;  // a clean error, not a signal or abort
+        EXPECT_NE(r.err.find(c.expect), std::string::npos) << c.args << ": " << r.err;
+    }
 }
 
 }  // namespace

@@ -60,3 +60,34 @@ TEST(Phantom, HasTheTissuesOfACt) {
 }
 
 }  // namespace vx
+
+#include "vx/volume/resample.h"
+
+namespace vx {
+
+TEST(Resample, KeepsTheBoxAndInterpolatesLinearFunctionsExactly) {
+    // v = 3x − 2y + 5z + 7 is reproduced exactly by trilinear interpolation.
+    Volume v({5, 4, 3}, ScalarType::Float32);
+    v.indexToPatient.m[0][0] = 0.5;
+    v.indexToPatient.m[2][2] = 3.0;
+    v.indexToPatient.m[2][3] = -10;
+    v.spacing = {0.5, 1, 3};
+    for (int z = 0; z < 3; ++z)
+        for (int y = 0; y < 4; ++y)
+            for (int x = 0; x < 5; ++x) v.voxels<float>()[(z * 4 + y) * 5 + x] = float(3 * x - 2 * y + 5 * z + 7);
+    const Volume r = resampleTrilinear(v, {9, 4, 7});
+    EXPECT_NEAR(r.spacing.x, 0.25, 1e-12);
+    EXPECT_NEAR(r.spacing.z, 1.0, 1e-12);
+    for (int c = 0; c < 8; ++c) {  // the corners stay put
+        const Vec3d a{(c & 1) ? 4.0 : 0.0, (c & 2) ? 3.0 : 0.0, (c & 4) ? 2.0 : 0.0};
+        const Vec3d b{(c & 1) ? 8.0 : 0.0, (c & 2) ? 3.0 : 0.0, (c & 4) ? 6.0 : 0.0};
+        EXPECT_LT(length(transformPoint(v.indexToPatient, a) - transformPoint(r.indexToPatient, b)), 1e-9);
+    }
+    for (int z = 0; z < 7; ++z)
+        for (int x = 0; x < 9; ++x)
+            EXPECT_NEAR(r.at(x, 1, z), 3 * (x * 0.5) - 2 + 5 * (z / 3.0) + 7, 1e-5) << x << "," << z;
+    EXPECT_EQ(dimsForSpacing(v, 1.0), (std::array<int, 3>{3, 4, 7}));
+    EXPECT_THROW(resampleTrilinear(v, {1, 4, 3}), std::invalid_argument);
+}
+
+}  // namespace vx

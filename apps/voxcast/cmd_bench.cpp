@@ -1,0 +1,311 @@
+// voxcast bench: frame times over an orbit of views, and (--sweep) run time against error.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <ctime>
+#include <fstream>
+#include <iostream>
+#include <numeric>
+#include <sstream>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "commands.h"
+#include "vx/geometry/camera.h"
+#include "vx/io/presets.h"
+#include "vx/io/volume_io.h"
+#include "vx/kernels/cpu_renderer.h"
+#include "vx/volume/resample.h"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace vx::cli {
+namespace {
+
+struct BenchArgs {
+    std::string path, series, json, cache = "bench-cache";
+    std::vector<std::string> tfs{"bones", "internal"};  ///< preset names or files
+    std::string size = "512x512", mode = "composite", backend = "cpu";
+    int views = 24, sweepViews = 2, resampleZ = 0, threads = 0, warmup = 1;
+    std::string sweepSize = "256x256";
+    double elevation = 0;
+    float step = 0.5f, ert = 0.99f;
+    bool skip = true, shade = true, preintegrate = true, sweep = false, bothShading = false;
+};
+
+/// A TF by preset name (data/presets, then the TR stand-ins in ../shared/presets) or by file.
+TransferFunction loadTf(const std::string& nameOrFile) {
+    if (fs::is_regular_file(nameOrFile)) return TransferFunction::load(nameOrFile);
+    try {
+        return TransferFunction::load(findPreset(nameOrFile));
+    } catch (const std::invalid_argument&) {
+        const fs::path standIn = fs::path(VOXCAST_SHARED_PRESETS_DIR) / (nameOrFile + ".json");
+        if (fs::is_regular_file(standIn)) return TransferFunction::load(standIn);
+        throw;
+    }
+}
+
+double percentile(std::vector<double> v, double q) {
+    std::sort(v.begin(), v.end());
+    const double pos = q * double(v.size() - 1);
+    const std::size_t i = static_cast<std::size_t>(pos);
+    const double f = pos - double(i);
+    return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
+}
+
+std::string cpuModel() {
+    std::ifstream in("/proc/cpuinfo");
+    std::string line;
+    while (std::getline(in, line))
+        if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
+    return "unknown CPU";
+}
+
+std::string nowIso() {
+    const std::time_t t = std::time(nullptr);
+    char buf[32];
+    std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
+    return buf;
+}
+
+std::pair<int, int> parseSizeArg(const std::string& s) {
+    int w = 0, h = 0;
+    char x = 0;
+    std::istringstream in(s);
+    if (!(in >> w >> x >> h) || x != 'x' || w <= 0 || h <= 0) throw std::invalid_argument("size must be WxH (got '" + s + "')");
+    return {w, h};
+}
+
+struct Scene {
+    std::string tfName;
+    TransferFunction tf;
+    bool shade;
+};
+
+/// Root-mean-square difference of two pre-multiplied RGBA frames (all four channels).
+double rmse(const std::vector<float>& a, const std::vector<float>& b) {
+    double s = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+        const double d = double(a[i]) - double(b[i]);
+        s += d * d;
+    }
+    return std::sqrt(s / double(a.size()));
+}
+
+/// The converged reference of one view: float64 at step Δ/16, no skipping, no termination,
+/// pre-integrated, cached on disk by a key of everything that determines it.
+std::vector<float> convergedReference(CpuRenderer& renderer, const RenderOptions& base, const TransferFunction& tf,
+                                      const std::string& key, const fs::path& cacheDir) {
+    const fs::path file = cacheDir / (key + ".f32");
+    const std::size_t n = std::size_t(base.width) * base.height * 4;
+    std::vector<float> ref(n);
+    if (std::ifstream in(file, std::ios::binary); in && fs::file_size(file) == n * sizeof(float)) {
+        in.read(reinterpret_cast<char*>(ref.data()), static_cast<std::streamsize>(n * sizeof(float)));
+        return ref;
+    }
+    RenderOptions o = base;
+    o.step = base.step / 16;
+    o.float64 = true;
+    o.skip = false;
+    o.ertThreshold = 1.0f;
+    o.preintegrate = o.mode == IntegrationMode::Composite;
+    renderer.render(o, tf, ref);
+    fs::create_directories(cacheDir);
+    std::ofstream out(file, std::ios::binary);
+    out.write(reinterpret_cast<const char*>(ref.data()), static_cast<std::streamsize>(n * sizeof(float)));
+    return ref;
+}
+
+std::string hashKey(const std::string& s) {
+    std::uint64_t h = 1469598103934665603ull;
+    for (unsigned char c : s) {
+        h ^= c;
+        h *= 1099511628211ull;
+    }
+    char buf[17];
+    std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+    return buf;
+}
+
+}  // namespace
+
+Command addBenchCommand(CLI::App& app) {
+    auto* cmd = app.add_subcommand(
+        "bench",
+        "Time frames over an orbit of views and write JSON (median, p95, samples taken and skipped). "
+        "--sweep also measures run time against error (step, pre-integration, skipping, ERT) against "
+        "a converged float64 reference (step/16, cached).");
+    auto a = std::make_shared<BenchArgs>();
+    cmd->add_option("PATH", a->path, "A DICOM series folder, or a NRRD/NIfTI file")->required();
+    cmd->add_option("--series", a->series, "SeriesInstanceUID, when the folder holds several series");
+    cmd->add_option("--tf", a->tfs, "Transfer functions: preset names (data/presets, or the TR stand-ins bones, "
+                                    "internal, muscle, native) or files")->capture_default_str();
+    cmd->add_option("--size", a->size, "Image size WxH")->capture_default_str();
+    cmd->add_option("--views", a->views, "Views in the orbit (azimuth steps of 360/N degrees)")->capture_default_str();
+    cmd->add_option("--elevation", a->elevation, "Elevation of the orbit, degrees")->capture_default_str();
+    cmd->add_option("--mode", a->mode, "composite | mip | minip | average")->capture_default_str();
+    cmd->add_option("--step", a->step, "Sample distance, voxels")->capture_default_str();
+    cmd->add_option("--ert", a->ert, "Early ray termination threshold (1: off)")->capture_default_str();
+    cmd->add_flag("--skip,!--no-skip", a->skip, "Empty-space skipping [default: on]");
+    cmd->add_flag("--shade,!--no-shade", a->shade, "Shading [default: on]");
+    cmd->add_flag("--both-shading", a->bothShading, "Run every TF shaded and unshaded");
+    cmd->add_flag("--preintegrate,!--no-preintegrate", a->preintegrate, "Pre-integration [default: on]");
+    cmd->add_option("--resample-z", a->resampleZ, "Resample the volume along z to this many slices first (trilinear)");
+    cmd->add_option("--threads", a->threads, "CPU threads (0: all cores)");
+    cmd->add_option("--warmup", a->warmup, "Untimed frames before the orbit")->capture_default_str();
+    cmd->add_option("--backend", a->backend, "cpu | cuda")->capture_default_str();
+    cmd->add_option("--json", a->json, "Write the results here (default: stdout)");
+    cmd->add_flag("--sweep", a->sweep, "Also measure run time against error");
+    cmd->add_option("--sweep-views", a->sweepViews, "Views of the sweep (few: each needs a converged reference)")
+        ->capture_default_str();
+    cmd->add_option("--sweep-size", a->sweepSize, "Image size of the sweep")->capture_default_str();
+    cmd->add_option("--cache", a->cache, "Folder for the cached converged references")->capture_default_str();
+    return {cmd, [a]() {
+        if (a->backend != "cpu")
+            throw std::invalid_argument("--backend " + a->backend + ": this build benchmarks the CPU backend only");
+        const auto [w, h] = parseSizeArg(a->size);
+        if (a->views < 1 || a->views > 3600) throw std::invalid_argument("--views must be within 1…3600");
+        IntegrationMode mode = IntegrationMode::Composite;
+        if (a->mode == "mip") mode = IntegrationMode::MaximumIntensity;
+        else if (a->mode == "minip") mode = IntegrationMode::MinimumIntensity;
+        else if (a->mode == "average") mode = IntegrationMode::AverageIntensity;
+        else if (a->mode != "composite") throw std::invalid_argument("--mode must be composite, mip, minip or average");
+        std::vector<Scene> scenes;
+        for (const auto& t : a->tfs) {
+            const TransferFunction tf = loadTf(t);
+            if (a->bothShading) {
+                scenes.push_back({t, tf, false});
+                scenes.push_back({t, tf, true});
+            } else {
+                scenes.push_back({t, tf, a->shade});
+            }
+        }
+
+        LoadCallbacks cb{progressToStderr, warningToStderr};
+        Volume volume = loadVolume(a->path, a->series, cb);
+        const std::array<int, 3> srcDims = volume.dims;
+        if (a->resampleZ > 0) {
+            progressToStderr(0.0, "resampling along z to " + std::to_string(a->resampleZ) + " slices");
+            volume = resampleTrilinear(volume, {volume.dims[0], volume.dims[1], a->resampleZ});
+        }
+        CpuRenderer renderer(volume, a->threads);
+        json out;
+        out["date"] = nowIso();
+        out["machine"] = {{"cpu", cpuModel()}, {"threads", renderer.threadCount()},
+                          {"hardwareThreads", std::thread::hardware_concurrency()}};
+        out["backend"] = "cpu";
+        out["volume"] = {{"path", a->path},
+                         {"id", volume.id},
+                         {"dims", volume.dims},
+                         {"sourceDims", srcDims},
+                         {"resampledAlongZ", a->resampleZ > 0},
+                         {"spacing", {volume.spacing.x, volume.spacing.y, volume.spacing.z}}};
+        out["orbit"] = json::array();
+
+        auto optionsFor = [&](const Scene& s, double az, int width, int height) {
+            RenderOptions o;
+            o.projection = projectionForNamedView({az, a->elevation, 1.0}, volume.dims, volume.indexToPatient, width, height);
+            o.width = width;
+            o.height = height;
+            o.mode = mode;
+            o.step = a->step;
+            o.ertThreshold = a->ert;
+            o.skip = a->skip;
+            o.shade = s.shade && mode == IntegrationMode::Composite;
+            o.preintegrate = a->preintegrate && mode == IntegrationMode::Composite;
+            return o;
+        };
+
+        std::vector<float> frame;
+        for (std::size_t si = 0; si < scenes.size(); ++si) {
+            const Scene& s = scenes[si];
+            for (int i = 0; i < a->warmup; ++i) renderer.render(optionsFor(s, 0, w, h), s.tf, frame);
+            std::vector<double> ms;
+            double taken = 0, skipped = 0;
+            for (int v = 0; v < a->views; ++v) {
+                RenderStats st;
+                const auto t0 = std::chrono::steady_clock::now();
+                renderer.render(optionsFor(s, 360.0 * v / a->views, w, h), s.tf, frame, &st);
+                ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+                taken += double(st.samplesTaken);
+                skipped += double(st.samplesSkipped);
+                progressToStderr((double(si) + (v + 1.0) / a->views) / double(scenes.size()),
+                                 s.tfName + (s.shade ? " shaded" : "") + ": view " + std::to_string(v + 1));
+            }
+            out["orbit"].push_back({{"tf", s.tfName},
+                                    {"shade", s.shade},
+                                    {"mode", a->mode},
+                                    {"size", {w, h}},
+                                    {"step", a->step},
+                                    {"ert", a->ert},
+                                    {"skip", a->skip},
+                                    {"preintegrate", a->preintegrate},
+                                    {"views", a->views},
+                                    {"medianMs", percentile(ms, 0.5)},
+                                    {"p95Ms", percentile(ms, 0.95)},
+                                    {"meanMs", std::accumulate(ms.begin(), ms.end(), 0.0) / double(ms.size())},
+                                    {"samplesTakenPerFrame", taken / a->views},
+                                    {"samplesSkippedPerFrame", skipped / a->views}});
+        }
+
+        if (a->sweep) {
+            const auto [sw, sh] = parseSizeArg(a->sweepSize);
+            struct Variant {
+                std::string name;
+                float step, ert;
+                bool preintegrate, skip;
+            };
+            std::vector<Variant> variants;
+            for (float st : {2.0f, 1.0f, 0.5f, 0.25f})
+                for (bool pre : {false, true}) variants.push_back({"step", st, 0.99f, pre, true});
+            variants.push_back({"noskip", 0.5f, 0.99f, true, false});
+            for (float e : {0.9f, 0.95f, 1.0f}) variants.push_back({"ert", 0.5f, e, true, true});
+            json sweep = json::array();
+            for (std::size_t si = 0; si < scenes.size(); ++si) {
+                const Scene& s = scenes[si];
+                for (int v = 0; v < a->sweepViews; ++v) {
+                    const double az = 360.0 * v / a->sweepViews + 15.0;  // off the axes
+                    RenderOptions base = optionsFor(s, az, sw, sh);
+                    base.step = 0.5f;
+                    const std::string key = hashKey(volume.id + "|" + s.tf.toJson() + "|" + std::to_string(az) + "|" +
+                                                    std::to_string(sw) + "x" + std::to_string(sh) + "|" + a->mode +
+                                                    (base.shade ? "|shaded" : "") + "|" + std::to_string(a->elevation));
+                    progressToStderr(double(si) / double(scenes.size()), "converged reference for " + s.tfName + " view " +
+                                                                      std::to_string(v + 1) + " (float64, step 1/32)");
+                    const std::vector<float> ref = convergedReference(renderer, base, s.tf, key, a->cache);
+                    for (const Variant& var : variants) {
+                        RenderOptions o = base;
+                        o.step = var.step;
+                        o.ertThreshold = var.ert;
+                        o.preintegrate = var.preintegrate && mode == IntegrationMode::Composite;
+                        o.skip = var.skip;
+                        renderer.render(o, s.tf, frame);  // warm the tables and caches
+                        std::vector<double> ms;
+                        for (int r = 0; r < 3; ++r) {
+                            const auto t0 = std::chrono::steady_clock::now();
+                            renderer.render(o, s.tf, frame);
+                            ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+                        }
+                        sweep.push_back({{"tf", s.tfName}, {"shade", s.shade}, {"view", v}, {"variant", var.name},
+                                         {"step", var.step}, {"ert", var.ert}, {"preintegrate", o.preintegrate},
+                                         {"skip", var.skip}, {"medianMs", percentile(ms, 0.5)},
+                                         {"rmse", rmse(frame, ref)}, {"size", {sw, sh}}});
+                    }
+                }
+            }
+            out["sweep"] = sweep;
+        }
+        const std::string text = out.dump(2);
+        if (a->json.empty()) std::cout << text << std::endl;
+        else {
+            std::ofstream f(a->json);
+            f << text << "\n";
+            if (!f) throw std::runtime_error("cannot write " + a->json);
+        }
+        return 0;
+    }};
+}
+
+}  // namespace vx::cli

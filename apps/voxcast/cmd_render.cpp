@@ -1,0 +1,170 @@
+// voxcast render PATH --out FILE.png: one frame of a volume, headless.
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <regex>
+
+#include <nlohmann/json.hpp>
+
+#include "commands.h"
+#include "vx/codec/png.h"
+#include "vx/geometry/camera.h"
+#include "vx/io/presets.h"
+#include "vx/io/volume_io.h"
+#include "vx/kernels/cpu_renderer.h"
+
+namespace vx::cli {
+namespace {
+
+struct RenderArgs {
+    std::string path, out, raw, series, size = "512x512", view, projection, mode = "composite", tf, preset;
+    std::string backend = "cpu";
+    std::vector<std::string> clips;
+    float step = 0.5f, ert = 0.99f;
+    bool skip = true, shade = true, preintegrate = true, jitter = false, float64 = false;
+    int threads = 0;
+};
+
+std::pair<int, int> parseSize(const std::string& s) {
+    static const std::regex re(R"((\d{1,6})x(\d{1,6}))");
+    std::smatch m;
+    if (!std::regex_match(s, m, re)) throw std::invalid_argument("--size must be WxH, e.g. 512x512 (got '" + s + "')");
+    return {std::stoi(m[1]), std::stoi(m[2])};
+}
+
+Vec4d parsePlane(const std::string& s) {
+    Vec4d p;
+    int n = 0;
+    std::size_t pos = 0;
+    while (n < 4) {
+        const std::size_t comma = s.find(',', pos);
+        const std::string part = s.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
+        std::size_t used = 0;
+        double v = 0;
+        try { v = std::stod(part, &used); } catch (...) { used = 0; }
+        if (used == 0 || used != part.size() || !std::isfinite(v))
+            throw std::invalid_argument("--clip takes a,b,c,d (four finite numbers; got '" + s + "')");
+        p[n++] = v;
+        if (comma == std::string::npos) break;
+        pos = comma + 1;
+    }
+    if (n != 4 || s.find(',', pos) != std::string::npos)
+        throw std::invalid_argument("--clip takes a,b,c,d (four numbers; got '" + s + "')");
+    return p;
+}
+
+Mat4d loadProjection(const std::string& file) {
+    std::ifstream in(file);
+    if (!in) throw std::invalid_argument("--projection: cannot open " + file);
+    nlohmann::json j;
+    try { in >> j; } catch (const std::exception& e) { throw std::invalid_argument(file + ": not JSON (" + e.what() + ")"); }
+    if (!j.is_object() || !j.contains("matrix") || !j["matrix"].is_array() || j["matrix"].size() != 16)
+        throw std::invalid_argument(file + ": expected {\"matrix\": [16 numbers, row-major]}");
+    Mat4d m;
+    for (int i = 0; i < 16; ++i) {
+        if (!j["matrix"][i].is_number()) throw std::invalid_argument(file + ": matrix entries must be numbers");
+        m.m[i / 4][i % 4] = j["matrix"][i].get<double>();
+    }
+    return m;
+}
+
+IntegrationMode parseMode(const std::string& s) {
+    if (s == "composite") return IntegrationMode::Composite;
+    if (s == "mip") return IntegrationMode::MaximumIntensity;
+    if (s == "minip") return IntegrationMode::MinimumIntensity;
+    if (s == "average") return IntegrationMode::AverageIntensity;
+    throw std::invalid_argument("--mode must be composite, mip, minip or average (got '" + s + "')");
+}
+
+/// Without --tf or --preset: a clinical preset for composite (by modality), and for the scalar
+/// modes a grey ramp over the volume's value range, opaque, as a MIP is usually shown.
+TransferFunction defaultTransferFunction(const Volume& v, IntegrationMode mode) {
+    if (mode != IntegrationMode::Composite) {
+        const auto r = v.valueRange();
+        const double hi = r[1] > r[0] ? r[1] : r[0] + 1;
+        return TransferFunction({{r[0], 1, 0, 0, 0}, {hi, 1, 1, 1, 1}}, 1.0, "grey ramp");
+    }
+    return TransferFunction::load(findPreset(v.modality == "CT" ? "ct-soft-tissue" : "mr-default"));
+}
+
+}  // namespace
+
+Command addRenderCommand(CLI::App& app) {
+    auto* cmd = app.add_subcommand("render", "Render one frame of a volume to PNG (over black), headless.");
+    auto a = std::make_shared<RenderArgs>();
+    cmd->add_option("PATH", a->path, "A DICOM series folder, or a NRRD/NIfTI file")->required();
+    cmd->add_option("--out", a->out, "Output PNG (the pre-multiplied image over black)")->required();
+    cmd->add_option("--raw", a->raw, "Also write the unquantized pre-multiplied RGBA as float32 (row 0 first, x fastest)");
+    cmd->add_option("--series", a->series, "SeriesInstanceUID, when the folder holds several series");
+    cmd->add_option("--size", a->size, "Image size WxH")->capture_default_str();
+    auto* view = cmd->add_option("--view", a->view,
+                                 "Camera by name AZ,EL[,ZOOM] (degrees; AZ=0,EL=0 looks from anterior, superior up) "
+                                 "[default: 0,0]");
+    cmd->add_option("--projection", a->projection, "Camera as a JSON file {\"matrix\": [16 numbers, row-major]}: "
+                                                   "volume index space -> image space (DESIGN.md §3)")
+        ->excludes(view);
+    cmd->add_option("--mode", a->mode, "composite | mip | minip | average")->capture_default_str();
+    auto* tfOption = cmd->add_option("--tf", a->tf, "Transfer function file (voxcast.tf/1 JSON)");
+    cmd->add_option("--preset", a->preset,
+                    "Transfer-function preset by name from data/presets [default: ct-soft-tissue for CT, "
+                    "mr-default otherwise; a grey ramp over the value range for mip/minip/average]")
+        ->excludes(tfOption);
+    cmd->add_option("--step", a->step, "Sample distance along the ray, voxels (> 0)")->capture_default_str();
+    cmd->add_option("--ert", a->ert, "Early ray termination at this opacity, (0, 1]; 1 turns it off")->capture_default_str();
+    cmd->add_flag("--skip,!--no-skip", a->skip, "Empty-space skipping [default: on]");
+    cmd->add_flag("--shade,!--no-shade", a->shade, "Gradient shading, composite only [default: on]");
+    cmd->add_flag("--preintegrate,!--no-preintegrate", a->preintegrate, "Pre-integrated TF, composite only [default: on]");
+    cmd->add_flag("--jitter,!--no-jitter", a->jitter, "Jittered ray starts [default: off]");
+    cmd->add_option("--clip", a->clips, "Clip plane a,b,c,d in volume index space; keeps a·x+b·y+c·z+d > 0 (repeatable)");
+    cmd->add_option("--backend", a->backend, "cpu | cuda")->capture_default_str();
+    cmd->add_option("--threads", a->threads, "CPU threads (0: all cores)")->capture_default_str();
+    cmd->add_flag("--float64", a->float64, "Render in double precision (the reference path; slower)");
+    return {cmd, [a]() {
+        const auto [w, h] = parseSize(a->size);
+        const IntegrationMode mode = parseMode(a->mode);
+        if (a->backend == "cuda")
+            throw std::invalid_argument("--backend cuda: this build has no CUDA renderer yet; use --backend cpu");
+        if (a->backend != "cpu") throw std::invalid_argument("--backend must be cpu or cuda (got '" + a->backend + "')");
+        RenderOptions o;
+        o.width = w;
+        o.height = h;
+        o.mode = mode;
+        o.step = a->step;
+        o.ertThreshold = a->ert;
+        o.skip = a->skip;
+        o.shade = a->shade;
+        o.preintegrate = a->preintegrate;
+        o.jitter = a->jitter;
+        o.float64 = a->float64;
+        for (const auto& c : a->clips) o.clipPlanes.push_back(parsePlane(c));
+        // Check everything that does not need the volume before loading it.
+        TransferFunction tf;
+        const bool haveTf = !a->tf.empty() || !a->preset.empty();
+        if (haveTf) tf = TransferFunction::load(a->tf.empty() ? findPreset(a->preset) : std::filesystem::path(a->tf));
+        Mat4d projection;
+        if (!a->projection.empty()) projection = loadProjection(a->projection);
+        const NamedView named = parseNamedView(a->view.empty() ? "0,0" : a->view);
+
+        LoadCallbacks cb{progressToStderr, warningToStderr};
+        const Volume volume = loadVolume(a->path, a->series, cb);
+        o.projection = a->projection.empty() ? projectionForNamedView(named, volume.dims, volume.indexToPatient, w, h)
+                                             : projection;
+        if (!haveTf) tf = defaultTransferFunction(volume, mode);
+        CpuRenderer renderer(volume, a->threads);
+        std::vector<float> rgba;
+        RenderStats stats;
+        renderer.render(o, tf, rgba, &stats);
+        std::fprintf(stderr, "rendered %dx%d in %.1f ms on %d CPU threads: %llu samples taken, %llu skipped\n", w, h,
+                     stats.milliseconds, renderer.threadCount(), static_cast<unsigned long long>(stats.samplesTaken),
+                     static_cast<unsigned long long>(stats.samplesSkipped));
+        writePng(a->out, overBlackRgb8(rgba, w, h));
+        if (!a->raw.empty()) {
+            std::ofstream raw(a->raw, std::ios::binary);
+            raw.write(reinterpret_cast<const char*>(rgba.data()), static_cast<std::streamsize>(rgba.size() * sizeof(float)));
+            if (!raw) throw std::runtime_error("cannot write " + a->raw);
+        }
+        return 0;
+    }};
+}
+
+}  // namespace vx::cli
