@@ -98,7 +98,9 @@ int main(int argc, char** argv) {
                 scenes.push_back({std::string(p) + (shade ? "_shaded" : ""), TransferFunction::load(presets / (std::string(p) + ".json")), shade});
         // Our steps (voxels, pre-integrated and not) and VTK's sample distances (the same multiples of
         // the finest voxel spacing, mm). The converged renders use 1/16 of the finest.
-        const std::vector<float> ourSteps = {2.0f, 1.0f, 0.5f, 0.25f};
+        // Ours also at 4 and 8 voxels: pre-integration keeps the error low at coarse steps (each
+        // segment integrates the TF exactly), which is where a per-frame cost advantage lies.
+        const std::vector<float> ourSteps = {8.0f, 4.0f, 2.0f, 1.0f, 0.5f, 0.25f};
         const std::vector<double> vtkSteps = {2.0, 1.0, 0.5, 0.25};
         json out;
         out["volume"] = {{"path", volumePath.string()}, {"dims", vol.dims}, {"spacing", {vol.spacing.x, vol.spacing.y, vol.spacing.z}}};
@@ -192,6 +194,12 @@ int main(int argc, char** argv) {
                     saveCached(cache / ("vtk_" + key + ".f32"), b);
                 }
                 vtkRef.push_back(b);
+                // A converged render that is black cannot be matched by anyone: say so in the JSON.
+                double meanA = 0, meanB = 0;
+                for (float x : a.rgb) meanA += x;
+                for (float x : b.rgb) meanB += x;
+                js["oursReferenceMeanRgb"] = meanA / double(a.rgb.size());
+                js["vtkReferenceMeanRgb"] = meanB / double(b.rgb.size());
             }
             for (bool pre : {true, false})
                 for (float step : ourSteps) {

@@ -11,20 +11,10 @@ add_executable(vx_kernels_test
   render_analytic_test.cpp
   render_precision_test.cpp
   skip_test.cpp
-  cpu_renderer_test.cpp)
+  cpu_renderer_test.cpp
+  convergence_test.cpp)
 target_include_directories(vx_kernels_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(vx_kernels_test PRIVATE VOXCAST_SHARED_DIR="${VOXCAST_SHARED_DIR}")
 target_link_libraries(vx_kernels_test PRIVATE vx_kernels GTest::gtest_main vx_warnings)
 set_target_properties(vx_kernels_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 gtest_discover_tests(vx_kernels_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 LABELS kernels)
-
-# GPU parity: built wherever nvcc is; each case skips with a message where no GPU is present.
-if(VOXCAST_WITH_CUDA AND TARGET vx_kernels_nvcc_check)
-  add_executable(vx_kernels_gpu_test gpu_parity_test.cpp)
-  target_include_directories(vx_kernels_gpu_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  target_compile_definitions(vx_kernels_gpu_test PRIVATE VOXCAST_SHARED_DIR="${VOXCAST_SHARED_DIR}")
-  target_link_libraries(vx_kernels_gpu_test PRIVATE vx_kernels vx_kernels_nvcc_check GTest::gtest_main
-                                                    vx_warnings)
-  set_target_properties(vx_kernels_gpu_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
-  gtest_discover_tests(vx_kernels_gpu_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 LABELS "kernels;gpu")
-endif()

@@ -289,10 +289,13 @@ TEST(Analytic, PreintegrationCatchesANarrowBandBetweenSamples) {
     r.render(o, spike, reference);
     const std::size_t c = (8 * kSide + 8) * 4 + 3;
     EXPECT_EQ(plain[c], 0.0f);
-    // The mean α over [700, 800] is 10/100 = 0.1 per mm: one 1 mm step gives α' = 0.1.
-    EXPECT_NEAR(pre[c], 0.1, 2e-3);
-    // The converged answer is ~0.12 (pre-integrating α, not −ln(1 − α), slightly underestimates).
-    EXPECT_NEAR(pre[c], reference[c], 0.03);
+    // The mean extinction over [700, 800]: plateau 10·ln 2 plus two ramps of 10 HU each,
+    // ∫ −ln(1 − α) with α linear 0 → 0.5 = 20·[u − u ln u] from u = 0.5 to 1 each; one 1 mm step
+    // gives α' = 1 − exp(−σ̄) ≈ 0.1225, the converged answer (averaging α itself gave 0.1).
+    const double ramp = 20.0 * (1.0 - (0.5 - 0.5 * std::log(0.5)));
+    const double sigmaMean = (10.0 * std::log(2.0) + 2.0 * ramp) / 100.0;
+    EXPECT_NEAR(pre[c], 1.0 - std::exp(-sigmaMean), 2e-3);
+    EXPECT_NEAR(pre[c], reference[c], 3e-3);
     EXPECT_GT(reference[c], 0.1);
 }
 

@@ -89,30 +89,39 @@ TEST(TransferFunction, Lut1DStepResolvesWithinOneEntry) {
     EXPECT_FLOAT_EQ(v.lookup(150.0f).w, 1.0f);
 }
 
-TEST(TransferFunction, Lut2DIsTheMeanAndDiagonalIsT) {
+TEST(TransferFunction, Lut2DIsTheMeanExtinctionAndDiagonalIsSigma) {
     const TransferFunction tf({{0, 0, 0, 0, 0},
                                {40, 0.8, 0.4, 0.2, 0.1},
                                {40, 0.1, 0.1, 0, 0},
                                {100, 0.6, 0.3, 0.3, 0.3}});
     const int n = 101;
     const TfLut2D lut = buildLut2D(tf, 0, 100, n);
+    auto sigma = [&](double x) { return -std::log1p(-tf.evaluate(x).w); };
     for (int i = 0; i < n; i += 7) {
         for (int j = 0; j < n; j += 5) {
             const Vec4f& e = lut.rgba[std::size_t(i) * n + j];
-            const Vec4d ref = i == j ? tf.evaluate(i) : tf.meanOver(i, j);
+            const Vec4d ref = tf.meanExtinctionOver(i, j);
             EXPECT_NEAR(e.w, ref.w, 1e-6) << i << "," << j;
             EXPECT_NEAR(e.x, ref.x, 1e-6) << i << "," << j;
             // Symmetric: the mean does not depend on the direction of the segment.
             EXPECT_FLOAT_EQ(e.w, lut.rgba[std::size_t(j) * n + i].w);
         }
-        EXPECT_FLOAT_EQ(lut.rgba[std::size_t(i) * n + i].w, float(tf.evaluate(i).w));
+        EXPECT_NEAR(lut.rgba[std::size_t(i) * n + i].w, sigma(i), 1e-6);
     }
+    // Exact: α linear from 0.1 to 0.6 over [40, 100]: ∫ −ln(1 − α) dx = (60/0.5)·[u − u ln u]
+    // from u = 0.4 to 0.9.
+    auto g = [](double u) { return u - u * std::log(u); };
+    EXPECT_NEAR(tf.meanExtinctionOver(40, 100).w, (g(0.9) - g(0.4)) / 0.5, 1e-10);
+    // Colour: ĉ = r/α, so σ·ĉ on the piece [40, 100] is r·σ/α; at a point it is r·σ/α.
+    EXPECT_NEAR(tf.meanExtinctionOver(70, 70).x, 0.2 * sigma(70) / 0.35, 1e-12);
+    // The mean extinction exceeds the extinction of the mean α (Jensen): the flaw of averaging α.
+    EXPECT_GT(tf.meanExtinctionOver(40, 100).w, -std::log1p(-tf.meanOver(40, 100).w) + 0.01);
     // The view's bilinear lookup on grid points returns the entries.
     const TfLut2DView v = lut.view();
-    EXPECT_NEAR(v.lookup(10.0, 70.0).w, tf.meanOver(10, 70).w, 1e-6);
-    EXPECT_NEAR(v.lookup(55.0f, 55.0f).w, tf.evaluate(55).w, 1e-6);
-    // Near the diagonal on a smooth piece, entries approach T (no division blow-up).
-    EXPECT_NEAR(lut.rgba[std::size_t(70) * n + 71].w, tf.evaluate(70.5).w, 1e-6);
+    EXPECT_NEAR(v.lookup(10.0, 70.0).w, tf.meanExtinctionOver(10, 70).w, 1e-6);
+    EXPECT_NEAR(v.lookup(55.0f, 55.0f).w, sigma(55), 1e-6);
+    // Near the diagonal on a smooth piece, entries approach σ (no division blow-up).
+    EXPECT_NEAR(lut.rgba[std::size_t(70) * n + 71].w, sigma(70.5), 1e-4);
 }
 
 TEST(TransferFunction, RangeTableBoundsAndNarrowBand) {

@@ -59,6 +59,11 @@ TransferFunction::TransferFunction(std::vector<TfPoint> points, double unitDista
                                         "previous point's.");
         }
     }
+    mExtPrefix.resize(mPoints.size());
+    mExtPrefix[0] = Vec4d{};
+    for (std::size_t k = 1; k < mPoints.size(); ++k) {
+        mExtPrefix[k] = add(mExtPrefix[k - 1], integratePiece(mPoints[k - 1].x, mPoints[k].x));
+    }
     mPrefix.resize(mPoints.size());
     mPrefix[0] = Vec4d{};
     for (std::size_t k = 1; k < mPoints.size(); ++k) {
@@ -179,13 +184,95 @@ Vec4d TransferFunction::integral(double x) const {
     return add(mPrefix[k], scale(add(rgbaOf(mPoints[k]), evaluate(x)), 0.5 * (x - mPoints[k].x)));
 }
 
+namespace {
+
+/// The mean of f over [a, b] (a < b) from the pieces between the keypoints inside it: each piece
+/// [s, e] weighs f's value at its midpoint (exact for a linear piece) by (e − s)/(b − a). No prefix
+/// difference, so no cancellation however narrow the interval (a step inside it included).
+template <class F>
+Vec4d meanOverPieces(const std::vector<TfPoint>& pts, double a, double b, const F& f) {
+    Vec4d sum{};
+    double s = a;
+    auto piece = [&](double e) {
+        if (e > s) sum = add(sum, scale(f(0.5 * (s + e)), (e - s) / (b - a)));
+        s = std::max(s, e);
+    };
+    for (const TfPoint& p : pts) {
+        if (p.x > a && p.x < b) piece(p.x);
+    }
+    piece(b);
+    return sum;
+}
+
+}  // namespace
+
 Vec4d TransferFunction::meanOver(double a, double b) const {
     if (a > b) std::swap(a, b);
+    if (a == b) return evaluate(a);
     const double span = std::max({1.0, std::abs(a), std::abs(b), xMax() - xMin()});
-    // Below ~1e-9 of the scale, I(b) − I(a) is mostly rounding; the mean is T at the midpoint
-    // to well within float precision there.
-    if (b - a <= 1e-9 * span) return evaluate(0.5 * (a + b));
+    // Below ~1e-3 of the scale, I(b) − I(a) loses digits to cancellation; sum the pieces.
+    if (b - a <= 1e-3 * span) {
+        return meanOverPieces(mPoints, a, b, [&](double x) { return evaluate(x); });
+    }
     return scale(add(integral(b), scale(integral(a), -1.0)), 1.0 / (b - a));
+}
+
+Vec4d TransferFunction::extinctionDensity(double x) const {
+    const Vec4d t = evaluate(x);
+    const double a = std::min(t.w, 1.0 - kOpaqueGap);
+    // σ/α → 1 as α → 0, so σ·ĉ = rgb·(σ/α) has no singularity where the TF fades out.
+    const double sigma = -std::log1p(-a);
+    const double ratio = a > 1e-12 ? sigma / a : 1.0;
+    return {t.x * ratio, t.y * ratio, t.z * ratio, sigma};
+}
+
+Vec4d TransferFunction::integratePiece(double x0, double x1) const {
+    if (!(x1 > x0)) return Vec4d{};
+    // 8-point Gauss–Legendre on 8 sub-intervals: σ = −ln(1 − α) with α linear is analytic on the
+    // piece; the nodes never touch the ends, so the TF's value at a step is never evaluated.
+    static constexpr double kNode[4] = {0.1834346424956498, 0.5255324099163290,
+                                        0.7966664774136267, 0.9602898564975363};
+    static constexpr double kWeight[4] = {0.3626837833783620, 0.3137066458778873,
+                                          0.2223810344533745, 0.1012285362903763};
+    constexpr int kSub = 8;
+    Vec4d sum{};
+    const double h = (x1 - x0) / kSub;
+    for (int s = 0; s < kSub; ++s) {
+        const double mid = x0 + (s + 0.5) * h, half = 0.5 * h;
+        for (int q = 0; q < 4; ++q) {
+            sum = add(sum, scale(add(extinctionDensity(mid - half * kNode[q]),
+                                     extinctionDensity(mid + half * kNode[q])),
+                                 kWeight[q] * half));
+        }
+    }
+    return sum;
+}
+
+double TransferFunction::extinction(double x) const { return extinctionDensity(x).w; }
+
+Vec4d TransferFunction::extinctionIntegral(double x) const {
+    const TfPoint& first = mPoints.front();
+    if (x <= first.x) return scale(extinctionDensity(first.x - 1.0), x - first.x);
+    const TfPoint& last = mPoints.back();
+    if (x >= last.x) {
+        return add(mExtPrefix.back(), scale(extinctionDensity(last.x + 1.0), x - last.x));
+    }
+    const auto it = std::upper_bound(mPoints.begin(), mPoints.end(), x,
+                                     [](double v, const TfPoint& p) { return v < p.x; });
+    const std::size_t k = std::size_t(it - mPoints.begin()) - 1;
+    return add(mExtPrefix[k], integratePiece(mPoints[k].x, x));
+}
+
+Vec4d TransferFunction::meanExtinctionOver(double a, double b) const {
+    if (a > b) std::swap(a, b);
+    const double span = std::max({1.0, std::abs(a), std::abs(b), xMax() - xMin()});
+    if (a == b) return extinctionDensity(a);
+    // σ is not linear on a piece, but over an interval this narrow the midpoint rule is exact to
+    // float precision.
+    if (b - a <= 1e-6 * span) {
+        return meanOverPieces(mPoints, a, b, [&](double x) { return extinctionDensity(x); });
+    }
+    return scale(add(extinctionIntegral(b), scale(extinctionIntegral(a), -1.0)), 1.0 / (b - a));
 }
 
 double TransferFunction::maxOpacity(double lo, double hi) const {
@@ -278,14 +365,14 @@ TfLut2D buildLut2D(const TransferFunction& tf, double lo, double hi, int n) {
     std::vector<Vec4d> prefix(static_cast<std::size_t>(n));
     for (int k = 0; k < n; ++k) {
         xs[std::size_t(k)] = gridX(lo, hi, n, k);
-        prefix[std::size_t(k)] = tf.integral(xs[std::size_t(k)]);
+        prefix[std::size_t(k)] = tf.extinctionIntegral(xs[std::size_t(k)]);
     }
     lut.rgba.resize(std::size_t(n) * std::size_t(n));
     for (int i = 0; i < n; ++i) {
         for (int j = 0; j < n; ++j) {
             Vec4d v;
             if (i == j) {
-                v = tf.evaluate(xs[std::size_t(i)]);
+                v = tf.meanExtinctionOver(xs[std::size_t(i)], xs[std::size_t(i)]);
             } else {
                 // Off the diagonal |x_j − x_i| ≥ one grid spacing: the division is
                 // well-conditioned.

@@ -43,8 +43,11 @@ struct TfLut1DView {
     }
 };
 
-/// The pre-integrated table T2D(a, b) = mean of T over [a, b] (TR §3, Engel et al. 2001), n × n
-/// entries over [lo, hi] on both axes, row = a (the previous sample), column = b (the current one).
+/// The pre-integrated table (TR §3, Engel et al. 2001), n × n entries over [lo, hi] on both axes,
+/// row = a (the previous sample), column = b (the current one).
+/// @warning Entries are in extinction form: {x, y, z} = mean of σ·ĉ and w = mean of σ over [a, b],
+/// σ = −ln(1 − α) per unitDistance and ĉ = rgb/α the un-premultiplied colour; not the mean RGBA.
+/// The mean α would underestimate a segment's opacity wherever α varies within it.
 /// Lookups interpolate bilinearly and clamp; the host builds [lo, hi] to cover the volume's range
 /// so that clamping never cuts a segment short.
 struct TfLut2DView {

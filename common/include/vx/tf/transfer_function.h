@@ -56,6 +56,20 @@ public:
     Vec4d integral(double x) const;
     /// The mean of T over [a, b] (either order); T(a) when a ≈ b (no division by a tiny width).
     Vec4d meanOver(double a, double b) const;
+    /// Extinction σ(x) = −ln(1 − α(x)) per unitDistance mm (α capped at 1 − kOpaqueGap, so an
+    /// opaque point has a large finite σ). The continuous model every renderer converges to: a
+    /// step of len mm has α' = 1 − exp(−σ·len/unit), emitting the un-premultiplied colour ĉ = rgb/α.
+    double extinction(double x) const;
+    /// {∫ σ·ĉ (r, g, b), ∫ σ} from xMin() to x: the emission and extinction densities integrated
+    /// over the value (negative below xMin()). σ is not piecewise linear, so each linear piece is
+    /// integrated by Gauss–Legendre quadrature (relative error ~1e-12 on the presets' pieces).
+    Vec4d extinctionIntegral(double x) const;
+    /// The mean of {σ·ĉ, σ} over [a, b] (either order); the values at the midpoint when a ≈ b.
+    Vec4d meanExtinctionOver(double a, double b) const;
+    /// 1 − α below which extinction is capped: σ ≤ −ln(1e-12) ≈ 27.6 per unitDistance (the
+    /// kernels' TfPreintegrated::kMaxExtinction).
+    static constexpr double kOpaqueGap = 1e-12;
+
     /// The exact maximum (or minimum) of α over [lo, hi].
     double maxOpacity(double lo, double hi) const;
     double minOpacity(double lo, double hi) const;
@@ -67,6 +81,11 @@ public:
 private:
     std::vector<TfPoint> mPoints;
     std::vector<Vec4d> mPrefix;  ///< ∫ T from xMin() to points[k].x
+    std::vector<Vec4d> mExtPrefix;  ///< extinctionIntegral(points[k].x)
+    /// {σ·ĉ, σ} at x, on the piece that starts at point k (k = −1: before the first point).
+    Vec4d extinctionDensity(double x) const;
+    /// ∫ {σ·ĉ, σ} over [x0, x1] ⊂ one linear piece.
+    Vec4d integratePiece(double x0, double x1) const;
     double mUnitDistance = 1.0;
     std::string mName;
 };
@@ -90,8 +109,12 @@ struct TfLut2D {
 
 /// Samples T at n ≥ 2 points spanning [lo, hi] (lo < hi; a degenerate range is widened by ±0.5).
 TfLut1D buildLut1D(const TransferFunction& tf, double lo, double hi, int n);
-/// T2D(a, b) on an n × n grid over [lo, hi], from prefix integrals in double: grid points are
-/// distinct off the diagonal, so no entry divides by less than one grid spacing.
+/// The pre-integrated table on an n × n grid over [lo, hi], from prefix integrals in double (grid
+/// points are distinct off the diagonal, so no entry divides by less than one grid spacing).
+/// @warning The entries are in extinction form, not T2D's mean RGBA: {mean σ·ĉ (r, g, b), mean σ}
+/// over [a, b] (see TransferFunction::meanExtinctionOver). Averaging α itself underestimates a
+/// segment's opacity wherever α varies within it (1 − α is not linear in optical depth); this
+/// form makes a segment's α' = 1 − exp(−mean σ · len/unit) exact for a linear segment.
 TfLut2D buildLut2D(const TransferFunction& tf, double lo, double hi, int n);
 
 /// The widest-opacity-in-range table used to classify bricks (OSPRay's maxOpacityInRange):

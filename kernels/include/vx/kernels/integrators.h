@@ -23,6 +23,9 @@ VX_HOSTDEV inline Vec4<Real> correctOpacity(const Vec4<Real>& c, Real exponent) 
 
 // ---- transfer-function kinds -----------------------------------------------------------------
 
+/// Each kind has `classify` (a table entry; w > 0 iff the sample or segment is visible) and
+/// `correct` (that entry → pre-multiplied RGBA α' for a step of `exponent` = len / unitDistance).
+
 /// Classifies each sample through the 1D table.
 struct Tf1D {
     static constexpr bool kPreintegrated = false;
@@ -30,14 +33,46 @@ struct Tf1D {
     VX_HOSTDEV static Vec4<Real> classify(const FrameParams& fp, Real /*prev*/, Real cur) {
         return fp.tf1d.lookup(cur);
     }
+    template <class Real>
+    VX_HOSTDEV static Vec4<Real> correct(const Vec4<Real>& c, Real exponent) {
+        return correctOpacity(c, exponent);
+    }
 };
 
-/// Classifies the segment between the previous and the current sample through T2D (TR §3).
+/// Classifies the segment between the previous and the current sample through the pre-integrated
+/// table (TR §3, [EKE01]), whose entries are {mean σ·ĉ, mean σ} over the segment's value range
+/// (tf_lut.h): α' = 1 − exp(−σ̄·exponent) with the σ-weighted mean colour, exact for a linear
+/// segment up to self-attenuation inside it (second order in the step).
 struct TfPreintegrated {
     static constexpr bool kPreintegrated = true;
+    /// Below this |b − a| (table entries) a bilinear T2D lookup blurs the TF near the diagonal
+    /// over one entry (8 HU at 512² over a CT range): a step in the TF is smeared over the whole
+    /// cell, and a fine-step render (the converged reference included) would converge to that
+    /// blur instead of the TF. There the segment's mean is the 1D table's value at its midpoint
+    /// (second-order accurate, 1 HU resolution), turned into extinction form.
+    static constexpr double kShortSegmentEntries = 1.0;
+    /// σ of α = 1, per unitDistance: −ln(TransferFunction::kOpaqueGap), as the 2D table caps it.
+    static constexpr double kMaxExtinction = 27.631021115928547;
+
     template <class Real>
     VX_HOSTDEV static Vec4<Real> classify(const FrameParams& fp, Real prev, Real cur) {
-        return fp.tf2d.lookup(prev, cur);
+        if (vxAbs(cur - prev) * Real(fp.tf2d.scale) >= Real(kShortSegmentEntries)) {
+            return fp.tf2d.lookup(prev, cur);
+        }
+        const Vec4<Real> c = fp.tf1d.lookup(Real(0.5) * (prev + cur));
+        if (!(c.w > Real(0))) return Vec4<Real>{};
+        // Below 1, float's α is at most 1 − 2⁻²⁴ (σ ≤ 16.6); α = 1 takes the table's cap.
+        const Real sigma = c.w < Real(1) ? vxMin(-vxLog1p(-c.w), Real(kMaxExtinction))
+                                         : Real(kMaxExtinction);
+        const Real ratio = sigma / c.w;
+        return Vec4<Real>(c.x * ratio, c.y * ratio, c.z * ratio, sigma);
+    }
+    /// `c.w` > 0 (classify's visible case): σ̄·ĉ̄ scaled by α'/σ̄ is the pre-multiplied colour.
+    template <class Real>
+    VX_HOSTDEV static Vec4<Real> correct(const Vec4<Real>& c, Real exponent) {
+        const Real a = -vxExpm1(-c.w * exponent);
+        const Real s = a / c.w;
+        return Vec4<Real>(c.x * s, c.y * s, c.z * s, a);
     }
 };
 

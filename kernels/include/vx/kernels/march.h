@@ -99,15 +99,17 @@ struct CompositeMarcher {
         }
         Vec4<Real> src = Tf::classify(*fp, prev, v);
         if (!(src.w > Real(0))) return false;
+        // Correcting before shading is the same product (shading scales the colour and adds a
+        // specular term ∝ α, both linear in the correction's factor α'/α).
+        src = Tf::correct(src, exponent);
         src = Shade::apply(src, *sample, p, shade);
-        src = correctOpacity(src, exponent);
         Composite::blend(acc, src);
         return Composite::done(acc, fp->ertThreshold);
     }
 };
 
 /// Integrates samples j = 0 … count − 1 of `grid` along `r` (t: the clipped interval, its end
-/// already widened by inclusiveEnd()); returns pre-multiplied RGBA.
+/// already widened by `endTolerance` = what inclusiveEnd() added); returns pre-multiplied RGBA.
 /// @warning `count` is decided by the caller in double (renderPixel), so the float32 and float64
 /// paths integrate the same samples; only their arithmetic differs.
 template <class Sampler, class Tf, class Mode, class Shade, class Real>
@@ -115,7 +117,7 @@ VX_HOSTDEV inline Vec4<Real> marchRay(const Ray<Real>& r, Interval<Real> t,
                                       const SampleGrid<Real>& grid, int count,
                                       const FrameParams& fp, const Sampler& sample,
                                       const ShadeContext<Real>& shade, Real exponent,
-                                      PixelStats& stats) {
+                                      Real endTolerance, PixelStats& stats) {
     if (count <= 0) return Vec4<Real>{};
     const int levels = fp.numSkipLevels;
 
@@ -138,6 +140,10 @@ VX_HOSTDEV inline Vec4<Real> marchRay(const Ray<Real>& r, Interval<Real> t,
             }
         }
         const bool tightenedEnd = tf < t.t1;
+        // The last visible brick's exit gets the same rounding tolerance as the clipped far end:
+        // a sample a hair past it (the box's far face, when the brick is the last one) is one the
+        // walk without skipping takes.
+        if (tightenedEnd) tf = vxMin(tf + endTolerance, t.t1);
         // The finest level is walked brick by brick while integrating.
         const SkipLevelView& fine = fp.skipLevels[levels - 1];
         int j = vxMin(grid.firstAtOrAfter(tn), count);
@@ -228,14 +234,33 @@ VX_HOSTDEV inline PixelStats renderPixel(int i, const FrameParams& fp, const Sam
     // and float64 integrate the same samples (a boundary sample cannot flip with the precision).
     Ray<double> rayD;
     Interval<double> tD = generateRay(fp.invP, px, py, rayD);
+    // A ray parallel to a face that P⁻¹'s rounding puts a hair outside it (the outer row or
+    // column of an axis-aligned view) lies in the face: the boundary counts as inside (§3).
+    const double last[3] = {double(fp.nx - 1), double(fp.ny - 1), double(fp.nz - 1)};
+    for (int a = 0; a < 3; ++a) {
+        if (!(vxAbs(rayD.dir[a]) < 1e-12)) continue;
+        const double tol = 1e-9 * (1.0 + last[a]);
+        const double o = rayD.origin[a];
+        if (o < 0.0 && o > -tol) rayD.origin[a] = 0.0;
+        if (o > last[a] && o < last[a] + tol) rayD.origin[a] = last[a];
+    }
     tD = clipRay(rayD, fp.nx, fp.ny, fp.nz, fp.planes, fp.numPlanes, tD);
     float jitterF = 0.0f;
     if (fp.jitter != nullptr && fp.jitterSize > 0) {
         jitterF = fp.jitter[(py % fp.jitterSize) * fp.jitterSize + px % fp.jitterSize];
     }
     int count = 0;
+    double endTolerance = 0.0;
     if (!tD.empty()) {
-        tD.t1 = inclusiveEnd(tD.t1);
+        const double far = inclusiveEnd(tD.t1);
+        endTolerance = far - tD.t1;
+        // Re-base the ray at its entry point (in double): λ then runs from 0 whatever the near
+        // plane's distance, so float32 keeps its resolution along the ray (a near plane 1e6
+        // voxels away leaves float λ a 1/16-voxel grid otherwise). Sample j still sits at
+        // λ_near + (j + jitter)·Δ of the original ray; the far end keeps the tolerance that
+        // inclusiveEnd() gives the original λ_far.
+        rayD.origin = rayD.origin + rayD.dir * tD.t0;
+        tD = Interval<double>{0.0, far - tD.t0};
         count = SampleGrid<double>{tD.t0, double(jitterF), double(fp.step)}.firstAfter(tD.t1);
     }
 
@@ -264,7 +289,7 @@ VX_HOSTDEV inline PixelStats renderPixel(int i, const FrameParams& fp, const Sam
                                             Real(fp.gradientToPatient.m[row][2]));
         }
         c = marchRay<Sampler, Tf, Mode, Shade, Real>(ray, t, grid, count, fp, sample, shade,
-                                                     exponent, stats);
+                                                     exponent, Real(endTolerance), stats);
     }
     rgba[0] = float(c.x);
     rgba[1] = float(c.y);

@@ -49,6 +49,43 @@ struct TrilinearSampler {
         const Real c1 = c01 + (c11 - c01) * f[1];
         return c0 + (c1 - c0) * f[2];
     }
+
+    /// The 6-point central difference ½·(S(p + e_a) − S(p − e_a)) per axis a, S this sampler.
+    /// Where the 4 × 4 × 4 voxels around p lie inside the volume, the six trilinear taps share
+    /// their fractional weights, so the differences are taken voxel by voxel first and then
+    /// interpolated: 32 fetches instead of 48, the same value up to rounding. Near a face (where
+    /// the taps' clamping matters) it takes the six taps themselves.
+    VX_HOSTDEV Vec3<Real> centralDifference(const Vec3<Real>& p) const {
+        const Real h = Real(0.5);
+        if (!(p.x >= Real(1) && p.y >= Real(1) && p.z >= Real(1) && p.x < Real(vol.nx - 2) &&
+              p.y < Real(vol.ny - 2) && p.z < Real(vol.nz - 2))) {
+            const TrilinearSampler& s = *this;
+            return Vec3<Real>{
+                (s(Vec3<Real>(p.x + 1, p.y, p.z)) - s(Vec3<Real>(p.x - 1, p.y, p.z))) * h,
+                (s(Vec3<Real>(p.x, p.y + 1, p.z)) - s(Vec3<Real>(p.x, p.y - 1, p.z))) * h,
+                (s(Vec3<Real>(p.x, p.y, p.z + 1)) - s(Vec3<Real>(p.x, p.y, p.z - 1))) * h};
+        }
+        const int ix = int(p.x), iy = int(p.y), iz = int(p.z);  // p ≥ 1: truncation is floor
+        const Real fx = p.x - Real(ix), fy = p.y - Real(iy), fz = p.z - Real(iz);
+        const std::int64_t sx = 1, sy = vol.nx, sz = std::int64_t(vol.nx) * vol.ny;
+        const T* b = vol.voxels + (std::int64_t(iz) * vol.ny + iy) * vol.nx + ix;
+        auto at = [&](std::int64_t o) { return Real(b[o]); };
+        auto lerp = [](Real a, Real c, Real f) { return a + (c - a) * f; };
+        // Along axis s (stride) at the cell corner o: the difference at voxel o, and at o + s.
+        auto diff = [&](std::int64_t o, std::int64_t s, Real f) {
+            return lerp(at(o + s) - at(o - s), at(o + 2 * s) - at(o), f);
+        };
+        auto bilerp = [&](Real d00, Real d10, Real d01, Real d11, Real u, Real v) {
+            return lerp(lerp(d00, d10, u), lerp(d01, d11, u), v);
+        };
+        const Real gx = bilerp(diff(0, sx, fx), diff(sy, sx, fx), diff(sz, sx, fx),
+                               diff(sy + sz, sx, fx), fy, fz);
+        const Real gy = bilerp(diff(0, sy, fy), diff(sx, sy, fy), diff(sz, sy, fy),
+                               diff(sx + sz, sy, fy), fx, fz);
+        const Real gz = bilerp(diff(0, sz, fz), diff(sx, sz, fz), diff(sy, sz, fz),
+                               diff(sx + sy, sz, fz), fx, fy);
+        return Vec3<Real>{gx * h, gy * h, gz * h};
+    }
 };
 
 }  // namespace vx

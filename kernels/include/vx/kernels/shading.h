@@ -36,16 +36,30 @@ struct BlinnPhongHeadlight {
     static constexpr double kSpecularPower = 10.0;
     /// Below this gradient magnitude (value units per mm) the normal is noise: leave unshaded.
     static constexpr double kMinGradient = 1e-6;
+    /// Shading fades in linearly over |∇| ∈ [0, kFadeGradient] (value units per mm), so the image
+    /// depends continuously on where a sample sits where the gradient vanishes (a hard switch at
+    /// kMinGradient made 1e-9-voxel camera changes, and float32 vs float64, differ by ~0.2). CT
+    /// tissue boundaries have tens to hundreds of HU/mm; noise in soft tissue ~10.
+    static constexpr double kFadeGradient = 4.0;
 
     template <class Sampler, class Real>
     VX_HOSTDEV static Vec4<Real> apply(const Vec4<Real>& c, const Sampler& sample,
                                        const Vec3<Real>& p, const ShadeContext<Real>& ctx) {
-        // 6-point central differences, δ = 1 voxel (TR §3).
-        const Real h = Real(0.5);
-        const Vec3<Real> gi{
-            (sample(Vec3<Real>(p.x + 1, p.y, p.z)) - sample(Vec3<Real>(p.x - 1, p.y, p.z))) * h,
-            (sample(Vec3<Real>(p.x, p.y + 1, p.z)) - sample(Vec3<Real>(p.x, p.y - 1, p.z))) * h,
-            (sample(Vec3<Real>(p.x, p.y, p.z + 1)) - sample(Vec3<Real>(p.x, p.y, p.z - 1))) * h};
+        // 6-point central differences, δ = 1 voxel (TR §3); a sampler that can share the taps'
+        // work (TrilinearSampler::centralDifference) does, any other takes six samples.
+        Vec3<Real> gi;
+        if constexpr (requires { sample.centralDifference(p); }) {
+            gi = sample.centralDifference(p);
+        } else {
+            const Real h = Real(0.5);
+            gi = Vec3<Real>{
+                (sample(Vec3<Real>(p.x + 1, p.y, p.z)) - sample(Vec3<Real>(p.x - 1, p.y, p.z))) *
+                    h,
+                (sample(Vec3<Real>(p.x, p.y + 1, p.z)) - sample(Vec3<Real>(p.x, p.y - 1, p.z))) *
+                    h,
+                (sample(Vec3<Real>(p.x, p.y, p.z + 1)) - sample(Vec3<Real>(p.x, p.y, p.z - 1))) *
+                    h};
+        }
         const Vec3<Real> g{dot(ctx.gradRow[0], gi), dot(ctx.gradRow[1], gi),
                            dot(ctx.gradRow[2], gi)};
         const Real len = length(g);
@@ -57,7 +71,11 @@ struct BlinnPhongHeadlight {
         const Real n4 = n2 * n2;
         const Real n8 = n4 * n4;
         const Real spec = Real(kSpecular) * n8 * n2 * c.w;
-        return Vec4<Real>(c.x * diffuse + spec, c.y * diffuse + spec, c.z * diffuse + spec, c.w);
+        // shaded = c·diffuse + spec, blended with c by w = min(1, |∇| / kFadeGradient).
+        const Real w = vxMin(Real(1), len / Real(kFadeGradient));
+        const Real d = Real(1) + w * (diffuse - Real(1));
+        const Real sp = w * spec;
+        return Vec4<Real>(c.x * d + sp, c.y * d + sp, c.z * d + sp, c.w);
     }
 };
 static_assert(BlinnPhongHeadlight::kSpecularPower == 10.0,
