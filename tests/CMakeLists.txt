@@ -31,5 +31,7 @@ find_package(VTK 9.1 COMPONENTS CommonCore CommonDataModel RenderingCore Renderi
 
 add_subdirectory(common)
 add_subdirectory(kernels)
+add_subdirectory(gpu)
 add_subdirectory(render)
 add_subdirectory(bench)
+add_subdirectory(stress)
