@@ -9,10 +9,14 @@ target_link_libraries(vx_kernels
   PRIVATE vx_warnings)
 
 # ---- CUDA backend (nvcc only; kernels/cuda) ----------------------------------------------------
-# listGpuDevices() comes from the CUDA backend where it is built, else from the CPU-only stub.
+# vx_backends: what executables link, the CPU backend plus the CUDA one where it is built; without
+# CUDA, listGpuDevices() reports none and CudaRenderer's constructor says why.
+add_library(vx_backends INTERFACE)
 if(VOXCAST_WITH_CUDA)
   add_subdirectory(cuda)
-  target_link_libraries(vx_kernels PUBLIC vx_kernels_cuda)
+  target_link_libraries(vx_backends INTERFACE vx_kernels vx_kernels_cuda)
 else()
-  target_sources(vx_kernels PRIVATE cpu/gpu_devices_none.cpp)
+  add_library(vx_kernels_nocuda STATIC cpu/gpu_devices_none.cpp cpu/cuda_renderer_none.cpp)
+  target_link_libraries(vx_kernels_nocuda PUBLIC vx_kernels PRIVATE vx_warnings)
+  target_link_libraries(vx_backends INTERFACE vx_kernels vx_kernels_nocuda)
 endif()

@@ -16,6 +16,8 @@
 #include "vx/io/presets.h"
 #include "vx/io/volume_io.h"
 #include "vx/kernels/cpu_renderer.h"
+#include "vx/kernels/cuda_renderer.h"
+#include "vx/kernels/gpu_devices.h"
 #include "vx/volume/resample.h"
 
 namespace fs = std::filesystem;
@@ -27,7 +29,9 @@ namespace {
 struct BenchArgs {
     std::string path, series, json, cache = "bench-cache";
     std::vector<std::string> tfs{"bones", "internal"};  ///< preset names or files
-    std::string size = "512x512", mode = "composite", backend = "cpu";
+    std::string size = "512x512", mode = "composite", backend = "cpu", sampler = "software";
+    std::vector<int> batches{1, 8, 32};
+    int device = 0;
     int views = 24, sweepViews = 2, resampleZ = 0, threads = 0, warmup = 1;
     std::string sweepSize = "256x256";
     double elevation = 0;
@@ -129,6 +133,113 @@ std::string hashKey(const std::string& s) {
     return buf;
 }
 
+RenderOptions orbitOptions(const BenchArgs& a, const Volume& volume, IntegrationMode mode, bool shade, double az,
+                           int width, int height) {
+    RenderOptions o;
+    o.projection = projectionForNamedView({az, a.elevation, 1.0}, volume.dims, volume.indexToPatient, width, height);
+    o.width = width;
+    o.height = height;
+    o.mode = mode;
+    o.step = a.step;
+    o.ertThreshold = a.ert;
+    o.skip = a.skip;
+    o.shade = shade && mode == IntegrationMode::Composite;
+    o.preintegrate = a.preintegrate && mode == IntegrationMode::Composite;
+    return o;
+}
+
+/// The CUDA orbit: per scene, single frames (kernel time by CUDA events, and request → image in
+/// host memory by wall clock), batches of B frames per launch, skipping on against off, and the
+/// cost of a TF edit before the next frame.
+json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene>& scenes, IntegrationMode mode,
+               int w, int h, const std::array<int, 3>& srcDims) {
+    const GpuInventory gpus = listGpuDevices();
+    if (gpus.devices.empty()) throw std::runtime_error("--backend cuda: " + gpus.note);
+    const GpuSampler sampler = a.sampler == "hardware" ? GpuSampler::Hardware : GpuSampler::Software;
+    CudaRenderer renderer(volume, a.device);
+    json out;
+    out["date"] = nowIso();
+    const GpuDevice& gpu = gpus.devices.at(std::size_t(a.device));
+    out["machine"] = {{"gpu", gpu.name}, {"multiprocessors", gpu.multiprocessors}, {"cpu", cpuModel()}};
+    out["backend"] = "cuda";
+    out["sampler"] = a.sampler;
+    out["volume"] = {{"path", a.path}, {"id", volume.id}, {"dims", volume.dims}, {"sourceDims", srcDims},
+                     {"resampledAlongZ", a.resampleZ > 0}, {"spacing", {volume.spacing.x, volume.spacing.y, volume.spacing.z}}};
+    out["orbit"] = json::array();
+    std::vector<float> frame;
+    for (std::size_t si = 0; si < scenes.size(); ++si) {
+        const Scene& s = scenes[si];
+        auto measure = [&](bool skip) {
+            BenchArgs b = a;
+            b.skip = skip;
+            for (int i = 0; i < std::max(1, a.warmup); ++i)
+                renderer.render(orbitOptions(b, volume, mode, s.shade, 0, w, h), s.tf, frame, sampler);
+            std::vector<double> kernel, total;
+            double taken = 0, skipped = 0;
+            for (int v = 0; v < a.views; ++v) {
+                GpuFrameTimes t;
+                RenderStats st;
+                renderer.render(orbitOptions(b, volume, mode, s.shade, 360.0 * v / a.views, w, h), s.tf, frame, sampler, &t, &st);
+                kernel.push_back(t.kernelMs);
+                total.push_back(t.totalMs);
+                taken += double(st.samplesTaken);
+                skipped += double(st.samplesSkipped);
+            }
+            return json{{"kernelMedianMs", percentile(kernel, 0.5)}, {"kernelP95Ms", percentile(kernel, 0.95)},
+                        {"totalMedianMs", percentile(total, 0.5)}, {"totalP95Ms", percentile(total, 0.95)},
+                        {"samplesTakenPerFrame", taken / a.views}, {"samplesSkippedPerFrame", skipped / a.views}};
+        };
+        json entry{{"tf", s.tfName}, {"shade", s.shade}, {"mode", a.mode}, {"size", {w, h}}, {"step", a.step},
+                   {"ert", a.ert}, {"preintegrate", a.preintegrate}, {"views", a.views}};
+        entry["skip"] = measure(true);
+        entry["noSkip"] = measure(false);
+        entry["skipSpeedup"] = entry["noSkip"]["kernelMedianMs"].get<double>() / entry["skip"]["kernelMedianMs"].get<double>();
+        json batches = json::array();
+        for (int B : a.batches) {
+            if (B < 1 || B > 256) throw std::invalid_argument("--batch sizes must be within 1…256");
+            std::vector<std::vector<std::uint8_t>> rgba8;
+            std::vector<double> perFrame, fps;
+            for (int rep = 0; rep < std::max(3, a.views / B); ++rep) {
+                std::vector<RenderOptions> frames;
+                for (int k = 0; k < B; ++k)
+                    frames.push_back(orbitOptions(a, volume, mode, s.shade, 360.0 * ((rep * B + k) % a.views) / a.views, w, h));
+                GpuFrameTimes t;
+                renderer.renderBatch(frames, s.tf, rgba8, sampler, &t);
+                if (rep == 0) continue;  // warm-up
+                perFrame.push_back(t.kernelMs / B);
+                fps.push_back(1000.0 * B / t.totalMs);
+            }
+            batches.push_back({{"frames", B}, {"kernelPerFrameMedianMs", percentile(perFrame, 0.5)},
+                               {"framesPerSecond", percentile(fps, 0.5)}});
+        }
+        entry["batches"] = batches;
+        // A TF edit: the next frame's host preparation and uploads, beyond an unchanged frame's.
+        {
+            const RenderOptions o = orbitOptions(a, volume, mode, s.shade, 0, w, h);
+            std::vector<double> edit, same;
+            for (int k = 0; k < 5; ++k) {
+                // Scale the last point's opacity and colour together (they stay pre-multiplied).
+                std::vector<TfPoint> pts = s.tf.points();
+                const double f = k % 2 ? 0.99 : 0.98;
+                pts.back().a *= f;
+                pts.back().r *= f;
+                pts.back().g *= f;
+                pts.back().b *= f;
+                const TransferFunction edited(pts, s.tf.unitDistance(), s.tf.name());
+                GpuFrameTimes t1, t2;
+                renderer.render(o, edited, frame, sampler, &t1);
+                renderer.render(o, edited, frame, sampler, &t2);
+                edit.push_back(t1.totalMs - t1.kernelMs);
+                same.push_back(t2.totalMs - t2.kernelMs);
+            }
+            entry["tfEditMs"] = percentile(edit, 0.5) - percentile(same, 0.5);
+        }
+        out["orbit"].push_back(entry);
+        progressToStderr(double(si + 1) / double(scenes.size()), "CUDA " + s.tfName + (s.shade ? " shaded" : ""));
+    }
+    return out;
+}
+
 }  // namespace
 
 Command addBenchCommand(CLI::App& app) {
@@ -156,6 +267,10 @@ Command addBenchCommand(CLI::App& app) {
     cmd->add_option("--threads", a->threads, "CPU threads (0: all cores)");
     cmd->add_option("--warmup", a->warmup, "Untimed frames before the orbit")->capture_default_str();
     cmd->add_option("--backend", a->backend, "cpu | cuda")->capture_default_str();
+    cmd->add_option("--sampler", a->sampler, "CUDA sampler: software | hardware")->capture_default_str();
+    cmd->add_option("--device", a->device, "CUDA device index")->capture_default_str();
+    cmd->add_option("--batch", a->batches, "CUDA: frames per launch to measure (frames per second per GPU)")
+        ->capture_default_str();
     cmd->add_option("--json", a->json, "Write the results here (default: stdout)");
     cmd->add_flag("--sweep", a->sweep, "Also measure run time against error");
     cmd->add_option("--sweep-views", a->sweepViews, "Views of the sweep (few: each needs a converged reference)")
@@ -163,8 +278,9 @@ Command addBenchCommand(CLI::App& app) {
     cmd->add_option("--sweep-size", a->sweepSize, "Image size of the sweep")->capture_default_str();
     cmd->add_option("--cache", a->cache, "Folder for the cached converged references")->capture_default_str();
     return {cmd, [a]() {
-        if (a->backend != "cpu")
-            throw std::invalid_argument("--backend " + a->backend + ": this build benchmarks the CPU backend only");
+        if (a->backend != "cpu" && a->backend != "cuda") throw std::invalid_argument("--backend must be cpu or cuda");
+        if (a->sampler != "software" && a->sampler != "hardware")
+            throw std::invalid_argument("--sampler must be software or hardware");
         const auto [w, h] = parseSizeArg(a->size);
         if (a->views < 1 || a->views > 3600) throw std::invalid_argument("--views must be within 1…3600");
         IntegrationMode mode = IntegrationMode::Composite;
@@ -189,6 +305,13 @@ Command addBenchCommand(CLI::App& app) {
         if (a->resampleZ > 0) {
             progressToStderr(0.0, "resampling along z to " + std::to_string(a->resampleZ) + " slices");
             volume = resampleTrilinear(volume, {volume.dims[0], volume.dims[1], a->resampleZ});
+        }
+        if (a->backend == "cuda") {
+            const json out = benchCuda(*a, volume, scenes, mode, w, h, srcDims);
+            const std::string text = out.dump(2);
+            if (a->json.empty()) std::cout << text << std::endl;
+            else if (!(std::ofstream(a->json) << text << "\n")) throw std::runtime_error("cannot write " + a->json);
+            return 0;
         }
         CpuRenderer renderer(volume, a->threads);
         json out;

@@ -12,13 +12,16 @@
 #include "vx/io/presets.h"
 #include "vx/io/volume_io.h"
 #include "vx/kernels/cpu_renderer.h"
+#include "vx/kernels/cuda_renderer.h"
+#include "vx/kernels/gpu_devices.h"
 
 namespace vx::cli {
 namespace {
 
 struct RenderArgs {
     std::string path, out, raw, series, size = "512x512", view, projection, mode = "composite", tf, preset;
-    std::string backend = "cpu";
+    std::string backend = "cpu", sampler = "software";
+    int device = 0;
     std::vector<std::string> clips;
     float step = 0.5f, ert = 0.99f;
     bool skip = true, shade = true, preintegrate = true, jitter = false, float64 = false;
@@ -117,14 +120,18 @@ Command addRenderCommand(CLI::App& app) {
     cmd->add_flag("--jitter,!--no-jitter", a->jitter, "Jittered ray starts [default: off]");
     cmd->add_option("--clip", a->clips, "Clip plane a,b,c,d in volume index space; keeps a·x+b·y+c·z+d > 0 (repeatable)");
     cmd->add_option("--backend", a->backend, "cpu | cuda")->capture_default_str();
+    cmd->add_option("--sampler", a->sampler, "CUDA sampler: software (exact, as the CPU) | hardware (texture unit, faster)")
+        ->capture_default_str();
+    cmd->add_option("--device", a->device, "CUDA device index")->capture_default_str();
     cmd->add_option("--threads", a->threads, "CPU threads (0: all cores)")->capture_default_str();
     cmd->add_flag("--float64", a->float64, "Render in double precision (the reference path; slower)");
     return {cmd, [a]() {
         const auto [w, h] = parseSize(a->size);
         const IntegrationMode mode = parseMode(a->mode);
-        if (a->backend == "cuda")
-            throw std::invalid_argument("--backend cuda: this build has no CUDA renderer yet; use --backend cpu");
-        if (a->backend != "cpu") throw std::invalid_argument("--backend must be cpu or cuda (got '" + a->backend + "')");
+        if (a->backend != "cpu" && a->backend != "cuda")
+            throw std::invalid_argument("--backend must be cpu or cuda (got '" + a->backend + "')");
+        if (a->sampler != "software" && a->sampler != "hardware")
+            throw std::invalid_argument("--sampler must be software or hardware (got '" + a->sampler + "')");
         RenderOptions o;
         o.width = w;
         o.height = h;
@@ -150,13 +157,27 @@ Command addRenderCommand(CLI::App& app) {
         o.projection = a->projection.empty() ? projectionForNamedView(named, volume.dims, volume.indexToPatient, w, h)
                                              : projection;
         if (!haveTf) tf = defaultTransferFunction(volume, mode);
-        CpuRenderer renderer(volume, a->threads);
         std::vector<float> rgba;
         RenderStats stats;
-        renderer.render(o, tf, rgba, &stats);
-        std::fprintf(stderr, "rendered %dx%d in %.1f ms on %d CPU threads: %llu samples taken, %llu skipped\n", w, h,
-                     stats.milliseconds, renderer.threadCount(), static_cast<unsigned long long>(stats.samplesTaken),
-                     static_cast<unsigned long long>(stats.samplesSkipped));
+        if (a->backend == "cuda") {
+            const GpuInventory gpus = listGpuDevices();
+            if (gpus.devices.empty()) throw std::runtime_error("--backend cuda: " + gpus.note);
+            CudaRenderer renderer(volume, a->device);
+            GpuFrameTimes t;
+            renderer.render(o, tf, rgba, a->sampler == "hardware" ? GpuSampler::Hardware : GpuSampler::Software, &t,
+                            &stats);
+            std::fprintf(stderr, "rendered %dx%d on CUDA device %d in %.3f ms (kernel %.3f ms): %llu samples taken, "
+                         "%llu skipped\n", w, h, a->device, t.totalMs, t.kernelMs,
+                         static_cast<unsigned long long>(stats.samplesTaken),
+                         static_cast<unsigned long long>(stats.samplesSkipped));
+        } else {
+            CpuRenderer renderer(volume, a->threads);
+            renderer.render(o, tf, rgba, &stats);
+            std::fprintf(stderr, "rendered %dx%d in %.1f ms on %d CPU threads: %llu samples taken, %llu skipped\n", w,
+                         h, stats.milliseconds, renderer.threadCount(),
+                         static_cast<unsigned long long>(stats.samplesTaken),
+                         static_cast<unsigned long long>(stats.samplesSkipped));
+        }
         writePng(a->out, overBlackRgb8(rgba, w, h));
         if (!a->raw.empty()) {
             std::ofstream raw(a->raw, std::ios::binary);

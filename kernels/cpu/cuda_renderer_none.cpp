@@ -1,0 +1,21 @@
+// CudaRenderer for builds without the CUDA backend: constructing one is a clear error.
+#include <stdexcept>
+
+#include "vx/kernels/cuda_renderer.h"
+
+namespace vx {
+
+struct CudaRenderer::Impl {};
+
+CudaRenderer::CudaRenderer(const Volume&, int) {
+    throw std::runtime_error("This build has no CUDA backend (configured with VOXCAST_WITH_CUDA=OFF).");
+}
+CudaRenderer::~CudaRenderer() = default;
+void CudaRenderer::render(const RenderOptions&, const TransferFunction&, std::vector<float>&, GpuSampler,
+                          GpuFrameTimes*, RenderStats*) {}
+void CudaRenderer::renderBatch(const std::vector<RenderOptions>&, const TransferFunction&,
+                               std::vector<std::vector<std::uint8_t>>&, GpuSampler, GpuFrameTimes*) {}
+std::uint64_t CudaRenderer::deviceBytes() const { return 0; }
+void CudaRenderer::setPoisonOutput(bool) {}
+
+}  // namespace vx
