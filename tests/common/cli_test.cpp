@@ -181,7 +181,7 @@ TEST(CliRender, BadOptionsAreRefusedWithTheReason) {
              {"render " + vol + out + " --projection " + nanP.string(), ""},
              {"render " + vol + out + " --view 1,2,3,4", ""},
              {"render " + vol + out + " --backend gpu", "--backend"},
-             {"render " + vol + out + " --backend cuda", "CUDA"},
+             {"render " + vol + out + " --backend cuda --sampler magic", "--sampler"},
              {"render /nonexistent" + out, "no such file"},
          }) {
         const RunResult r = runVoxcast(c.args);
