@@ -39,18 +39,6 @@ struct BenchArgs {
     bool skip = true, shade = true, preintegrate = true, sweep = false, bothShading = false;
 };
 
-/// A TF by preset name (data/presets, then the TR stand-ins in ../shared/presets) or by file.
-TransferFunction loadTf(const std::string& nameOrFile) {
-    if (fs::is_regular_file(nameOrFile)) return TransferFunction::load(nameOrFile);
-    try {
-        return TransferFunction::load(findPreset(nameOrFile));
-    } catch (const std::invalid_argument&) {
-        const fs::path standIn = fs::path(VOXCAST_SHARED_PRESETS_DIR) / (nameOrFile + ".json");
-        if (fs::is_regular_file(standIn)) return TransferFunction::load(standIn);
-        throw;
-    }
-}
-
 double percentile(std::vector<double> v, double q) {
     std::sort(v.begin(), v.end());
     const double pos = q * double(v.size() - 1);
@@ -72,14 +60,6 @@ std::string nowIso() {
     char buf[32];
     std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
     return buf;
-}
-
-std::pair<int, int> parseSizeArg(const std::string& s) {
-    int w = 0, h = 0;
-    char x = 0;
-    std::istringstream in(s);
-    if (!(in >> w >> x >> h) || x != 'x' || w <= 0 || h <= 0) throw std::invalid_argument("size must be WxH (got '" + s + "')");
-    return {w, h};
 }
 
 struct Scene {
@@ -281,16 +261,12 @@ Command addBenchCommand(CLI::App& app) {
         if (a->backend != "cpu" && a->backend != "cuda") throw std::invalid_argument("--backend must be cpu or cuda");
         if (a->sampler != "software" && a->sampler != "hardware")
             throw std::invalid_argument("--sampler must be software or hardware");
-        const auto [w, h] = parseSizeArg(a->size);
+        const auto [w, h] = parseImageSize(a->size, "--size");
         if (a->views < 1 || a->views > 3600) throw std::invalid_argument("--views must be within 1…3600");
-        IntegrationMode mode = IntegrationMode::Composite;
-        if (a->mode == "mip") mode = IntegrationMode::MaximumIntensity;
-        else if (a->mode == "minip") mode = IntegrationMode::MinimumIntensity;
-        else if (a->mode == "average") mode = IntegrationMode::AverageIntensity;
-        else if (a->mode != "composite") throw std::invalid_argument("--mode must be composite, mip, minip or average");
+        const IntegrationMode mode = parseMode(a->mode);
         std::vector<Scene> scenes;
         for (const auto& t : a->tfs) {
-            const TransferFunction tf = loadTf(t);
+            const TransferFunction tf = loadTransferFunction(t);
             if (a->bothShading) {
                 scenes.push_back({t, tf, false});
                 scenes.push_back({t, tf, true});
@@ -328,17 +304,7 @@ Command addBenchCommand(CLI::App& app) {
         out["orbit"] = json::array();
 
         auto optionsFor = [&](const Scene& s, double az, int width, int height) {
-            RenderOptions o;
-            o.projection = projectionForNamedView({az, a->elevation, 1.0}, volume.dims, volume.indexToPatient, width, height);
-            o.width = width;
-            o.height = height;
-            o.mode = mode;
-            o.step = a->step;
-            o.ertThreshold = a->ert;
-            o.skip = a->skip;
-            o.shade = s.shade && mode == IntegrationMode::Composite;
-            o.preintegrate = a->preintegrate && mode == IntegrationMode::Composite;
-            return o;
+            return orbitOptions(*a, volume, mode, s.shade, az, width, height);
         };
 
         std::vector<float> frame;
@@ -374,7 +340,7 @@ Command addBenchCommand(CLI::App& app) {
         }
 
         if (a->sweep) {
-            const auto [sw, sh] = parseSizeArg(a->sweepSize);
+            const auto [sw, sh] = parseImageSize(a->sweepSize, "--sweep-size");
             struct Variant {
                 std::string name;
                 float step, ert;

@@ -2,7 +2,6 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
-#include <regex>
 
 #include <nlohmann/json.hpp>
 
@@ -27,13 +26,6 @@ struct RenderArgs {
     bool skip = true, shade = true, preintegrate = true, jitter = false, float64 = false;
     int threads = 0;
 };
-
-std::pair<int, int> parseSize(const std::string& s) {
-    static const std::regex re(R"((\d{1,6})x(\d{1,6}))");
-    std::smatch m;
-    if (!std::regex_match(s, m, re)) throw std::invalid_argument("--size must be WxH, e.g. 512x512 (got '" + s + "')");
-    return {std::stoi(m[1]), std::stoi(m[2])};
-}
 
 Vec4d parsePlane(const std::string& s) {
     Vec4d p;
@@ -69,14 +61,6 @@ Mat4d loadProjection(const std::string& file) {
         m.m[i / 4][i % 4] = j["matrix"][i].get<double>();
     }
     return m;
-}
-
-IntegrationMode parseMode(const std::string& s) {
-    if (s == "composite") return IntegrationMode::Composite;
-    if (s == "mip") return IntegrationMode::MaximumIntensity;
-    if (s == "minip") return IntegrationMode::MinimumIntensity;
-    if (s == "average") return IntegrationMode::AverageIntensity;
-    throw std::invalid_argument("--mode must be composite, mip, minip or average (got '" + s + "')");
 }
 
 /// Without --tf or --preset: a clinical preset for composite (by modality), and for the scalar
@@ -126,7 +110,7 @@ Command addRenderCommand(CLI::App& app) {
     cmd->add_option("--threads", a->threads, "CPU threads (0: all cores)")->capture_default_str();
     cmd->add_flag("--float64", a->float64, "Render in double precision (the reference path; slower)");
     return {cmd, [a]() {
-        const auto [w, h] = parseSize(a->size);
+        const auto [w, h] = parseImageSize(a->size, "--size");
         const IntegrationMode mode = parseMode(a->mode);
         if (a->backend != "cpu" && a->backend != "cuda")
             throw std::invalid_argument("--backend must be cpu or cuda (got '" + a->backend + "')");
