@@ -1,6 +1,7 @@
 #include "skip_pyramid.h"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <stdexcept>
 
@@ -113,9 +114,14 @@ void SkipPyramid::classify(const TransferFunction& tf, const TfRangeTable& range
             const double hi = double(lv.minMax[2 * i + 1]) + widen;
             const double maxAlpha =
                 std::max(double(range.maxOpacity(lo, hi)), tf.maxOpacity(lo, hi));
-            lv.occupancy[i] = maxAlpha < double(theta) ? kBrickTransparent : kBrickVisible;
-            lv.minOpacity[i] = float(std::min(double(range.minOpacity(lo, hi)),
-                                              tf.minOpacity(lo, hi)));
+            const bool transparent = maxAlpha < double(theta);
+            lv.occupancy[i] = transparent ? kBrickTransparent : kBrickVisible;
+            // A transparent brick carries its upper bound (rounded up), which the ray's skip
+            // budget is charged with; a visible one its lower bound, for opaque-brick termination.
+            const double minAlpha =
+                std::min(double(range.minOpacity(lo, hi)), tf.minOpacity(lo, hi));
+            lv.minOpacity[i] =
+                transparent ? std::nextafter(float(maxAlpha), 1.0f) : float(minAlpha);
         }
     }
 }

@@ -20,7 +20,9 @@ public:
         std::array<int, 3> bricks{0, 0, 0};
         std::vector<float> minMax;            ///< 2 per brick, with the one-voxel apron
         std::vector<std::uint8_t> occupancy;  ///< BrickClass for the last classify()
-        std::vector<float> minOpacity;        ///< lower bound of α over the range, same TF
+        /// Per brick, same TF: the lower bound of α over the range for a visible brick, the
+        /// upper bound for a transparent one (SkipLevelView::minOpacity).
+        std::vector<float> minOpacity;
     };
 
     SkipPyramid() = default;
@@ -30,7 +32,7 @@ public:
     /// Marks bricks whose maximum α over [min − widen, max + widen] is below theta transparent.
     /// The bound is the larger of the range table's (what the 1D table can return) and the exact TF
     /// maximum (what the pre-integrated table integrates); the minimum, for opaque bricks, is the
-    /// smaller of the two lower bounds.
+    /// smaller of the two lower bounds; a transparent brick keeps its maximum there instead.
     void classify(const TransferFunction& tf, const TfRangeTable& range, float theta, double widen);
 
     const std::vector<int>& brickSizes() const { return mSizes; }

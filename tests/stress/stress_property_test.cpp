@@ -56,6 +56,75 @@ TEST(StressProperties, Seed1664ShadedFloat32MatchesFloat64) {
     EXPECT_LE(maxAbsDiff(f32, f64), f32Tol(o)) << s.description;
 }
 
+TEST(StressProperties, SkippedSubThetaBricksStayWithinTheSkipTolerance) {
+    // vx_stress_random found 8 of 20000 scenes (seeds below: composite, "ball in air", skip on vs
+    // off up to 0.070) where the air's α was below θ but not zero: every brick of air was
+    // transparent, and the samples left out along a long chord added up to far more than 1/255.
+    // Each ray now spends a budget of optical depth (skip.h, kSkipOpticalDepthBudget) on the
+    // transparent bricks it skips and takes the samples of those it cannot afford. The scenes are
+    // makeScene(seed) of stress_scene.h; the hand-made case below does not depend on the generator.
+    for (const std::uint64_t seed : {16894u, 1418u, 1495u, 4628u, 5884u, 15392u, 18813u, 19737u}) {
+        const Scene s = makeScene(seed);
+        SCOPED_TRACE("seed " + std::to_string(seed) + ": " + s.description);
+        const PropertyResult p = checkScene(s);
+        ASSERT_TRUE(p.sane) << p.saneMessage;
+        EXPECT_LE(p.skipVsNoSkip, kSkipTol);
+        EXPECT_TRUE(p.threadsBitExact);
+    }
+
+    // A ball in air whose air has α = 0.0019 per mm, just below θ = 0.002: a chord of ~60 mm of
+    // air holds α ≈ 0.1, all of it in transparent bricks.
+    const std::array<int, 3> dims{33, 33, 33};
+    const Volume v = makeVolume(dims, {2, 2, 2}, [](int x, int y, int z) {
+        const double r =
+            std::sqrt(double((x - 16) * (x - 16) + (y - 16) * (y - 16) + (z - 16) * (z - 16)));
+        return r < 5 ? 500 : -1000;
+    });
+    const TransferFunction tf({{-2000, 0.0019, 0.0019, 0.0019, 0.0019},
+                               {0, 0.0019, 0.0019, 0.0019, 0.0019},
+                               {100, 0.6, 0.6, 0.3, 0.1},
+                               {2000, 0.6, 0.6, 0.3, 0.1}});
+    const TransferFunction clearAir({{-2000, 0, 0, 0, 0},
+                                     {0, 0, 0, 0, 0},
+                                     {100, 0.6, 0.6, 0.3, 0.1},
+                                     {2000, 0.6, 0.6, 0.3, 0.1}});
+    CpuRenderer r(v, 2);
+    RenderOptions o;
+    o.width = o.height = 24;
+    o.projection = projectionFromCamera(
+        cameraForNamedView(NamedView{30, 20, 1.0}, dims, v.indexToPatient, o.width, o.height),
+        v.indexToPatient, o.width, o.height);
+    for (const bool pre : {false, true}) {
+        for (const bool shade : {false, true}) {
+            for (const float ert : {1.0f, 0.99f}) {
+                for (const auto& bricks :
+                     {std::vector<int>{8, 64}, std::vector<int>{2, 4}, std::vector<int>{8}}) {
+                    SCOPED_TRACE("pre " + std::to_string(pre) + " shade " + std::to_string(shade) +
+                                 " ert " + std::to_string(ert) + " bricks " +
+                                 std::to_string(bricks[0]));
+                    o.preintegrate = pre;
+                    o.shade = shade;
+                    o.ertThreshold = ert;
+                    o.brickSizes = bricks;
+                    o.skip = false;
+                    const auto off = renderPoisoned(r, o, tf);
+                    o.skip = true;
+                    const auto on = renderPoisoned(r, o, tf);
+                    ASSERT_TRUE(imageSane(on, o.width, o.height));
+                    EXPECT_GT(meanAlpha(off), 0.05);
+                    EXPECT_LE(maxAbsDiff(on, off), kSkipTol);
+                    // Air of α = 0 still costs nothing: skipping leaves out most of the samples.
+                    RenderStats st;
+                    const auto clearOn = renderPoisoned(r, o, clearAir, &st);
+                    o.skip = false;
+                    EXPECT_LE(maxAbsDiff(clearOn, renderPoisoned(r, o, clearAir)), kSkipTol);
+                    EXPECT_GT(st.samplesSkipped, st.samplesTaken);
+                }
+            }
+        }
+    }
+}
+
 TEST(StressProperties, ShadingIsContinuousAcrossAVanishingGradient) {
     // vx_stress_random (e.g. seed 3434) found the camera nudge changing a shaded image by ~0.2
     // in float64. Mechanism, reduced: a slab one voxel thick (3 × 1 × 3) with a ridge at x = 1

@@ -34,8 +34,10 @@ enum BrickClass : std::uint8_t { kBrickTransparent = 0, kBrickVisible = 1 };
 struct SkipLevelView {
     const float* minMax = nullptr;            ///< 2 per brick: min, max (x fastest)
     const std::uint8_t* occupancy = nullptr;  ///< BrickClass per brick for the current TF
-    /// Per brick, a lower bound of the TF's α (per unitDistance mm) over the brick's value range;
-    /// lets an opaque brick end the ray where early termination would (null: never).
+    /// Per brick, a bound of the TF's α (per unitDistance mm) over the brick's value range: for a
+    /// visible brick the lower bound, which lets an opaque brick end the ray where early
+    /// termination would; for a transparent brick the upper bound (< θ, maybe > 0), which the
+    /// ray's skip budget is charged with (skip.h, kSkipOpticalDepthBudget). Null: neither.
     const float* minOpacity = nullptr;
     int nbx = 0, nby = 0, nbz = 0;
     int brickSize = 0;  ///< B, voxels

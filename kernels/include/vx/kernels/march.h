@@ -131,10 +131,13 @@ VX_HOSTDEV inline Vec4<Real> marchRay(const Ray<Real>& r, Interval<Real> t,
             return m.acc.c;
         }
         // Coarse levels tighten [λ_near, λ_far]; the sample grid stays anchored at t.t0.
+        // The optical depth the samples left out may still hold (skip.h): transparent bricks are
+        // below θ, not empty, and skipped only while the ray can afford them.
+        Real depthLeft = Real(kSkipOpticalDepthBudget);
         Real tn = t.t0, tf = t.t1;
         for (int l = 0; l + 1 < levels; ++l) {
-            if (!tightenInterval(r, fp.skipLevels[l], tn, tf, grid.step, exponent,
-                                 fp.ertThreshold)) {
+            if (!tightenInterval(r, fp.skipLevels[l], tn, tf, grid.step, exponent, fp.ertThreshold,
+                                 &depthLeft)) {
                 stats.skipped += std::uint32_t(count);
                 return Vec4<Real>{};
             }
@@ -153,7 +156,18 @@ VX_HOSTDEV inline Vec4<Real> marchRay(const Ray<Real>& r, Interval<Real> t,
         Real enter = tn, exit = tn;
         bool finished = false;
         while (!finished && dda.next(fine, brick, enter, exit)) {
-            if (fine.occupancy[brick] != kBrickTransparent) {
+            bool take = fine.occupancy[brick] != kBrickTransparent;
+            int after = j;
+            if (!take) {
+                after = vxMin(grid.firstAfter(exit), count);
+                const Real d = skippedDepth(fine, brick, Real(vxMax(after - j, 0)), exponent);
+                if (d <= depthLeft) {
+                    depthLeft -= d;
+                } else {
+                    take = true;  // more depth than the ray may still leave out: take its samples
+                }
+            }
+            if (take) {
                 while (j < count && grid.at(j) <= exit) {
                     if (m.process(j++)) {
                         finished = true;
@@ -164,12 +178,9 @@ VX_HOSTDEV inline Vec4<Real> marchRay(const Ray<Real>& r, Interval<Real> t,
                 if constexpr (Tf::kPreintegrated) {
                     if (!finished && j < count && m.process(j++)) finished = true;
                 }
-            } else {
-                const int after = vxMin(grid.firstAfter(exit), count);
-                if (after > j) {
-                    skipped += std::uint32_t(after - j);
-                    j = after;
-                }
+            } else if (after > j) {
+                skipped += std::uint32_t(after - j);
+                j = after;
             }
         }
         // Rounding can end the walk a hair before its end; take what is left rather than lose it,

@@ -89,33 +89,84 @@ VX_HOSTDEV inline bool brickEndsRay(float minAlpha, Real enter, Real exit, Real 
     return -vxExpm1(logT) >= Real(ert) + Real(1e-3);
 }
 
+/// The most optical depth a ray's skipped samples may hold together (DESIGN.md §4: images with
+/// skipping on and off agree to 1/255). A transparent brick is one whose α is below θ, not zero:
+/// along a long chord of such bricks the left-out samples add up (a ball in air whose air has
+/// α = 0.0019 lost 0.07 of α), so each ray spends this budget on the transparent bricks it skips,
+/// and takes the samples of those it cannot afford as the walk without skipping does. Leaving out
+/// samples of optical depth τ changes the pre-multiplied colour and α by at most 1 − e^(−τ) ≤ τ
+/// (a sample's colour never exceeds its α, shaded or not); half of 1/255 leaves the rest to ERT.
+inline constexpr double kSkipOpticalDepthBudget = 0.5 / 255.0;
+
+/// An upper bound of the optical depth of `samples` samples in `brick` of `lv` when it is
+/// transparent: each has α' ≤ 1 − (1 − maxα)^exponent, i.e. depth ≤ −exponent·ln(1 − maxα), maxα
+/// being what lv.minOpacity holds for a transparent brick (see SkipLevelView). Zero where the level
+/// carries no bounds (minOpacity null): the budget is then not enforced.
+template <class Real>
+VX_HOSTDEV inline Real skippedDepth(const SkipLevelView& lv, int brick, Real samples,
+                                    Real exponent) {
+    if (lv.minOpacity == nullptr) return Real(0);
+    const float maxAlpha = lv.minOpacity[brick];
+    if (!(maxAlpha > 0.0f)) return Real(0);
+    return -samples * exponent * vxLog1p(-Real(vxMin(maxAlpha, 0.999999f)));
+}
+
 /// Tightens [t0, t1] to the span from the first to the last non-transparent brick of `lv` (TR
 /// §4.2: λ_near := λ_f of the first, λ_far := λ_b of the last), and ends it at the first brick
 /// that is opaque enough to trigger early ray termination (`ert` < 1; `step` and `exponent` as in
-/// marchRay). Returns false when every brick along the ray is transparent.
+/// marchRay). Returns false when every brick along the ray is transparent (and affordable).
+/// `depthLeft` (optional): the ray's remaining skip budget (kSkipOpticalDepthBudget), charged
+/// with the transparent bricks cut off; one it cannot afford counts as visible (the leading run)
+/// or leaves the far end untightened (the trailing run).
 template <class Real>
 VX_HOSTDEV inline bool tightenInterval(const Ray<Real>& r, const SkipLevelView& lv, Real& t0,
                                        Real& t1, Real step = Real(1), Real exponent = Real(1),
-                                       float ert = 1.0f) {
+                                       float ert = 1.0f, Real* depthLeft = nullptr) {
     BrickDda<Real> dda(r, lv, t0, t1);
     int brick = 0;
     Real enter = t0, exit = t0;
     bool any = false;
     Real first = t0, last = t1;
+    const Real left = depthLeft != nullptr ? *depthLeft : Real(0);
+    Real lead = 0, trail = 0;  // the depth of the leading and of the trailing transparent run
     while (dda.next(lv, brick, enter, exit)) {
-        if (lv.occupancy[brick] != kBrickTransparent) {
-            if (!any) first = enter;
-            last = exit;
-            any = true;
-            if (lv.minOpacity != nullptr &&
-                brickEndsRay(lv.minOpacity[brick], enter, exit, step, exponent, ert)) {
-                break;  // TR §4.2: "When an opaque brick is encountered, the ray may terminate."
+        const bool transparent = lv.occupancy[brick] == kBrickTransparent;
+        if (transparent) {
+            // The chord [enter, exit] holds at most ⌊(exit − enter)/Δ⌋ + 1 samples.
+            const Real d =
+                depthLeft != nullptr
+                    ? skippedDepth(lv, brick, vxFloor((exit - enter) / step) + Real(1), exponent)
+                    : Real(0);
+            if (any) {
+                trail += d;
+                continue;
             }
+            if (lead + d <= left || depthLeft == nullptr) {
+                lead += d;
+                continue;
+            }
+            // Too much depth to skip: this brick's samples are taken, as a visible brick's are.
+        }
+        if (!any) first = enter;
+        last = exit;
+        any = true;
+        trail = Real(0);
+        if (!transparent && lv.minOpacity != nullptr &&
+            brickEndsRay(lv.minOpacity[brick], enter, exit, step, exponent, ert)) {
+            break;  // TR §4.2: "When an opaque brick is encountered, the ray may terminate."
         }
     }
-    if (!any) return false;
+    if (!any) {
+        if (depthLeft != nullptr) *depthLeft = left - lead;
+        return false;
+    }
     t0 = first;
-    t1 = last;
+    if (depthLeft == nullptr || lead + trail <= left) {
+        t1 = last;
+        if (depthLeft != nullptr) *depthLeft = left - lead - trail;
+    } else {
+        *depthLeft = left - lead;  // the trailing run stays in the interval for the finer levels
+    }
     return true;
 }
 
