@@ -114,7 +114,7 @@ inline double meanAbsDiff(const std::vector<float>& a, const std::vector<float>&
 inline double meanAlpha(const std::vector<float>& img) {
     double s = 0.0;
     for (std::size_t i = 3; i < img.size(); i += 4) s += img[i];
-    return s / double(img.size() / 4);
+    return img.empty() ? 0.0 : s / double(img.size() / 4);
 }
 
 /// A transfer function with constant opacity a and grey pre-multiplied colour c·a.

@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "render_test_util.h"
 #include "vx/core/math.h"
 #include "vx/geometry/camera.h"
 #include "vx/kernels/cpu_renderer.h"
@@ -93,21 +94,10 @@ inline ::testing::AssertionResult imageSane(const std::vector<float>& img, int w
     return ::testing::AssertionSuccess();
 }
 
-inline float maxAbsDiff(const std::vector<float>& a, const std::vector<float>& b) {
-    float m = 0.0f;
-    for (std::size_t i = 0; i < a.size(); ++i) m = std::max(m, std::abs(a[i] - b[i]));
-    return m;
-}
-inline double meanAbsDiff(const std::vector<float>& a, const std::vector<float>& b) {
-    double s = 0.0;
-    for (std::size_t i = 0; i < a.size(); ++i) s += std::abs(double(a[i]) - double(b[i]));
-    return a.empty() ? 0.0 : s / double(a.size());
-}
-inline double meanAlpha(const std::vector<float>& img) {
-    double s = 0.0;
-    for (std::size_t i = 3; i < img.size(); i += 4) s += img[i];
-    return img.empty() ? 0.0 : s / double(img.size() / 4);
-}
+// Image metrics shared with the ray-caster tests.
+using test::maxAbsDiff;
+using test::meanAbsDiff;
+using test::meanAlpha;
 inline bool bitEqual(const std::vector<float>& a, const std::vector<float>& b) {
     if (a.size() != b.size()) return false;
     for (std::size_t i = 0; i < a.size(); ++i) {
