@@ -198,13 +198,16 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
             const RenderOptions o = orbitOptions(a, volume, mode, s.shade, 0, w, h);
             std::vector<double> edit, same;
             for (int k = 0; k < 5; ++k) {
-                // Scale the last point's opacity and colour together (they stay pre-multiplied).
+                // Scale the most opaque point's opacity and colour together (they stay
+                // pre-multiplied); a point of α = 0 would leave the TF unchanged.
                 std::vector<TfPoint> pts = s.tf.points();
+                TfPoint& p = *std::max_element(pts.begin(), pts.end(),
+                                               [](const TfPoint& x, const TfPoint& y) { return x.a < y.a; });
                 const double f = k % 2 ? 0.99 : 0.98;
-                pts.back().a *= f;
-                pts.back().r *= f;
-                pts.back().g *= f;
-                pts.back().b *= f;
+                p.a *= f;
+                p.r *= f;
+                p.g *= f;
+                p.b *= f;
                 const TransferFunction edited(pts, s.tf.unitDistance(), s.tf.name());
                 GpuFrameTimes t1, t2;
                 renderer.render(o, edited, frame, sampler, &t1);
