@@ -24,25 +24,13 @@
 
 namespace vx::stress {
 
-/// An Int16 volume filled by f(x, y, z); spacing on the diagonal of IndexToPatient plus `origin`.
+/// An Int16 volume filled by f(x, y, z) (test::makeInt16Volume), translated to `origin`.
 inline Volume makeVolume(std::array<int, 3> dims, Vec3d spacing,
                          const std::function<int(int, int, int)>& f, Vec3d origin = {0, 0, 0}) {
-    Volume v(dims, ScalarType::Int16);
-    v.spacing = spacing;
-    v.indexToPatient = Mat4d::identity();
-    v.indexToPatient.m[0][0] = spacing.x;
-    v.indexToPatient.m[1][1] = spacing.y;
-    v.indexToPatient.m[2][2] = spacing.z;
+    Volume v = test::makeInt16Volume(dims, spacing, f);
     v.indexToPatient.m[0][3] = origin.x;
     v.indexToPatient.m[1][3] = origin.y;
     v.indexToPatient.m[2][3] = origin.z;
-    auto& vox = v.voxels<std::int16_t>();
-    for (int z = 0; z < dims[2]; ++z)
-        for (int y = 0; y < dims[1]; ++y)
-            for (int x = 0; x < dims[0]; ++x)
-                vox[(std::size_t(z) * dims[1] + y) * dims[0] + x] =
-                    std::int16_t(std::clamp(f(x, y, z), -32768, 32767));
-    v.invalidateRange();
     return v;
 }
 
