@@ -65,6 +65,7 @@ target_link_libraries(vx_teem INTERFACE ${TEEM_LIBRARY})
 
 add_subdirectory(common)
 add_subdirectory(kernels)
+add_subdirectory(server)
 add_subdirectory(apps)
 vx_add_header_check()
 

@@ -18,3 +18,7 @@ target_link_libraries(vx_common
   PRIVATE vx_warnings DCMTK::dcmdata DCMTK::dcmimgle DCMTK::dcmjpeg DCMTK::dcmjpls vx_nifti vx_teem PNG::PNG)
 target_compile_definitions(vx_common PRIVATE
   VOXCAST_SOURCE_PRESETS_DIR="${PROJECT_SOURCE_DIR}/data/presets")
+
+# The wire protocol (common/proto) and the client library with the image codecs (common/src/net).
+add_subdirectory(proto)
+add_subdirectory(src/net)

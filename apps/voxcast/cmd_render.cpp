@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
+#include "server_options.h"
 #include "vx/codec/png.h"
 #include "vx/geometry/camera.h"
 #include "vx/io/presets.h"
@@ -13,6 +14,7 @@
 #include "vx/kernels/cpu_renderer.h"
 #include "vx/kernels/cuda_renderer.h"
 #include "vx/kernels/gpu_devices.h"
+#include "vx/net/image_codec.h"
 
 namespace vx::cli {
 namespace {
@@ -74,15 +76,70 @@ TransferFunction defaultTransferFunction(const Volume& v, IntegrationMode mode) 
     return TransferFunction::load(findPreset(v.modality == "CT" ? "ct-soft-tissue" : "mr-default"));
 }
 
+
+void writeRaw(const std::string& file, const std::vector<float>& rgba) {
+    std::ofstream raw(file, std::ios::binary);
+    raw.write(reinterpret_cast<const char*>(rgba.data()), static_cast<std::streamsize>(rgba.size() * sizeof(float)));
+    if (!raw) throw std::runtime_error("cannot write " + file);
+}
+
+/// `render --server`: the same frame rendered by a voxcast serve, as a still (PNG, or the float
+/// frame with --raw), written exactly as a local render writes it.
+int renderOnServer(const RenderArgs& a, const ServerClientArgs& srv, const RenderOptions& o,
+                   const TransferFunction* tf, const NamedView& named, const Mat4d& projection) {
+    if (a.backend != "cpu" || a.threads != 0 || a.device != 0)
+        warningToStderr("--backend, --device and --threads are the server's choice with --server; ignored");
+    net::Client client(clientOptions(srv, "voxcast render"));
+    const net::VolumeMeta meta = client.openVolume(a.series);
+    net::RenderRequest q;
+    q.seriesId = a.series;
+    q.projection = a.projection.empty()
+                       ? projectionForNamedView(named, meta.series.dims, meta.indexToPatient, o.width, o.height)
+                       : projection;
+    q.width = o.width;
+    q.height = o.height;
+    q.mode = static_cast<net::Mode>(static_cast<int>(o.mode));
+    q.step = o.step;
+    q.ertThreshold = o.ertThreshold;
+    q.skip = o.skip;
+    q.shade = o.shade;
+    q.preintegrate = o.preintegrate;
+    q.jitter = o.jitter;
+    q.float64 = o.float64;
+    q.hardwareSampler = a.sampler == "hardware";
+    q.clipPlanes = o.clipPlanes;
+    q.interactive = false;
+    q.codec = a.raw.empty() ? net::Codec::Png : net::Codec::RawFloat;
+    if (tf) {
+        client.setTransferFunction(1, *tf);
+        q.tfId = 1;
+    }
+    const net::RenderResult r = client.render(q);
+    std::fprintf(stderr, "rendered %dx%d on %s: queue %.2f ms, render %.2f ms, encode %.2f ms, round trip %.2f ms (%zu bytes)\n",
+                 r.width, r.height, r.device.c_str(), r.times.queueMs, r.times.renderMs, r.times.encodeMs,
+                 r.times.roundTripMs, r.encodedBytes);
+    if (r.codec == net::Codec::RawFloat) {
+        writePng(a.out, overBlackRgb8(r.rgba, r.width, r.height));
+        writeRaw(a.raw, r.rgba);
+    } else {
+        writePng(a.out, net::rgbOverBlack(r.rgba8, r.width, r.height));
+    }
+    return 0;
+}
+
 }  // namespace
 
 Command addRenderCommand(CLI::App& app) {
     auto* cmd = app.add_subcommand("render", "Render one frame of a volume to PNG (over black), headless.");
     auto a = std::make_shared<RenderArgs>();
-    cmd->add_option("PATH", a->path, "A DICOM series folder, or a NRRD/NIfTI file")->required();
+    auto* pathOption = cmd->add_option("PATH", a->path, "A DICOM series folder, or a NRRD/NIfTI file");
     cmd->add_option("--out", a->out, "Output PNG (the pre-multiplied image over black)")->required();
     cmd->add_option("--raw", a->raw, "Also write the unquantized pre-multiplied RGBA as float32 (row 0 first, x fastest)");
-    cmd->add_option("--series", a->series, "SeriesInstanceUID, when the folder holds several series");
+    cmd->add_option("--series", a->series,
+                    "SeriesInstanceUID, when the folder holds several series; with --server, the series id "
+                    "(voxcast info --server lists them)");
+    auto srv = std::make_shared<ServerClientArgs>();
+    addServerClientOptions(cmd, *srv)->excludes(pathOption);
     cmd->add_option("--size", a->size, "Image size WxH")->capture_default_str();
     auto* view = cmd->add_option("--view", a->view,
                                  "Camera by name AZ,EL[,ZOOM] (degrees; AZ=0,EL=0 looks from anterior, superior up) "
@@ -109,7 +166,10 @@ Command addRenderCommand(CLI::App& app) {
     cmd->add_option("--device", a->device, "CUDA device index")->capture_default_str();
     cmd->add_option("--threads", a->threads, "CPU threads (0: all cores)")->capture_default_str();
     cmd->add_flag("--float64", a->float64, "Render in double precision (the reference path; slower)");
-    return {cmd, [a]() {
+    return {cmd, [a, srv]() {
+        if (a->path.empty() && srv->server.empty()) throw std::invalid_argument("render: give PATH (or --server ADDR)");
+        if (!srv->server.empty() && a->series.empty())
+            throw std::invalid_argument("render --server needs --series ID (voxcast info --server lists them)");
         const auto [w, h] = parseImageSize(a->size, "--size");
         const IntegrationMode mode = parseMode(a->mode);
         if (a->backend != "cpu" && a->backend != "cuda")
@@ -136,6 +196,7 @@ Command addRenderCommand(CLI::App& app) {
         if (!a->projection.empty()) projection = loadProjection(a->projection);
         const NamedView named = parseNamedView(a->view.empty() ? "0,0" : a->view);
 
+        if (!srv->server.empty()) return renderOnServer(*a, *srv, o, haveTf ? &tf : nullptr, named, projection);
         LoadCallbacks cb{progressToStderr, warningToStderr};
         const Volume volume = loadVolume(a->path, a->series, cb);
         o.projection = a->projection.empty() ? projectionForNamedView(named, volume.dims, volume.indexToPatient, w, h)
@@ -163,11 +224,7 @@ Command addRenderCommand(CLI::App& app) {
                          static_cast<unsigned long long>(stats.samplesSkipped));
         }
         writePng(a->out, overBlackRgb8(rgba, w, h));
-        if (!a->raw.empty()) {
-            std::ofstream raw(a->raw, std::ios::binary);
-            raw.write(reinterpret_cast<const char*>(rgba.data()), static_cast<std::streamsize>(rgba.size() * sizeof(float)));
-            if (!raw) throw std::runtime_error("cannot write " + a->raw);
-        }
+        if (!a->raw.empty()) writeRaw(a->raw, rgba);
         return 0;
     }};
 }

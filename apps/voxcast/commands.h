@@ -23,6 +23,8 @@ Command addPhantomCommand(CLI::App& app);
 Command addRenderCommand(CLI::App& app);
 Command addBenchCommand(CLI::App& app);
 Command addConvertCommand(CLI::App& app);
+Command addServeCommand(CLI::App& app);
+Command addKeygenCommand(CLI::App& app);
 
 /// "WxH" → {W, H}, each 1…99999; throws std::invalid_argument naming `option` otherwise.
 std::pair<int, int> parseImageSize(const std::string& text, const std::string& option);

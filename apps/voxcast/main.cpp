@@ -32,7 +32,8 @@ int main(int argc, char** argv) {
     const vx::cli::Command commands[] = {vx::cli::addInfoCommand(app), vx::cli::addPhantomCommand(app),
                                          vx::cli::addRenderCommand(app),
                                          vx::cli::addBenchCommand(app),
-                                         vx::cli::addConvertCommand(app)};
+                                         vx::cli::addConvertCommand(app),
+                                         vx::cli::addServeCommand(app), vx::cli::addKeygenCommand(app)};
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

@@ -1,0 +1,93 @@
+// voxcast serve --listen tcp://127.0.0.1:PORT --data DIR: the render server (DESIGN.md §5).
+#include <csignal>
+#include <cstdio>
+#include <iostream>
+
+#include <pthread.h>
+
+#include "commands.h"
+#include "vx/net/curve.h"
+#include "vx/net/protocol.h"
+#include "vx/server/server.h"
+
+namespace vx::cli {
+
+namespace {
+struct ServeArgs {
+    std::vector<std::string> listen;
+    std::string data, devices, curveSecret, curveAllow;
+    int maxImageSide = net::kDefaultMaxImageSide;
+    double cacheBudgetMb = 0;
+    double sessionTimeout = net::kDefaultSessionTimeoutS;
+    int encoders = 2;
+    bool insecure = false;
+};
+}  // namespace
+
+Command addServeCommand(CLI::App& app) {
+    auto* cmd = app.add_subcommand(
+        "serve",
+        "Serve the series under --data to Voxcast clients over ZeroMQ (protocol: docs/SERVER.md). "
+        "Prints each bound endpoint on stdout, logs one line per session event on stderr, and stops "
+        "cleanly on SIGINT or SIGTERM.");
+    auto a = std::make_shared<ServeArgs>();
+    cmd->add_option("--listen", a->listen,
+                    "Endpoint to listen on, repeatable: tcp://HOST:PORT (PORT 0 picks a free one) or "
+                    "ipc://PATH")
+        ->required();
+    cmd->add_option("--data", a->data, "The data root: DICOM series folders and NRRD/NIfTI files, scanned at start")
+        ->required();
+    cmd->add_option("--devices", a->devices,
+                    "Devices to render on, comma-separated: cpu, cuda:N [default: the CPU and every GPU]");
+    cmd->add_option("--max-image-side", a->maxImageSide, "Largest image side a client may ask for, pixels")
+        ->capture_default_str();
+    cmd->add_option("--cache-budget-mb", a->cacheBudgetMb,
+                    "Volume-cache budget per device, MiB [default: half the RAM for the CPU, 80% of free "
+                    "memory for a GPU]");
+    cmd->add_option("--session-timeout", a->sessionTimeout, "Seconds after which a silent client's session is freed")
+        ->capture_default_str();
+    cmd->add_option("--encoders", a->encoders, "Encoder threads (JPEG/PNG/zstd)")->capture_default_str();
+    cmd->add_option("--curve-secret", a->curveSecret,
+                    "CurveZMQ: the server's secret-key file (voxcast keygen); clients need its .pub");
+    cmd->add_option("--curve-allow", a->curveAllow,
+                    "CurveZMQ: file of client public keys allowed to connect, one per line");
+    cmd->add_flag("--insecure", a->insecure,
+                  "Allow plain TCP on a non-loopback address (otherwise CurveZMQ is required there)");
+    return {cmd, [a]() {
+        server::ServerConfig cfg;
+        cfg.listen = a->listen;
+        cfg.dataDir = a->data;
+        if (!a->devices.empty()) cfg.devices = server::parseDeviceList(a->devices);
+        cfg.maxImageSide = a->maxImageSide;
+        if (a->cacheBudgetMb < 0) throw std::invalid_argument("--cache-budget-mb must not be negative");
+        cfg.cacheBudgetBytes = std::uint64_t(a->cacheBudgetMb * 1024.0 * 1024.0);
+        cfg.sessionTimeoutS = a->sessionTimeout;
+        cfg.encoderThreads = a->encoders;
+        cfg.allowInsecureRemote = a->insecure;
+        if (!a->curveSecret.empty()) {
+            cfg.curveSecretKey = net::readSecretKeyFile(a->curveSecret);
+            if (a->curveAllow.empty())
+                throw std::invalid_argument("--curve-secret needs --curve-allow FILE (the client keys to accept)");
+            cfg.curveAllowedClients = net::readPublicKeys(a->curveAllow);
+        } else if (!a->curveAllow.empty()) {
+            throw std::invalid_argument("--curve-allow needs --curve-secret");
+        }
+        // Block the stop signals in every thread; this one waits for them.
+        sigset_t stopSignals;
+        sigemptyset(&stopSignals);
+        sigaddset(&stopSignals, SIGINT);
+        sigaddset(&stopSignals, SIGTERM);
+        pthread_sigmask(SIG_BLOCK, &stopSignals, nullptr);
+        server::Server srv(cfg);
+        for (const auto& e : srv.endpoints()) std::cout << e << "\n";
+        std::cout.flush();
+        int sig = 0;
+        sigwait(&stopSignals, &sig);
+        std::fprintf(stderr, "voxcast serve: %s received, stopping\n", sig == SIGINT ? "SIGINT" : "SIGTERM");
+        srv.stop();
+        std::fprintf(stderr, "voxcast serve: stopped\n");
+        return 0;
+    }};
+}
+
+}  // namespace vx::cli

@@ -1,0 +1,51 @@
+#pragma once
+/// @file protocol.h
+/// The constants of the Voxcast wire protocol (DESIGN.md §6, docs/SERVER.md), in one place for the
+/// server, the client library and the fuzz target (STYLE.md G13). The schema itself is
+/// common/proto/voxcast.proto (package voxcast.v1). Host only; no ZeroMQ or protobuf here.
+
+#include <cstddef>
+#include <cstdint>
+
+namespace vx::net {
+
+/// Frame 0 of every message: the magic, then the major and minor version, one byte each.
+inline constexpr char kMagic[4] = {'V', 'X', 'C', 'P'};
+inline constexpr std::uint8_t kProtocolMajor = 1;
+inline constexpr std::uint8_t kProtocolMinor = 0;
+inline constexpr std::size_t kHeaderBytes = 6;
+
+/// Frames of a message as the peer's socket sees them (a DEALER: no routing identity).
+inline constexpr int kRequestFrames = 2;  ///< header, body
+inline constexpr int kReplyFrames = 2;    ///< header, body (+1 image frame after a Frame body)
+
+/// Largest request body the server parses, bytes (a 4096-point TF is ~170 kB).
+inline constexpr std::size_t kMaxRequestBodyBytes = 1u << 20;
+/// Largest whole message the server's socket accepts, bytes (ZMQ_MAXMSGSIZE: a peer that sends more
+/// is disconnected, as such a message cannot be a Voxcast request).
+inline constexpr std::int64_t kMaxMessageBytes = std::int64_t(4) << 20;
+
+/// Limits per request and session.
+inline constexpr int kMaxTfPoints = 4096;
+inline constexpr int kMaxTfsPerSession = 64;
+inline constexpr int kMaxOpenSeriesPerSession = 16;
+inline constexpr int kMaxSessions = 1024;
+inline constexpr std::size_t kMaxIdBytes = 256;  ///< series ids (a DICOM UID is ≤ 64)
+
+/// Default image side limit of `voxcast serve` (--max-image-side), pixels.
+inline constexpr int kDefaultMaxImageSide = 4096;
+/// Default idle time after which the server frees a silent session (--session-timeout), seconds.
+inline constexpr int kDefaultSessionTimeoutS = 60;
+
+/// Whether `header` (kHeaderBytes long) is a Voxcast header; `major` receives its major version.
+inline bool parseHeader(const void* data, std::size_t size, int& major, int& minor) {
+    if (size != kHeaderBytes) return false;
+    const auto* p = static_cast<const unsigned char*>(data);
+    for (int i = 0; i < 4; ++i)
+        if (p[i] != static_cast<unsigned char>(kMagic[i])) return false;
+    major = p[4];
+    minor = p[5];
+    return true;
+}
+
+}  // namespace vx::net

@@ -1,0 +1,18 @@
+# vx_server: the render server (DESIGN.md §5); `voxcast serve` wraps it, tests/server drives it.
+add_library(vx_server STATIC
+  src/server.cpp
+  src/catalog.cpp
+  src/placement.cpp
+  src/validate.cpp
+  src/device_worker.cpp
+  src/encoder.cpp)
+target_include_directories(vx_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+                                     PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${CPPZMQ_INCLUDE_DIR})
+target_link_libraries(vx_server
+  PUBLIC vx_common
+  PRIVATE vx_backends vx_proto vx_net vx_warnings DCMTK::dcmdata PkgConfig::VX_ZMQ Threads::Threads)
+
+# vx_server_latency: the end-to-end latency benchmark (a program, not a test; docs/SERVER.md).
+add_executable(vx_server_latency bench/latency_bench.cpp)
+target_link_libraries(vx_server_latency PRIVATE vx_server vx_net CLI11::CLI11 vx_warnings)
+set_target_properties(vx_server_latency PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)

@@ -1,0 +1,74 @@
+#pragma once
+// The render server (DESIGN.md §5, TR §5.4): a frontend thread owning the ROUTER socket, one device
+// thread per device (each GPU, and the CPU), an encoder pool, all talking by inproc messages
+// (STYLE.md G12). `voxcast serve` is a thin wrapper around this class; the tests run it in-process.
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace vx::server {
+
+enum class DeviceKind { Cpu, Cuda };
+
+struct DeviceSpec {
+    DeviceKind kind = DeviceKind::Cpu;
+    int index = 0;                  ///< CUDA device index
+    /// Volume-cache budget of this device, bytes; 0: ServerConfig::cacheBudgetBytes, else (CPU)
+    /// half the machine's memory or (CUDA) 80% of the GPU's free memory at start.
+    std::uint64_t budgetBytes = 0;
+    int threads = 0;                ///< CPU device: render threads (0: all cores)
+    std::string name;               ///< "cpu0", "cuda0"; empty: derived from kind and index
+};
+
+/// "cpu,cuda:0,cuda:1" → specs. Throws std::invalid_argument for anything else.
+std::vector<DeviceSpec> parseDeviceList(const std::string& text);
+
+struct ServerConfig {
+    /// Endpoints to bind: tcp://HOST:PORT (port 0 or * picks a free one; see Server::endpoints())
+    /// or ipc://PATH.
+    std::vector<std::string> listen;
+    std::filesystem::path dataDir;   ///< the catalog: scanned once at start
+    std::vector<DeviceSpec> devices; ///< empty: the CPU plus every GPU found
+    int maxImageSide = 4096;         ///< pixels, ≤ vx::kMaxImageSide
+    std::uint64_t cacheBudgetBytes = 0;  ///< default per-device budget (0: see DeviceSpec)
+    double sessionTimeoutS = 60;     ///< a session silent this long is freed
+    int encoderThreads = 2;
+    /// CurveZMQ: the server's secret key (Z85); empty: plain TCP, allowed on loopback and ipc only.
+    std::string curveSecretKey;
+    std::vector<std::string> curveAllowedClients;  ///< Z85 public keys the ZAP handler accepts
+    bool allowInsecureRemote = false;  ///< plain TCP on a non-loopback address (--insecure)
+    /// One line per event (sessions, loads, evictions, errors); null: stderr with a timestamp.
+    std::function<void(const std::string&)> log;
+    /// Tests: a device thread sleeps this long before each render batch, ms, so that requests
+    /// queue up deterministically (coalescing tests on a fast machine). 0 in production.
+    int testRenderDelayMs = 0;
+};
+
+/// Figures for tests and `Stats` (a snapshot; the frontend publishes it after every event).
+class Server {
+public:
+    /// Scans the catalog, binds the endpoints and starts the threads. Throws std::invalid_argument
+    /// (bad configuration) or std::runtime_error (a bind or device failure).
+    explicit Server(ServerConfig config);
+    /// Stops and joins every thread.
+    ~Server();
+    Server(const Server&) = delete;
+    Server& operator=(const Server&) = delete;
+
+    /// The endpoints actually bound (with the chosen port for tcp port 0).
+    const std::vector<std::string>& endpoints() const;
+    /// Series in the catalog.
+    std::size_t catalogSize() const;
+    /// Stops accepting requests, finishes nothing queued, joins the threads. Idempotent; callable
+    /// from any thread (it uses its own socket).
+    void stop();
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> mImpl;
+};
+
+}  // namespace vx::server

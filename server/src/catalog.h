@@ -1,0 +1,56 @@
+#pragma once
+// The server's catalog (DESIGN.md §5 "Data"): every series under --data DIR, by id. Clients name a
+// series by its id (the SeriesInstanceUID for DICOM, a content id for NRRD/NIfTI), never by path;
+// no path from a client is ever opened. Immutable after the scan, so device threads may read it.
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "vx/io/dicom_series.h"
+#include "vx/volume/volume.h"
+
+namespace vx::server {
+
+struct CatalogEntry {
+    std::string id;
+    std::string seriesInstanceUid, modality, description;
+    std::array<int, 3> dims{0, 0, 0};
+    Vec3d spacing{1, 1, 1};
+    Mat4d indexToPatient = Mat4d::identity();
+    std::array<double, 2> valueRange{0, 0};
+    ScalarType scalarType = ScalarType::Int16;
+    std::uint64_t voxelBytes = 0;  ///< the scalar grid's size in memory
+    // Where it comes from (never sent to clients).
+    bool dicom = false;
+    DicomSeriesEntry dicomEntry;
+    std::filesystem::path file;
+    std::filesystem::path labelFile;  ///< a label map on the same grid, when one was found
+    std::vector<std::pair<unsigned, std::string>> segments;  ///< label, name (from a labels CSV)
+};
+
+class Catalog {
+public:
+    Catalog() = default;
+    /// Scans `root` recursively (following folder links): DICOM files grouped into series by
+    /// SeriesInstanceUID, and NRRD/NIfTI files. Each series is loaded once to learn its geometry;
+    /// series that fail to load are logged and left out. Files whose name contains "label" are label
+    /// maps: attached to the volume of the same folder (or its sub-folders) on the same grid.
+    static Catalog scan(const std::filesystem::path& root,
+                        const std::function<void(const std::string&)>& log);
+
+    const CatalogEntry* find(const std::string& id) const;
+    const std::vector<CatalogEntry>& entries() const { return mEntries; }
+
+    /// Loads the volume of an entry (a device thread calls this). Throws LoadError.
+    static Volume load(const CatalogEntry& entry);
+
+private:
+    std::vector<CatalogEntry> mEntries;
+    std::map<std::string, std::size_t> mIndex;
+};
+
+}  // namespace vx::server

@@ -1,0 +1,189 @@
+#include "device_worker.h"
+
+#include <algorithm>
+#include <map>
+#include <memory>
+#include <optional>
+
+#include "messages.h"
+#include "vx/kernels/cuda_renderer.h"
+
+namespace vx::server {
+
+namespace {
+
+/// A series resident on the device: the host volume (renderers read it, and a GPU renderer's
+/// upload needs it to outlive the renderer) and its renderer.
+struct Resident {
+    Volume volume;
+    std::unique_ptr<CpuRenderer> cpu;
+    std::unique_ptr<CudaRenderer> cuda;
+    std::uint64_t bytes = 0;
+};
+
+}  // namespace
+
+void deviceLoop(zmq::context_t& ctx, DeviceWorkerConfig& cfg);
+
+namespace {
+
+/// Frames of one series and one kernel configuration in one launch (CudaRenderer::renderBatch):
+/// each frame's render time is the batch's, as each waited for all of it.
+template <class SendError>
+void renderGpuBatch(Resident& r, std::vector<RenderJob>& jobs, const DeviceWorkerConfig& cfg,
+                    zmq::socket_t& encode, const SendError& sendError) {
+    std::vector<RenderOptions> frames;
+    for (const auto& j : jobs) frames.push_back(j.options);
+    std::vector<std::vector<std::uint8_t>> out;
+    const auto start = Clock::now();
+    try {
+        GpuFrameTimes t;
+        r.cuda->renderBatch(frames, *jobs.front().tf, out,
+                            jobs.front().hardwareSampler ? GpuSampler::Hardware : GpuSampler::Software, &t);
+    } catch (const std::exception& ex) {
+        for (const auto& j : jobs)
+            sendError(j.to, voxcast::v1::ERROR_INTERNAL, std::string("The render failed: ") + ex.what());
+        return;
+    }
+    const double renderMs = msBetween(start, Clock::now());
+    for (std::size_t i = 0; i < jobs.size(); ++i) {
+        EncodeJob e;
+        e.device = cfg.index;
+        e.deviceName = cfg.name;
+        e.queueMs = msBetween(jobs[i].to.arrived, start);
+        e.renderMs = renderMs;
+        e.rgba8 = std::move(out[i]);
+        e.job = std::move(jobs[i]);
+        sendObject(encode, std::move(e));
+    }
+}
+
+}  // namespace
+
+int deviceMaxBatch(const DeviceSpec& spec) {
+    // A 512² frame fills a few % of an H100; up to 8 frames of one series go in one launch.
+    return spec.kind == DeviceKind::Cuda ? 8 : 1;
+}
+
+std::uint64_t estimateDeviceBytes(const DeviceSpec& spec, std::uint64_t voxelBytes) {
+    // The skip pyramid's 8³ bricks add 2 values per 512 voxels; tables add ~1 MiB.
+    const std::uint64_t tables = std::uint64_t(1) << 20;
+    if (spec.kind == DeviceKind::Cuda) return voxelBytes * 2 + voxelBytes / 64 + tables;
+    return voxelBytes + voxelBytes / 64 + tables;
+}
+
+void runDeviceWorker(zmq::context_t& ctx, DeviceWorkerConfig cfg) {
+    try {
+        deviceLoop(ctx, cfg);
+    } catch (const zmq::error_t&) {
+        // ETERM: the server stopped (possibly before this thread had its sockets).
+    }
+}
+
+void deviceLoop(zmq::context_t& ctx, DeviceWorkerConfig& cfg) {
+    zmq::socket_t work(ctx, zmq::socket_type::pull);
+    zmq::socket_t events(ctx, zmq::socket_type::push);
+    zmq::socket_t encode(ctx, zmq::socket_type::push);
+    for (auto* s : {&work, &events, &encode}) s->set(zmq::sockopt::linger, 0);
+    work.connect(cfg.workEndpoint);
+    events.connect(cfg.eventEndpoint);
+    for (const auto& e : cfg.encoderEndpoints) encode.connect(e);
+    std::map<std::string, std::unique_ptr<Resident>> cache;
+    const int maxBatch = deviceMaxBatch(cfg.spec);
+    auto sendEvent = [&](auto&& body) { sendObject(events, Event{std::forward<decltype(body)>(body)}); };
+    auto sendError = [&](const ReplyTo& to, voxcast::v1::ErrorCode code, const std::string& message) {
+        Outgoing o;
+        o.to = to;
+        o.reply.set_request_id(to.requestId);
+        o.reply.mutable_error()->set_code(code);
+        o.reply.mutable_error()->set_message(message);
+        sendEvent(std::move(o));
+    };
+
+    try {
+        sendEvent(Ready{cfg.index, maxBatch});
+        while (true) {
+            zmq::message_t m;
+            if (!work.recv(m, zmq::recv_flags::none)) continue;
+            DeviceWork w = unpackObject<DeviceWork>(m);
+            if (auto* load = std::get_if<LoadJob>(&w.work)) {
+                LoadDone done;
+                done.device = cfg.index;
+                done.seriesId = load->entry->id;
+                for (const auto& id : load->evict)
+                    if (cache.erase(id)) done.evicted.push_back(id);
+                const auto t0 = Clock::now();
+                try {
+                    auto r = std::make_unique<Resident>();
+                    r->volume = Catalog::load(*load->entry);
+                    if (cfg.spec.kind == DeviceKind::Cuda) {
+                        r->cuda = std::make_unique<CudaRenderer>(r->volume, cfg.spec.index);
+                        r->bytes = r->cuda->deviceBytes();
+                    } else {
+                        r->cpu = std::make_unique<CpuRenderer>(r->volume, cfg.spec.threads);
+                        r->bytes = estimateDeviceBytes(cfg.spec, r->volume.sizeBytes());
+                    }
+                    done.bytes = r->bytes;
+                    done.ok = true;
+                    cache[done.seriesId] = std::move(r);
+                    cfg.log(cfg.name + ": loaded " + done.seriesId + " (" +
+                            std::to_string(done.bytes >> 20) + " MiB) in " +
+                            std::to_string(int(msBetween(t0, Clock::now()))) + " ms");
+                } catch (const std::exception& e) {
+                    done.error = e.what();
+                }
+                sendEvent(std::move(done));
+            } else {
+                auto& jobs = std::get<std::vector<RenderJob>>(w.work);
+                if (cfg.testRenderDelayMs > 0)
+                    std::this_thread::sleep_for(std::chrono::milliseconds(cfg.testRenderDelayMs));
+                const auto it = cache.find(jobs.front().seriesId);
+                if (it == cache.end()) {
+                    for (auto& j : jobs)
+                        sendError(j.to, voxcast::v1::ERROR_INTERNAL,
+                                  "The series is not resident on " + cfg.name + " (a placement bug).");
+                } else if (it->second->cuda &&  // 8-bit frames come back from the GPU: 4× less to copy
+                           std::none_of(jobs.begin(), jobs.end(), [](const RenderJob& j) {
+                               return j.codec == voxcast::v1::CODEC_RAW_FLOAT;
+                           })) {
+                    renderGpuBatch(*it->second, jobs, cfg, encode, sendError);
+                } else {
+                    Resident& r = *it->second;
+                    for (auto& j : jobs) {
+                        EncodeJob e;
+                        e.device = cfg.index;
+                        e.deviceName = cfg.name;
+                        const auto start = Clock::now();
+                        e.queueMs = msBetween(j.to.arrived, start);
+                        try {
+                            if (r.cuda) {
+                                GpuFrameTimes t;
+                                r.cuda->render(j.options, *j.tf, e.rgba,
+                                               j.hardwareSampler ? GpuSampler::Hardware : GpuSampler::Software, &t);
+                            } else {
+                                RenderStats stats;
+                                r.cpu->render(j.options, *j.tf, e.rgba, &stats);
+                                e.samples = stats.samplesTaken;
+                            }
+                        } catch (const std::invalid_argument& ex) {
+                            sendError(j.to, voxcast::v1::ERROR_INVALID_ARGUMENT, ex.what());
+                            continue;
+                        } catch (const std::exception& ex) {
+                            sendError(j.to, voxcast::v1::ERROR_INTERNAL,
+                                      std::string("The render failed: ") + ex.what());
+                            continue;
+                        }
+                        e.renderMs = msBetween(start, Clock::now());
+                        e.job = std::move(j);
+                        sendObject(encode, std::move(e));
+                    }
+                }
+            }
+            sendEvent(Ready{cfg.index, maxBatch});
+        }
+    } catch (const zmq::error_t&) {
+        // ETERM: the server is stopping.
+    }
+}
+
+}  // namespace vx::server

@@ -1,0 +1,38 @@
+#pragma once
+// One device thread (DESIGN.md §5 "Threads"): the only thread that touches its device. It holds that
+// device's volume cache (the volumes and their renderers), takes work from the frontend when it says
+// Ready, and hands rendered frames to the encoder pool.
+#include <atomic>
+#include <cstdint>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <zmq.hpp>
+
+#include "vx/server/server.h"
+
+namespace vx::server {
+
+struct DeviceWorkerConfig {
+    int index = 0;
+    DeviceSpec spec;
+    std::string name;
+    std::string workEndpoint;                  ///< PULL: DeviceWork from the frontend
+    std::string eventEndpoint;                 ///< PUSH: Events to the frontend
+    std::vector<std::string> encoderEndpoints; ///< PUSH: EncodeJobs, round-robin over the pool
+    int testRenderDelayMs = 0;
+    std::function<void(const std::string&)> log;
+};
+
+/// Runs the device loop until the context terminates. `ready` is set once its sockets are connected.
+void runDeviceWorker(zmq::context_t& ctx, DeviceWorkerConfig config);
+
+/// Renders per batch this device takes (a GPU fills better with several frames at once).
+int deviceMaxBatch(const DeviceSpec& spec);
+
+/// Bytes a series of `voxelBytes` occupies on such a device (the placement's estimate before it
+/// is loaded): the CPU keeps the grid plus its skip pyramid; a GPU a linear copy and a texture.
+std::uint64_t estimateDeviceBytes(const DeviceSpec& spec, std::uint64_t voxelBytes);
+
+}  // namespace vx::server

@@ -1,0 +1,62 @@
+#include "encoder.h"
+
+#include "messages.h"
+#include "vx/net/image_codec.h"
+
+namespace vx::server {
+
+namespace v1 = voxcast::v1;
+
+void runEncoder(zmq::context_t& ctx, const std::string& inEndpoint, const std::string& eventEndpoint) {
+    try {
+        zmq::socket_t in(ctx, zmq::socket_type::pull);
+        zmq::socket_t events(ctx, zmq::socket_type::push);
+        in.set(zmq::sockopt::linger, 0);
+        events.set(zmq::sockopt::linger, 0);
+        in.bind(inEndpoint);
+        events.connect(eventEndpoint);
+        while (true) {
+            zmq::message_t m;
+            if (!in.recv(m, zmq::recv_flags::none)) continue;
+            EncodeJob e = unpackObject<EncodeJob>(m);
+            const RenderJob& j = e.job;
+            const int w = j.options.width, h = j.options.height;
+            Outgoing o;
+            o.to = j.to;
+            o.renderedOn = e.device;
+            o.reply.set_request_id(j.to.requestId);
+            const auto t0 = Clock::now();
+            try {
+                if (j.codec == v1::CODEC_RAW_FLOAT) {
+                    o.image = net::encodeRawFloat(e.rgba, j.quality == 0 ? 3 : j.quality);
+                } else {
+                    if (e.rgba8.empty()) e.rgba8 = net::quantizeRgba8(e.rgba);
+                    o.image = j.codec == v1::CODEC_PNG
+                                  ? net::encodePngRgba(e.rgba8, w, h)
+                                  : net::encodeJpeg(e.rgba8, w, h, j.quality == 0 ? 90 : j.quality);
+                }
+            } catch (const std::exception& ex) {
+                o.image.clear();
+                o.reply.mutable_error()->set_code(v1::ERROR_INTERNAL);
+                o.reply.mutable_error()->set_message(std::string("Encoding failed: ") + ex.what());
+                o.renderedOn = -1;
+                sendObject(events, Event{std::move(o)});
+                continue;
+            }
+            v1::Frame& f = *o.reply.mutable_frame();
+            f.set_width(std::uint32_t(w));
+            f.set_height(std::uint32_t(h));
+            f.set_codec(j.codec);
+            f.set_queue_ms(e.queueMs);
+            f.set_render_ms(e.renderMs);
+            f.set_encode_ms(msBetween(t0, Clock::now()));
+            f.set_device(e.deviceName);
+            f.set_samples(e.samples);
+            sendObject(events, Event{std::move(o)});
+        }
+    } catch (const zmq::error_t&) {
+        // ETERM: stopping.
+    }
+}
+
+}  // namespace vx::server

@@ -1,0 +1,108 @@
+#pragma once
+// The messages the server's threads exchange over inproc sockets (STYLE.md G12). Each is a C++
+// object handed over whole: packObject wraps it in a zero-copy ZeroMQ message whose free function
+// deletes it, so an object still in flight when the context shuts down is freed, never leaked; the
+// receiver moves the contents out. One socket carries one message type.
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <utility>
+#include <variant>
+#include <vector>
+
+#include <zmq.hpp>
+
+#include "catalog.h"
+#include "voxcast.pb.h"
+#include "vx/kernels/cpu_renderer.h"
+#include "vx/tf/transfer_function.h"
+
+namespace vx::server {
+
+using Clock = std::chrono::steady_clock;
+
+inline double msBetween(Clock::time_point a, Clock::time_point b) {
+    return std::chrono::duration<double, std::milli>(b - a).count();
+}
+
+/// Who a reply goes to.
+struct ReplyTo {
+    std::string routingId;  ///< the ROUTER identity of the client's connection
+    std::uint64_t requestId = 0;
+    std::uint64_t session = 0;
+    Clock::time_point arrived{};
+};
+
+/// A frame to render (validated).
+struct RenderJob {
+    ReplyTo to;
+    std::string seriesId;
+    RenderOptions options;
+    std::shared_ptr<const TransferFunction> tf;
+    bool interactive = true;
+    bool hardwareSampler = false;
+    voxcast::v1::Codec codec = voxcast::v1::CODEC_JPEG;
+    int quality = 0;
+};
+
+/// Load a series (after dropping `evict`), then answer the OpenVolume requests waiting for it.
+struct LoadJob {
+    const CatalogEntry* entry = nullptr;
+    std::vector<std::string> evict;
+};
+
+/// Frontend → device: the next work, one load or one or more renders of one series (a batch).
+struct DeviceWork {
+    std::variant<LoadJob, std::vector<RenderJob>> work;
+};
+
+/// Device → encoder: a rendered frame.
+struct EncodeJob {
+    RenderJob job;
+    int device = 0;
+    std::string deviceName;
+    std::vector<float> rgba;          ///< float frames (CPU; GPU raw-float)
+    std::vector<std::uint8_t> rgba8;  ///< 8-bit frames (GPU batches)
+    double queueMs = 0, renderMs = 0;
+    std::uint64_t samples = 0;
+};
+
+/// Anything → frontend.
+struct Ready {  ///< a device is idle and takes up to maxBatch renders at once
+    int device = 0;
+    int maxBatch = 1;
+};
+struct LoadDone {
+    int device = 0;
+    std::string seriesId;
+    bool ok = false;
+    std::uint64_t bytes = 0;
+    std::string error;
+    std::vector<std::string> evicted;
+};
+struct Outgoing {  ///< a reply to send (serialized by the frontend)
+    ReplyTo to;
+    voxcast::v1::Reply reply;
+    std::vector<std::uint8_t> image;
+    int renderedOn = -1;  ///< device index when this is a rendered frame
+};
+struct Event {
+    std::variant<Ready, LoadDone, Outgoing> body;
+};
+
+template <class T> zmq::message_t packObject(T&& obj) {
+    auto* p = new std::decay_t<T>(std::forward<T>(obj));
+    return zmq::message_t(p, sizeof(*p), [](void*, void* hint) { delete static_cast<std::decay_t<T>*>(hint); }, p);
+}
+
+template <class T> T unpackObject(zmq::message_t& m) {
+    return std::move(*static_cast<T*>(m.data()));
+}
+
+template <class T> void sendObject(zmq::socket_t& s, T&& obj) {
+    zmq::message_t m = packObject(std::forward<T>(obj));
+    (void)s.send(m, zmq::send_flags::none);
+}
+
+}  // namespace vx::server

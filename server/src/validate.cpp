@@ -1,0 +1,78 @@
+#include "validate.h"
+
+#include <cmath>
+
+#include "vx/net/protocol.h"
+
+namespace vx::server {
+
+namespace v1 = voxcast::v1;
+
+namespace {
+Invalid invalid(std::string m) { return Invalid{v1::ERROR_INVALID_ARGUMENT, std::move(m)}; }
+}  // namespace
+
+bool plausibleId(const std::string& id) {
+    if (id.empty() || id.size() > net::kMaxIdBytes) return false;
+    for (unsigned char c : id)
+        if (c < 0x20 || c > 0x7e) return false;
+    return true;
+}
+
+std::variant<RenderOptions, Invalid> toRenderOptions(const v1::Render& r, const RenderLimits& limits) {
+    RenderOptions o;
+    if (r.projection_size() != 16)
+        return invalid("The projection P must have exactly 16 numbers (row-major); it has " +
+                       std::to_string(r.projection_size()) + ".");
+    for (int i = 0; i < 16; ++i) o.projection.m[i / 4][i % 4] = r.projection(i);
+    const int maxSide = std::min(limits.maxImageSide, kMaxImageSide);
+    if (r.width() == 0 || r.height() == 0 || r.width() > std::uint32_t(maxSide) ||
+        r.height() > std::uint32_t(maxSide))
+        return invalid("The image size " + std::to_string(r.width()) + "x" +
+                       std::to_string(r.height()) + " is outside 1 … " + std::to_string(maxSide) +
+                       " pixels a side (this server's --max-image-side).");
+    o.width = int(r.width());
+    o.height = int(r.height());
+    if (!v1::Mode_IsValid(r.mode())) return invalid("Unknown integration mode " + std::to_string(r.mode()) + ".");
+    o.mode = static_cast<IntegrationMode>(int(r.mode()));
+    if (!v1::Codec_IsValid(r.codec())) return invalid("Unknown codec " + std::to_string(r.codec()) + ".");
+    if (r.codec() == v1::CODEC_JPEG && r.quality() > 100)
+        return invalid("JPEG quality must lie in 1 … 100 (0: the default, 90).");
+    if (r.codec() == v1::CODEC_RAW_FLOAT && r.quality() > 19)
+        return invalid("The zstd level of a raw-float frame must lie in 1 … 19 (0: the default, 3).");
+    o.step = r.step() == 0.0f ? 0.5f : r.step();
+    o.ertThreshold = r.ert_threshold() == 0.0f ? 0.99f : r.ert_threshold();
+    o.skip = !r.no_skip();
+    o.shade = r.shade();
+    o.preintegrate = r.preintegrate();
+    o.jitter = r.jitter();
+    o.float64 = r.float64();
+    if (r.clip_planes_size() > kMaxClipPlanes)
+        return invalid("At most " + std::to_string(kMaxClipPlanes) + " clip planes; the request has " +
+                       std::to_string(r.clip_planes_size()) + ".");
+    for (const auto& p : r.clip_planes()) o.clipPlanes.emplace_back(p.a(), p.b(), p.c(), p.d());
+    try {
+        validateRenderOptions(o);
+    } catch (const std::invalid_argument& e) {
+        return invalid(e.what());
+    }
+    return o;
+}
+
+std::variant<TransferFunction, Invalid> toTransferFunction(const v1::SetTransferFunction& s) {
+    if (s.points_size() < 1 || s.points_size() > net::kMaxTfPoints)
+        return invalid("A transfer function has 1 … " + std::to_string(net::kMaxTfPoints) +
+                       " points; this one has " + std::to_string(s.points_size()) + ".");
+    if (s.name().size() > 256) return invalid("The transfer function's name is longer than 256 bytes.");
+    std::vector<TfPoint> pts;
+    pts.reserve(std::size_t(s.points_size()));
+    for (const auto& p : s.points()) pts.push_back(TfPoint{p.x(), p.a(), p.r(), p.g(), p.b()});
+    const double unit = s.unit_distance() == 0.0 ? 1.0 : s.unit_distance();
+    try {
+        return TransferFunction(std::move(pts), unit, s.name());
+    } catch (const std::invalid_argument& e) {
+        return invalid(std::string("Bad transfer function: ") + e.what());
+    }
+}
+
+}  // namespace vx::server

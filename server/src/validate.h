@@ -1,0 +1,35 @@
+#pragma once
+// Validation of every field of a request (DESIGN.md §5 "Bad input"): what the frontend checks before
+// anything is queued. Pure functions over the decoded protobuf, shared with the fuzz target.
+#include <string>
+#include <variant>
+
+#include "voxcast.pb.h"
+#include "vx/kernels/cpu_renderer.h"
+#include "vx/tf/transfer_function.h"
+
+namespace vx::server {
+
+struct Invalid {
+    voxcast::v1::ErrorCode code = voxcast::v1::ERROR_INVALID_ARGUMENT;
+    std::string message;
+};
+
+struct RenderLimits {
+    int maxImageSide = 4096;
+};
+
+/// The render options of a Render request (defaults filled in), or the first problem: P not 16
+/// finite numbers or not invertible, a size of 0 or above the limit, an unknown mode or codec, a
+/// bad step, ERT threshold, quality, plane count or plane. Uses vx::validateRenderOptions.
+std::variant<RenderOptions, Invalid> toRenderOptions(const voxcast::v1::Render& r,
+                                                     const RenderLimits& limits);
+
+/// The transfer function of a SetTransferFunction (1 … kMaxTfPoints points, sorted, finite, colours
+/// pre-multiplied), or the problem.
+std::variant<TransferFunction, Invalid> toTransferFunction(const voxcast::v1::SetTransferFunction& s);
+
+/// A series id as a client may send it: 1 … kMaxIdBytes printable ASCII characters.
+bool plausibleId(const std::string& id);
+
+}  // namespace vx::server

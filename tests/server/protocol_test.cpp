@@ -1,0 +1,210 @@
+// Unit tests of the protocol's framing, request validation, placement and the image codecs.
+#include <cmath>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "placement.h"
+#include "validate.h"
+#include "vx/net/image_codec.h"
+#include "vx/net/protocol.h"
+#include "vx/server/server.h"
+#include "wire.h"
+
+namespace vx::server {
+namespace {
+
+namespace v1 = voxcast::v1;
+
+wire::DecodedRequest decode(const std::vector<std::vector<std::uint8_t>>& frames) {
+    std::vector<wire::Bytes> spans;
+    for (const auto& f : frames) spans.emplace_back(f.data(), f.size());
+    return wire::decodeRequest(spans);
+}
+
+std::vector<std::uint8_t> body(const v1::Request& r) {
+    const std::string s = r.SerializeAsString();
+    return {s.begin(), s.end()};
+}
+
+TEST(Wire, HeaderIsMagicAndVersion) {
+    const auto h = wire::headerBytes();
+    ASSERT_EQ(h.size(), net::kHeaderBytes);
+    EXPECT_EQ(std::string(h.begin(), h.begin() + 4), "VXCP");
+    EXPECT_EQ(h[4], net::kProtocolMajor);
+    EXPECT_EQ(h[5], net::kProtocolMinor);
+}
+
+TEST(Wire, DecodesAGoodRequestAndNamesEachProblem) {
+    v1::Request r;
+    r.set_request_id(17);
+    r.mutable_ping();
+    auto d = decode({wire::headerBytes(), body(r)});
+    ASSERT_TRUE(d.ok) << d.message;
+    EXPECT_EQ(d.request.request_id(), 17u);
+    EXPECT_EQ(decode({}).code, v1::ERROR_FRAMES);
+    EXPECT_EQ(decode({{'V', 'X', 'C', 'P', 1}}).code, v1::ERROR_BAD_HEADER);
+    auto h2 = wire::headerBytes();
+    h2[4] = 9;
+    EXPECT_EQ(decode({h2, body(r)}).code, v1::ERROR_VERSION);
+    auto minor = wire::headerBytes();
+    minor[5] = 7;  // a newer minor version of the same major is accepted
+    EXPECT_TRUE(decode({minor, body(r)}).ok);
+    EXPECT_EQ(decode({wire::headerBytes()}).code, v1::ERROR_FRAMES);
+    EXPECT_EQ(decode({wire::headerBytes(), body(r), {}}).code, v1::ERROR_FRAMES);
+    EXPECT_EQ(decode({wire::headerBytes(), {0xff, 0xff, 0xff}}).code, v1::ERROR_BAD_MESSAGE);
+    EXPECT_EQ(decode({wire::headerBytes(), {}}).code, v1::ERROR_BAD_MESSAGE);
+    EXPECT_EQ(decode({wire::headerBytes(), std::vector<std::uint8_t>(net::kMaxRequestBodyBytes + 1)}).code,
+              v1::ERROR_TOO_LARGE);
+}
+
+TEST(Wire, RandomFramesNeverCrashTheDecoder) {
+    std::mt19937 rng(1);
+    for (int i = 0; i < 2000; ++i) {
+        std::vector<std::vector<std::uint8_t>> frames(std::size_t(rng() % 4));
+        for (auto& f : frames) {
+            f.resize(rng() % 64);
+            for (auto& b : f) b = std::uint8_t(rng());
+        }
+        if (!frames.empty() && rng() % 2) frames[0] = wire::headerBytes();
+        const auto d = decode(frames);
+        if (!d.ok) {
+            EXPECT_FALSE(d.message.empty());
+        }
+    }
+}
+
+v1::Render goodRender() {
+    v1::Render r;
+    const double p[16] = {2, 0, 0, 10, 0, 2, 0, 10, 0, 0, 0.01, 0.5, 0, 0, 0, 1};
+    for (double v : p) r.add_projection(v);
+    r.set_width(64);
+    r.set_height(32);
+    return r;
+}
+
+TEST(Validate, FillsDefaultsAndRejectsEachBadField) {
+    const RenderLimits lim{256};
+    auto ok = toRenderOptions(goodRender(), lim);
+    ASSERT_TRUE(std::holds_alternative<RenderOptions>(ok)) << std::get<Invalid>(ok).message;
+    const RenderOptions& o = std::get<RenderOptions>(ok);
+    EXPECT_EQ(o.width, 64);
+    EXPECT_EQ(o.step, 0.5f);
+    EXPECT_EQ(o.ertThreshold, 0.99f);
+    EXPECT_TRUE(o.skip);
+    auto bad = [&](auto edit) {
+        v1::Render r = goodRender();
+        edit(r);
+        const auto v = toRenderOptions(r, lim);
+        EXPECT_TRUE(std::holds_alternative<Invalid>(v));
+        if (auto* i = std::get_if<Invalid>(&v)) {
+            EXPECT_FALSE(i->message.empty());
+        }
+    };
+    bad([](v1::Render& r) { r.set_projection(0, std::nan("")); });
+    bad([](v1::Render& r) { r.set_projection(3, INFINITY); });
+    bad([](v1::Render& r) { for (int i = 0; i < 16; ++i) r.set_projection(i, 0); });
+    bad([](v1::Render& r) { r.clear_projection(); });
+    bad([](v1::Render& r) { r.set_width(0); });
+    bad([](v1::Render& r) { r.set_height(257); });
+    bad([](v1::Render& r) { r.set_step(0.0001f); });
+    bad([](v1::Render& r) { r.set_ert_threshold(-1); });
+    bad([](v1::Render& r) { r.set_mode(static_cast<v1::Mode>(4)); });
+    bad([](v1::Render& r) { r.set_codec(static_cast<v1::Codec>(3)); });
+    bad([](v1::Render& r) { r.set_codec(v1::CODEC_RAW_FLOAT); r.set_quality(20); });
+    bad([](v1::Render& r) { for (int i = 0; i < 17; ++i) r.add_clip_planes(); });
+    bad([](v1::Render& r) { r.add_clip_planes()->set_b(std::nan("")); });
+}
+
+TEST(Validate, TransferFunctions) {
+    v1::SetTransferFunction s;
+    EXPECT_TRUE(std::holds_alternative<Invalid>(toTransferFunction(s)));
+    auto* p = s.add_points();
+    p->set_x(0);
+    p->set_a(0.5);
+    p->set_r(0.25);
+    EXPECT_TRUE(std::holds_alternative<TransferFunction>(toTransferFunction(s)));
+    auto* q = s.add_points();
+    q->set_x(-5);  // unsorted
+    EXPECT_TRUE(std::holds_alternative<Invalid>(toTransferFunction(s)));
+    EXPECT_TRUE(plausibleId("1.2.840.113619"));
+    EXPECT_FALSE(plausibleId(""));
+    EXPECT_FALSE(plausibleId(std::string("a\0b", 3)));
+    EXPECT_FALSE(plausibleId(std::string(300, 'a')));
+}
+
+TEST(PlacementLogic, MostFreeMemoryThenLruEvictionSessionsLast) {
+    Placement p({100, 70});
+    const auto a = p.place("a", {40, 40});
+    ASSERT_TRUE(a);
+    EXPECT_EQ(a->device, 0);  // 100 free vs 70
+    EXPECT_FALSE(a->resident);
+    EXPECT_EQ(p.place("b", {40, 40})->device, 1);  // 60 vs 70
+    const auto again = p.place("a", {40, 40});
+    EXPECT_TRUE(again->resident);
+    EXPECT_EQ(again->device, 0);
+    const auto c = p.place("c", {40, 40});  // 60 vs 30
+    EXPECT_EQ(c->device, 0);
+    EXPECT_TRUE(c->evict.empty());
+    // Device 0 holds a (with a session) and c (used more recently); d fits only device 0's budget.
+    p.addSessions("a", 1);
+    p.touch("c");
+    const auto d = p.place("d", {40, 71});
+    ASSERT_TRUE(d);
+    EXPECT_EQ(d->device, 0);
+    ASSERT_EQ(d->evict.size(), 1u);
+    EXPECT_EQ(d->evict[0], "c") << "a has a session: c goes first although it is newer";
+    EXPECT_EQ(p.deviceOf("c"), -1);
+    EXPECT_EQ(p.residents(0), (std::vector<std::string>{"a", "d"}));
+    EXPECT_FALSE(p.place("huge", {101, 71}).has_value());
+    EXPECT_LE(p.used(0), p.budget(0));
+    EXPECT_LE(p.used(1), p.budget(1));
+    // Without sessions, strict LRU.
+    p.addSessions("a", -1);
+    p.touch("a");
+    const auto e = p.place("e", {70, 71});
+    ASSERT_TRUE(e);
+    EXPECT_EQ(e->evict, (std::vector<std::string>{"d", "a"}));
+}
+
+TEST(PlacementLogic, DeviceListParsing) {
+    const auto d = parseDeviceList("cpu,cuda:0,cuda:12");
+    ASSERT_EQ(d.size(), 3u);
+    EXPECT_EQ(d[0].kind, DeviceKind::Cpu);
+    EXPECT_EQ(d[2].kind, DeviceKind::Cuda);
+    EXPECT_EQ(d[2].index, 12);
+    EXPECT_THROW(parseDeviceList("gpu"), std::invalid_argument);
+    EXPECT_THROW(parseDeviceList("cuda:"), std::invalid_argument);
+    EXPECT_THROW(parseDeviceList("cpu,"), std::invalid_argument);
+}
+
+TEST(Codecs, RoundTrips) {
+    const int w = 37, h = 23;
+    std::vector<float> f(std::size_t(w * h * 4));
+    std::mt19937 rng(3);
+    for (std::size_t i = 0; i < f.size(); i += 4) {
+        const float a = float(rng() % 1000) / 999.0f;
+        f[i + 3] = a;
+        for (int k = 0; k < 3; ++k) f[i + std::size_t(k)] = a * float(rng() % 1000) / 999.0f;
+    }
+    f[0] = std::nanf("");
+    f[1] = 2.0f;
+    const auto q = net::quantizeRgba8(f);
+    EXPECT_EQ(q[0], 0);
+    EXPECT_EQ(q[1], 255);
+    const auto png = net::encodePngRgba(q, w, h);
+    EXPECT_EQ(net::decodePngRgba(png, w, h), q);
+    EXPECT_THROW(net::decodePngRgba(png, w + 1, h), std::runtime_error);
+    const auto raw = net::encodeRawFloat(f, 3);
+    const auto back = net::decodeRawFloat(raw, f.size());
+    EXPECT_EQ(std::memcmp(back.data(), f.data(), f.size() * 4), 0);
+    EXPECT_THROW(net::decodeRawFloat(raw, f.size() + 1), std::runtime_error);
+    const auto jpg = net::encodeJpeg(q, w, h, 95);
+    const auto dj = net::decodeJpeg(jpg, w, h);
+    ASSERT_EQ(dj.size(), q.size());
+    EXPECT_EQ(dj[3], 255);
+    EXPECT_THROW(net::decodeJpeg(std::vector<std::uint8_t>{1, 2, 3}, w, h), std::runtime_error);
+}
+
+}  // namespace
+}  // namespace vx::server
