@@ -26,6 +26,15 @@ using namespace vx;
 
 namespace {
 
+/// The 1-minute load average (/proc/loadavg; -1 where absent): timings on a shared machine are
+/// only comparable within one scene's run, and this says how busy the machine was.
+double loadAverage() {
+    std::ifstream f("/proc/loadavg");
+    double l = -1;
+    if (f) f >> l;
+    return l;
+}
+
 double median(std::vector<double> v) {
     std::sort(v.begin(), v.end());
     return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
@@ -96,11 +105,20 @@ int main(int argc, char** argv) {
         for (const char* p : {"bones", "internal"})
             for (bool shade : {false, true})
                 scenes.push_back({std::string(p) + (shade ? "_shaded" : ""), TransferFunction::load(presets / (std::string(p) + ".json")), shade});
-        // Our steps (voxels, pre-integrated and not) and VTK's sample distances (the same multiples of
-        // the finest voxel spacing, mm). The converged renders use 1/16 of the finest.
-        // Ours also at 4 and 8 voxels: pre-integration keeps the error low at coarse steps (each
-        // segment integrates the TF exactly), which is where a per-frame cost advantage lies.
-        const std::vector<float> ourSteps = {8.0f, 4.0f, 2.0f, 1.0f, 0.5f, 0.25f};
+        // Our settings (step in voxels, pre-integrated or not) and VTK's sample distances (the same
+        // multiples of the finest voxel spacing, mm). The converged renders use 1/16 of the finest.
+        // The equal-error figure takes our cheapest setting at or below VTK's error, so plain
+        // sampling runs on a ladder finer than powers of 2 (with a 2× ladder the chosen setting can
+        // cost up to twice what the error requires); pre-integration, which on this CT has the
+        // larger error at every step (PERF_NOTES.md), at the coarse steps only.
+        struct Setting {
+            float step;
+            bool pre;
+        };
+        std::vector<Setting> ourSettings;
+        for (float st : {4.0f, 2.0f, 1.0f}) ourSettings.push_back({st, true});
+        for (float st : {4.0f, 3.0f, 2.5f, 2.0f, 1.5f, 1.25f, 1.0f, 0.75f, 0.5f, 0.35f, 0.25f})
+            ourSettings.push_back({st, false});
         const std::vector<double> vtkSteps = {2.0, 1.0, 0.5, 0.25};
         json out;
         out["volume"] = {{"path", volumePath.string()}, {"dims", vol.dims}, {"spacing", {vol.spacing.x, vol.spacing.y, vol.spacing.z}}};
@@ -110,7 +128,7 @@ int main(int argc, char** argv) {
         out["threads"] = ours.threadCount();
         out["scenes"] = json::array();
         for (const Scene& sc : scenes) {
-            json js{{"name", sc.name}, {"ours", json::array()}, {"vtk", json::array()}};
+            json js{{"name", sc.name}, {"ours", json::array()}, {"vtk", json::array()}, {"loadAverageAtStart", loadAverage()}};
             auto cameraFor = [&](int v, int n) {
                 return cameraForNamedView({360.0 * v / n + 15.0, 0.0, 1.0}, vol.dims, vol.indexToPatient, size, size);
             };
@@ -201,8 +219,9 @@ int main(int argc, char** argv) {
                 js["oursReferenceMeanRgb"] = meanA / double(a.rgb.size());
                 js["vtkReferenceMeanRgb"] = meanB / double(b.rgb.size());
             }
-            for (bool pre : {true, false})
-                for (float step : ourSteps) {
+            for (const Setting& setting : ourSettings) {
+                    const float step = setting.step;
+                    const bool pre = setting.pre;
                     std::vector<double> ms, err;
                     std::vector<float> rgba;
                     ours.render(oursOptions(cameraFor(0, views), step, pre), sc.tf, rgba);  // warm-up
@@ -247,6 +266,7 @@ int main(int argc, char** argv) {
                                {"speedup", best > 0 ? v["medianMs"].get<double>() / best : 0.0}});
             }
             js["equalError"] = cmp;
+            js["loadAverageAtEnd"] = loadAverage();
             out["scenes"].push_back(js);
         }
         std::ofstream f(outPath);

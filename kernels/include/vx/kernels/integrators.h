@@ -3,20 +3,107 @@
 /// Integration modes and transfer-function kinds as small functors (STYLE.md G4, G5), plus the
 /// opacity correction of DESIGN.md §3. All host/device, no state beyond what a ray carries.
 
+#include <cstdint>
+#include <cstring>
+#include <type_traits>
+
 #include "vx/core/hostdev.h"
 #include "vx/core/math.h"
 #include "vx/kernels/frame_params.h"
 
 namespace vx {
 
+namespace detail {
+
+#if !defined(__CUDA_ARCH__)
+/// Inline float versions of log1p and expm1 for the opacity correction on the CPU (glibc's are
+/// calls with errno wrappers: ≈ 20 % of an unshaded frame). Both stay within a few float ulp of
+/// the exact value over their whole domain (checked against the double functions over every float
+/// α, docs/PERF_NOTES.md); the float64 path and device code keep the library functions.
+
+/// log(u) for a normal u > 0: u = m·2^e with m ∈ [√½, √2), log(m) = 2·atanh(s), s = (m−1)/(m+1),
+/// |s| ≤ 0.1716, by its series to s⁹ (truncation < 3e-9 relative).
+VX_ALWAYS_INLINE inline float fastLogPositive(float u) {
+    std::uint32_t bits;
+    std::memcpy(&bits, &u, sizeof bits);
+    int e = int(bits >> 23) - 127;
+    bits = (bits & 0x007fffffu) | 0x3f800000u;  // m ∈ [1, 2)
+    float m;
+    std::memcpy(&m, &bits, sizeof m);
+    if (m > 1.41421356f) {
+        m *= 0.5f;
+        ++e;
+    }
+    const float f = m - 1.0f;  // exact
+    const float sv = f / (2.0f + f);
+    const float z = sv * sv;
+    const float series =
+        1.0f + z * (1.0f / 3.0f + z * (1.0f / 5.0f + z * (1.0f / 7.0f + z * (1.0f / 9.0f))));
+    return float(e) * 0.693147181f + 2.0f * sv * series;
+}
+
+/// log1p(x) for x ∈ (−1, 0]: log(u)·x/(u − 1) with u = 1 + x rounded (Goldberg's correction,
+/// as accurate as the log; u − 1 is exact here).
+VX_ALWAYS_INLINE inline float fastLog1pNonPositive(float x) {
+    const float u = 1.0f + x;
+    if (u == 1.0f) return x;
+    return fastLogPositive(u) * (x / (u - 1.0f));
+}
+
+/// expm1(y) for y ≤ 0 (NaN passes through as NaN): a Taylor polynomial to y⁸ near 0 (truncation
+/// < 7e-9 relative), else exp(y) − 1 by Cody–Waite reduction (no cancellation: exp(y) < 0.71).
+VX_ALWAYS_INLINE inline float fastExpm1NonPositive(float y) {
+    if (y > -0.35f) {
+        return y * (1.0f +
+                    y * (1.0f / 2 +
+                         y * (1.0f / 6 +
+                              y * (1.0f / 24 +
+                                   y * (1.0f / 120 +
+                                        y * (1.0f / 720 + y * (1.0f / 5040 + y * (1.0f / 40320))))))));
+    }
+    if (!(y >= -87.0f)) return y < -87.0f ? -1.0f : y;  // exp(−87) < 2⁻¹²⁵: −1 in float
+    const int k = -int(0.5f - y * 1.44269504f);          // round(y / ln 2), y < 0
+    const float kf = float(k);
+    const float r = (y - kf * 0.693145752f) - kf * 1.42860677e-6f;  // |r| ≤ 0.35
+    const float p =
+        1.0f + r * (1.0f + r * (1.0f / 2 +
+                                r * (1.0f / 6 +
+                                     r * (1.0f / 24 +
+                                          r * (1.0f / 120 + r * (1.0f / 720 + r * (1.0f / 5040)))))));
+    const std::uint32_t bits = std::uint32_t(k + 127) << 23;  // 2^k, k ≥ −126
+    float scale;
+    std::memcpy(&scale, &bits, sizeof scale);
+    return p * scale - 1.0f;
+}
+#endif
+
+/// log1p(x) for x ∈ (−1, 0] and expm1(y) for y ≤ 0: the inline float versions on the host,
+/// the library functions otherwise.
+template <class Real>
+VX_HOSTDEV VX_ALWAYS_INLINE inline Real log1pNonPositive(Real x) {
+#if !defined(__CUDA_ARCH__)
+    if constexpr (std::is_same_v<Real, float>) return fastLog1pNonPositive(x);
+#endif
+    return vxLog1p(x);
+}
+template <class Real>
+VX_HOSTDEV VX_ALWAYS_INLINE inline Real expm1NonPositive(Real y) {
+#if !defined(__CUDA_ARCH__)
+    if constexpr (std::is_same_v<Real, float>) return fastExpm1NonPositive(y);
+#endif
+    return vxExpm1(y);
+}
+
+}  // namespace detail
+
 /// α per unitDistance mm → α' for a step of `exponent` = len / unitDistance:
 /// α' = 1 − (1 − α)^exponent, evaluated as −expm1(e·log1p(−α)) so small α keeps its digits; the
 /// pre-multiplied colour is scaled by α'/α.
 template <class Real>
-VX_HOSTDEV inline Vec4<Real> correctOpacity(const Vec4<Real>& c, Real exponent) {
+VX_HOSTDEV VX_ALWAYS_INLINE inline Vec4<Real> correctOpacity(const Vec4<Real>& c, Real exponent) {
     if (!(c.w > Real(0))) return Vec4<Real>{};
     if (c.w >= Real(1)) return c;  // fully opaque for any length
-    const Real a = -vxExpm1(exponent * vxLog1p(-c.w));
+    const Real a = -detail::expm1NonPositive(exponent * detail::log1pNonPositive(-c.w));
     const Real s = a / c.w;
     return Vec4<Real>(c.x * s, c.y * s, c.z * s, a);
 }
@@ -30,11 +117,11 @@ VX_HOSTDEV inline Vec4<Real> correctOpacity(const Vec4<Real>& c, Real exponent) 
 struct Tf1D {
     static constexpr bool kPreintegrated = false;
     template <class Real>
-    VX_HOSTDEV static Vec4<Real> classify(const FrameParams& fp, Real /*prev*/, Real cur) {
+    VX_HOSTDEV VX_ALWAYS_INLINE static Vec4<Real> classify(const FrameParams& fp, Real /*prev*/, Real cur) {
         return fp.tf1d.lookup(cur);
     }
     template <class Real>
-    VX_HOSTDEV static Vec4<Real> correct(const Vec4<Real>& c, Real exponent) {
+    VX_HOSTDEV VX_ALWAYS_INLINE static Vec4<Real> correct(const Vec4<Real>& c, Real exponent) {
         return correctOpacity(c, exponent);
     }
 };
@@ -55,22 +142,23 @@ struct TfPreintegrated {
     static constexpr double kMaxExtinction = 27.631021115928547;
 
     template <class Real>
-    VX_HOSTDEV static Vec4<Real> classify(const FrameParams& fp, Real prev, Real cur) {
+    VX_HOSTDEV VX_ALWAYS_INLINE static Vec4<Real> classify(const FrameParams& fp, Real prev, Real cur) {
         if (vxAbs(cur - prev) * Real(fp.tf2d.scale) >= Real(kShortSegmentEntries)) {
             return fp.tf2d.lookup(prev, cur);
         }
         const Vec4<Real> c = fp.tf1d.lookup(Real(0.5) * (prev + cur));
         if (!(c.w > Real(0))) return Vec4<Real>{};
         // Below 1, float's α is at most 1 − 2⁻²⁴ (σ ≤ 16.6); α = 1 takes the table's cap.
-        const Real sigma = c.w < Real(1) ? vxMin(-vxLog1p(-c.w), Real(kMaxExtinction))
+        const Real sigma = c.w < Real(1)
+                               ? vxMin(-detail::log1pNonPositive(-c.w), Real(kMaxExtinction))
                                          : Real(kMaxExtinction);
         const Real ratio = sigma / c.w;
         return Vec4<Real>(c.x * ratio, c.y * ratio, c.z * ratio, sigma);
     }
     /// `c.w` > 0 (classify's visible case): σ̄·ĉ̄ scaled by α'/σ̄ is the pre-multiplied colour.
     template <class Real>
-    VX_HOSTDEV static Vec4<Real> correct(const Vec4<Real>& c, Real exponent) {
-        const Real a = -vxExpm1(-c.w * exponent);
+    VX_HOSTDEV VX_ALWAYS_INLINE static Vec4<Real> correct(const Vec4<Real>& c, Real exponent) {
+        const Real a = -detail::expm1NonPositive(-c.w * exponent);
         const Real s = a / c.w;
         return Vec4<Real>(c.x * s, c.y * s, c.z * s, a);
     }
@@ -87,7 +175,7 @@ struct Composite {
         Vec4<Real> c{};
     };
     template <class Real>
-    VX_HOSTDEV static void blend(State<Real>& s, const Vec4<Real>& src) {
+    VX_HOSTDEV VX_ALWAYS_INLINE static void blend(State<Real>& s, const Vec4<Real>& src) {
         const Real t = Real(1) - s.c.w;
         s.c.x += t * src.x;
         s.c.y += t * src.y;
@@ -96,7 +184,7 @@ struct Composite {
     }
     /// Early ray termination; a threshold of 1 or more never terminates.
     template <class Real>
-    VX_HOSTDEV static bool done(const State<Real>& s, float ert) {
+    VX_HOSTDEV VX_ALWAYS_INLINE static bool done(const State<Real>& s, float ert) {
         return ert < 1.0f && s.c.w >= Real(ert);
     }
 };

@@ -80,7 +80,7 @@ struct CompositeMarcher {
     std::uint32_t taken = 0;
 
     /// Integrates sample j; true when early ray termination ends the ray.
-    VX_HOSTDEV bool process(int j) {
+    VX_HOSTDEV VX_ALWAYS_INLINE bool process(int j) {
         const Vec3<Real> p = ray.origin + ray.dir * grid.at(j);
         const Real v = (*sample)(p);
         ++taken;
@@ -106,6 +106,88 @@ struct CompositeMarcher {
         Composite::blend(acc, src);
         return Composite::done(acc, fp->ertThreshold);
     }
+
+    /// Whether runs of samples go in batches (processBatch): on the CPU, where one sample's
+    /// chain of dependent latencies (fetch → table → log/exp → divide) leaves the core idle; not
+    /// on the GPU, which hides latency with other threads and would pay the registers.
+#if defined(__CUDA_ARCH__)
+    static constexpr bool kPairs = false;
+#else
+    static constexpr bool kPairs = true;
+#endif
+
+    /// Source colour of a sample (previous value `prev` for pre-integration): zero where the
+    /// table says transparent, else corrected and shaded. Blending a zero source changes nothing.
+    VX_HOSTDEV VX_ALWAYS_INLINE Vec4<Real> source(Real prev, Real v, const Vec3<Real>& p) const {
+        Vec4<Real> src = Tf::classify(*fp, prev, v);
+        if (!(src.w > Real(0))) return Vec4<Real>{};
+        src = Tf::correct(src, exponent);
+        return Shade::apply(src, *sample, p, shade);
+    }
+
+    /// Samples per batch (processBatch): more where each sample's chain is short (unshaded).
+    static constexpr int kBatch = Shade::kShaded ? 2 : 4;
+
+    /// Integrates samples j … j + kBatch − 1, all to be taken, as process() one by one would (the
+    /// same operations, so the same bits): their fetches, classification, correction and shading
+    /// are independent and evaluated side by side; the blends stay in order. True when early ray
+    /// termination ends the ray; `used` is then the samples consumed (1 … kBatch).
+    VX_HOSTDEV VX_ALWAYS_INLINE bool processBatch(int j, int& used) {
+        constexpr int N = kBatch;
+        Vec3<Real> p[N];
+        Real v[N];
+        for (int k = 0; k < N; ++k) p[k] = ray.origin + ray.dir * grid.at(j + k);
+        for (int k = 0; k < N; ++k) v[k] = (*sample)(p[k]);
+        Real prev0 = v[0];
+        if constexpr (Tf::kPreintegrated) {
+            if (j > 0) {
+                if (prevJ == j - 1) {
+                    prev0 = prevV;
+                } else {  // resuming after a skipped run, as process()
+                    prev0 = (*sample)(ray.origin + ray.dir * grid.at(j - 1));
+                    ++taken;
+                }
+            }
+            prevJ = j + N - 1;
+            prevV = v[N - 1];
+        }
+        Vec4<Real> src[N];
+        for (int k = 0; k < N; ++k) {
+            const Real prev = !Tf::kPreintegrated ? v[k] : (k == 0 ? prev0 : v[k - 1]);
+            src[k] = source(prev, v[k], p[k]);
+        }
+        for (int k = 0; k < N; ++k) {
+            ++taken;
+            Composite::blend(acc, src[k]);
+            // A transparent sample leaves acc as it was (not terminated): checking is harmless.
+            if (Composite::done(acc, fp->ertThreshold)) {
+                used = k + 1;
+                return true;
+            }
+        }
+        used = N;
+        return false;
+    }
+
+    /// Integrates samples j, j + 1, … while j < end and (unless `bounded` is false)
+    /// grid.at(j) ≤ last; true when early ray termination ends the ray. j ends one past the last
+    /// sample used.
+    template <bool bounded>
+    VX_HOSTDEV VX_ALWAYS_INLINE bool processRun(int& j, int end, Real last) {
+        if constexpr (kPairs) {
+            // at() is non-decreasing in j: at(j + kBatch − 1) ≤ last implies the others are.
+            while (j + kBatch - 1 < end && (!bounded || grid.at(j + kBatch - 1) <= last)) {
+                int used = 0;
+                const bool stop = processBatch(j, used);
+                j += used;
+                if (stop) return true;
+            }
+        }
+        while (j < end && (!bounded || grid.at(j) <= last)) {
+            if (process(j++)) return true;
+        }
+        return false;
+    }
 };
 
 /// Integrates samples j = 0 … count − 1 of `grid` along `r` (t: the clipped interval, its end
@@ -124,9 +206,8 @@ VX_HOSTDEV inline Vec4<Real> marchRay(const Ray<Real>& r, Interval<Real> t,
     if constexpr (Mode::kComposite) {
         CompositeMarcher<Sampler, Tf, Shade, Real> m{&fp, &sample, r, shade, grid, exponent};
         if (levels == 0) {
-            for (int j = 0; j < count; ++j) {
-                if (m.process(j)) break;
-            }
+            int j = 0;
+            m.template processRun<false>(j, count, Real(0));
             stats.taken += m.taken;
             return m.acc.c;
         }
@@ -155,8 +236,29 @@ VX_HOSTDEV inline Vec4<Real> marchRay(const Ray<Real>& r, Interval<Real> t,
         int brick = 0;
         Real enter = tn, exit = tn;
         bool finished = false;
+        // A run of transparent bricks that cost no skip budget (their α bound is 0, skip.h) is
+        // skipped in one go at its end: j = firstAfter(last exit) is what resolving each brick
+        // would give, exits being non-decreasing and firstAfter monotone; one grid search per run
+        // instead of one per brick (most skipped bricks are such: air, and soft tissue for Bones).
+        bool pending = false;
+        Real pendingExit = tn;
+        auto resolvePending = [&]() {
+            if (!pending) return;
+            pending = false;
+            const int after = vxMin(grid.firstAfter(pendingExit), count);
+            if (after > j) {
+                skipped += std::uint32_t(after - j);
+                j = after;
+            }
+        };
         while (!finished && dda.next(fine, brick, enter, exit)) {
             bool take = fine.occupancy[brick] != kBrickTransparent;
+            if (!take && skipsForFree(fine, brick)) {
+                pending = true;
+                pendingExit = exit;
+                continue;
+            }
+            resolvePending();
             int after = j;
             if (!take) {
                 after = vxMin(grid.firstAfter(exit), count);
@@ -168,12 +270,7 @@ VX_HOSTDEV inline Vec4<Real> marchRay(const Ray<Real>& r, Interval<Real> t,
                 }
             }
             if (take) {
-                while (j < count && grid.at(j) <= exit) {
-                    if (m.process(j++)) {
-                        finished = true;
-                        break;
-                    }
-                }
+                finished = m.template processRun<true>(j, count, exit);
                 // A pre-integrated segment that starts in this brick ends one sample later.
                 if constexpr (Tf::kPreintegrated) {
                     if (!finished && j < count && m.process(j++)) finished = true;
@@ -183,6 +280,7 @@ VX_HOSTDEV inline Vec4<Real> marchRay(const Ray<Real>& r, Interval<Real> t,
                 j = after;
             }
         }
+        if (!finished) resolvePending();
         // Rounding can end the walk a hair before its end; take what is left rather than lose it,
         // unless a coarse level found the rest transparent.
         while (!finished && j < count && (!tightenedEnd || grid.at(j) <= tf)) {
@@ -234,13 +332,24 @@ VX_HOSTDEV inline Vec4<Real> marchRay(const Ray<Real>& r, Interval<Real> t,
     }
 }
 
-/// Renders pixel i (x = i mod W, y = i div W, row 0 at the top) into rgba[0..3], pre-multiplied.
-template <class Sampler, class Tf, class Mode, class Shade, class Real>
-VX_HOSTDEV inline PixelStats renderPixel(int i, const FrameParams& fp, const Sampler& sample,
-                                         float* rgba) {
-    PixelStats stats;
-    const int px = i % fp.width;
-    const int py = i / fp.width;
+/// Everything a ray needs before its samples: the ray re-based at its clipped entry, the clipped
+/// interval, the sample grid and count (decided in double for both precisions), and the per-ray
+/// constants of opacity correction and shading. count == 0: the ray misses (or is clipped away).
+template <class Real>
+struct RaySetup {
+    Ray<Real> ray;
+    Interval<Real> t;       ///< [0, λ_far + tolerance] after re-basing
+    SampleGrid<Real> grid;  ///< anchored at t.t0
+    int count = 0;          ///< samples j = 0 … count − 1
+    Real endTolerance = Real(0);  ///< what inclusiveEnd() added to λ_far
+    Real exponent = Real(0);      ///< step length / unitDistance
+    ShadeContext<Real> shade;
+};
+
+/// Ray setup of pixel (px, py): generation through P⁻¹, clipping, the sample count.
+template <class Real>
+VX_HOSTDEV inline RaySetup<Real> setupRay(int px, int py, const FrameParams& fp) {
+    RaySetup<Real> s{};
     // Ray setup, clipping and the sample count are decided in double for both paths, so float32
     // and float64 integrate the same samples (a boundary sample cannot flip with the precision).
     Ray<double> rayD;
@@ -260,52 +369,68 @@ VX_HOSTDEV inline PixelStats renderPixel(int i, const FrameParams& fp, const Sam
     if (fp.jitter != nullptr && fp.jitterSize > 0) {
         jitterF = fp.jitter[(py % fp.jitterSize) * fp.jitterSize + px % fp.jitterSize];
     }
-    int count = 0;
-    double endTolerance = 0.0;
-    if (!tD.empty()) {
-        const double far = inclusiveEnd(tD.t1);
-        endTolerance = far - tD.t1;
-        // Re-base the ray at its entry point (in double): λ then runs from 0 whatever the near
-        // plane's distance, so float32 keeps its resolution along the ray (a near plane 1e6
-        // voxels away leaves float λ a 1/16-voxel grid otherwise). Sample j still sits at
-        // λ_near + (j + jitter)·Δ of the original ray; the far end keeps the tolerance that
-        // inclusiveEnd() gives the original λ_far.
-        rayD.origin = rayD.origin + rayD.dir * tD.t0;
-        tD = Interval<double>{0.0, far - tD.t0};
-        count = SampleGrid<double>{tD.t0, double(jitterF), double(fp.step)}.firstAfter(tD.t1);
+    if (tD.empty()) return s;
+    const double far = inclusiveEnd(tD.t1);
+    const double endTolerance = far - tD.t1;
+    // Re-base the ray at its entry point (in double): λ then runs from 0 whatever the near
+    // plane's distance, so float32 keeps its resolution along the ray (a near plane 1e6
+    // voxels away leaves float λ a 1/16-voxel grid otherwise). Sample j still sits at
+    // λ_near + (j + jitter)·Δ of the original ray; the far end keeps the tolerance that
+    // inclusiveEnd() gives the original λ_far.
+    rayD.origin = rayD.origin + rayD.dir * tD.t0;
+    tD = Interval<double>{0.0, far - tD.t0};
+    s.count = SampleGrid<double>{tD.t0, double(jitterF), double(fp.step)}.firstAfter(tD.t1);
+    if (s.count <= 0) {
+        s.count = 0;
+        return s;
     }
+    s.ray = Ray<Real>{Vec3<Real>(rayD.origin), Vec3<Real>(rayD.dir)};
+    s.t = Interval<Real>{Real(tD.t0), Real(tD.t1)};
+    s.grid = SampleGrid<Real>{s.t.t0, Real(jitterF), Real(fp.step)};
+    s.endTolerance = Real(endTolerance);
+    // Per-ray constants: physical step length (opacity correction) and the headlight.
+    const Ray<Real>& ray = s.ray;
+    const Vec3<Real> dirMm{Real(fp.indexToPatient.m[0][0]) * ray.dir.x +
+                               Real(fp.indexToPatient.m[0][1]) * ray.dir.y +
+                               Real(fp.indexToPatient.m[0][2]) * ray.dir.z,
+                           Real(fp.indexToPatient.m[1][0]) * ray.dir.x +
+                               Real(fp.indexToPatient.m[1][1]) * ray.dir.y +
+                               Real(fp.indexToPatient.m[1][2]) * ray.dir.z,
+                           Real(fp.indexToPatient.m[2][0]) * ray.dir.x +
+                               Real(fp.indexToPatient.m[2][1]) * ray.dir.y +
+                               Real(fp.indexToPatient.m[2][2]) * ray.dir.z};
+    const Real mmPerIndex = length(dirMm);
+    s.exponent = Real(fp.step) * mmPerIndex / Real(fp.tf1d.unitDistance);
+    s.shade.toLight = mmPerIndex > Real(0) ? -(dirMm / mmPerIndex) : Vec3<Real>{};
+    for (int row = 0; row < 3; ++row) {
+        s.shade.gradRow[row] = Vec3<Real>(Real(fp.gradientToPatient.m[row][0]),
+                                          Real(fp.gradientToPatient.m[row][1]),
+                                          Real(fp.gradientToPatient.m[row][2]));
+    }
+    return s;
+}
 
-    Vec4<Real> c{};
-    if (count > 0) {
-        const Ray<Real> ray{Vec3<Real>(rayD.origin), Vec3<Real>(rayD.dir)};
-        const Interval<Real> t{Real(tD.t0), Real(tD.t1)};
-        const SampleGrid<Real> grid{t.t0, Real(jitterF), Real(fp.step)};
-        // Per-ray constants: physical step length (opacity correction) and the headlight.
-        const Vec3<Real> dirMm{Real(fp.indexToPatient.m[0][0]) * ray.dir.x +
-                                   Real(fp.indexToPatient.m[0][1]) * ray.dir.y +
-                                   Real(fp.indexToPatient.m[0][2]) * ray.dir.z,
-                               Real(fp.indexToPatient.m[1][0]) * ray.dir.x +
-                                   Real(fp.indexToPatient.m[1][1]) * ray.dir.y +
-                                   Real(fp.indexToPatient.m[1][2]) * ray.dir.z,
-                               Real(fp.indexToPatient.m[2][0]) * ray.dir.x +
-                                   Real(fp.indexToPatient.m[2][1]) * ray.dir.y +
-                                   Real(fp.indexToPatient.m[2][2]) * ray.dir.z};
-        const Real mmPerIndex = length(dirMm);
-        const Real exponent = Real(fp.step) * mmPerIndex / Real(fp.tf1d.unitDistance);
-        ShadeContext<Real> shade;
-        shade.toLight = mmPerIndex > Real(0) ? -(dirMm / mmPerIndex) : Vec3<Real>{};
-        for (int row = 0; row < 3; ++row) {
-            shade.gradRow[row] = Vec3<Real>(Real(fp.gradientToPatient.m[row][0]),
-                                            Real(fp.gradientToPatient.m[row][1]),
-                                            Real(fp.gradientToPatient.m[row][2]));
-        }
-        c = marchRay<Sampler, Tf, Mode, Shade, Real>(ray, t, grid, count, fp, sample, shade,
-                                                     exponent, Real(endTolerance), stats);
-    }
+/// Writes a pixel's pre-multiplied RGBA.
+template <class Real>
+VX_HOSTDEV inline void storePixel(const Vec4<Real>& c, float* rgba) {
     rgba[0] = float(c.x);
     rgba[1] = float(c.y);
     rgba[2] = float(c.z);
     rgba[3] = float(c.w);
+}
+
+/// Renders pixel i (x = i mod W, y = i div W, row 0 at the top) into rgba[0..3], pre-multiplied.
+template <class Sampler, class Tf, class Mode, class Shade, class Real>
+VX_HOSTDEV inline PixelStats renderPixel(int i, const FrameParams& fp, const Sampler& sample,
+                                         float* rgba) {
+    PixelStats stats;
+    const RaySetup<Real> s = setupRay<Real>(i % fp.width, i / fp.width, fp);
+    Vec4<Real> c{};
+    if (s.count > 0) {
+        c = marchRay<Sampler, Tf, Mode, Shade, Real>(s.ray, s.t, s.grid, s.count, fp, sample,
+                                                     s.shade, s.exponent, s.endTolerance, stats);
+    }
+    storePixel(c, rgba);
     return stats;
 }
 

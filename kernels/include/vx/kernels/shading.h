@@ -5,6 +5,7 @@
 
 #include "vx/core/hostdev.h"
 #include "vx/core/math.h"
+#include "vx/tf/tf_lut.h"  // VX_ALWAYS_INLINE
 
 namespace vx {
 
@@ -43,7 +44,7 @@ struct BlinnPhongHeadlight {
     static constexpr double kFadeGradient = 4.0;
 
     template <class Sampler, class Real>
-    VX_HOSTDEV static Vec4<Real> apply(const Vec4<Real>& c, const Sampler& sample,
+    VX_HOSTDEV VX_ALWAYS_INLINE static Vec4<Real> apply(const Vec4<Real>& c, const Sampler& sample,
                                        const Vec3<Real>& p, const ShadeContext<Real>& ctx) {
         // 6-point central differences, δ = 1 voxel (TR §3); a sampler that can share the taps'
         // work (TrilinearSampler::centralDifference) does, any other takes six samples.

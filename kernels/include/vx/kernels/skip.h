@@ -9,22 +9,27 @@
 #include "vx/core/math.h"
 #include "vx/geometry/clip.h"
 #include "vx/kernels/frame_params.h"
+#include "vx/kernels/integrators.h"
 
 namespace vx {
 
 /// Amanatides–Woo walk over the bricks of one level, front to back, within [t0, t1].
+/// The per-axis state lives in named members, never in arrays indexed by the stepping axis: on the
+/// GPU a run-time index would put the walk in local memory (a stack frame per thread).
 template <class Real>
 class BrickDda {
 public:
     VX_HOSTDEV BrickDda(const Ray<Real>& r, const SkipLevelView& lv, Real t0, Real t1)
         : mT(t0), mT1(t1) {
         const Real b = Real(lv.brickSize);
-        const int nb[3] = {lv.nbx, lv.nby, lv.nbz};
         const Vec3<Real> p = r.origin + r.dir * t0;
+        mN = Vec3<int>{lv.nbx, lv.nby, lv.nbz};
+#if defined(__CUDA_ARCH__)
+#pragma unroll
+#endif
         for (int a = 0; a < 3; ++a) {
-            mN[a] = nb[a];
             int c = int(vxFloor(p[a] / b));
-            c = vxClamp(c, 0, nb[a] - 1);
+            c = vxClamp(c, 0, mN[a] - 1);
             mCell[a] = c;
             const Real d = r.dir[a];
             if (d > Real(0)) {
@@ -47,28 +52,40 @@ public:
     /// The next brick: its linear index and the part [enter, exit] of [t0, t1] inside it.
     VX_HOSTDEV bool next(const SkipLevelView& lv, int& brick, Real& enter, Real& exit) {
         if (mDone) return false;
-        int axis = 0;
-        if (mNext[1] < mNext[axis]) axis = 1;
-        if (mNext[2] < mNext[axis]) axis = 2;
+        // The axis whose next crossing comes first (ties: x before y before z).
+        const bool yFirst = mNext.y < mNext.x;
+        Real crossing = yFirst ? mNext.y : mNext.x;
+        const bool zFirst = mNext.z < crossing;
+        if (zFirst) crossing = mNext.z;
         enter = mT;
         // Rounding can put the first crossing a hair before t0; never walk backwards.
-        exit = vxMax(enter, vxMin(mNext[axis], mT1));
-        brick = lv.index(mCell[0], mCell[1], mCell[2]);
+        exit = vxMax(enter, vxMin(crossing, mT1));
+        brick = lv.index(mCell.x, mCell.y, mCell.z);
         if (exit >= mT1) {
             mDone = true;
         } else {
             mT = exit;
-            mCell[axis] += mStep[axis];
-            mNext[axis] += mDelta[axis];
-            if (mCell[axis] < 0 || mCell[axis] >= mN[axis]) mDone = true;
+            if (zFirst) {
+                mCell.z += mStep.z;
+                mNext.z += mDelta.z;
+                mDone = mCell.z < 0 || mCell.z >= mN.z;
+            } else if (yFirst) {
+                mCell.y += mStep.y;
+                mNext.y += mDelta.y;
+                mDone = mCell.y < 0 || mCell.y >= mN.y;
+            } else {
+                mCell.x += mStep.x;
+                mNext.x += mDelta.x;
+                mDone = mCell.x < 0 || mCell.x >= mN.x;
+            }
         }
         return true;
     }
 
 private:
     Real mT, mT1;
-    Real mNext[3], mDelta[3];
-    int mCell[3], mStep[3], mN[3];
+    Vec3<Real> mNext, mDelta;
+    Vec3<int> mCell, mStep, mN;
     bool mDone;
 };
 
@@ -84,9 +101,10 @@ VX_HOSTDEV inline bool brickEndsRay(float minAlpha, Real enter, Real exit, Real 
     const Real samples = vxFloor((exit - enter) / step) - Real(1);
     if (samples < Real(1)) return false;
     // Transmittance after the chord: (1 − α')^samples = (1 − minAlpha)^(exponent·samples).
-    const Real logT = exponent * samples * vxLog1p(-Real(vxMin(minAlpha, 0.999999f)));
+    const Real logT =
+        exponent * samples * detail::log1pNonPositive(-Real(vxMin(minAlpha, 0.999999f)));
     // A margin of 1e-3 in α absorbs float rounding of the accumulated colour.
-    return -vxExpm1(logT) >= Real(ert) + Real(1e-3);
+    return -detail::expm1NonPositive(logT) >= Real(ert) + Real(1e-3);
 }
 
 /// The most optical depth a ray's skipped samples may hold together (DESIGN.md §4: images with
@@ -102,13 +120,23 @@ inline constexpr double kSkipOpticalDepthBudget = 0.5 / 255.0;
 /// transparent: each has α' ≤ 1 − (1 − maxα)^exponent, i.e. depth ≤ −exponent·ln(1 − maxα), maxα
 /// being what lv.minOpacity holds for a transparent brick (see SkipLevelView). Zero where the level
 /// carries no bounds (minOpacity null): the budget is then not enforced.
+/// A transparent brick's α bound at or below this (the smallest float, std::nextafter(0, 1)) is
+/// the classification's rounding-up of a TF that is exactly 0 over the brick: its samples hold
+/// less optical depth than any budget left could register (the budget is ~2e-3; this times any
+/// sample count is far below its ulp), so such bricks cost nothing and need no sample count.
+inline constexpr float kZeroAlphaBound = 1.40129846e-45f;
+
+/// Whether skipping `brick` of `lv` (transparent) costs nothing from the skip budget.
+VX_HOSTDEV inline bool skipsForFree(const SkipLevelView& lv, int brick) {
+    return lv.minOpacity == nullptr || !(lv.minOpacity[brick] > kZeroAlphaBound);
+}
+
 template <class Real>
 VX_HOSTDEV inline Real skippedDepth(const SkipLevelView& lv, int brick, Real samples,
                                     Real exponent) {
-    if (lv.minOpacity == nullptr) return Real(0);
+    if (skipsForFree(lv, brick)) return Real(0);
     const float maxAlpha = lv.minOpacity[brick];
-    if (!(maxAlpha > 0.0f)) return Real(0);
-    return -samples * exponent * vxLog1p(-Real(vxMin(maxAlpha, 0.999999f)));
+    return -samples * exponent * detail::log1pNonPositive(-Real(vxMin(maxAlpha, 0.999999f)));
 }
 
 /// Tightens [t0, t1] to the span from the first to the last non-transparent brick of `lv` (TR

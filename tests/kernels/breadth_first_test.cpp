@@ -1,0 +1,126 @@
+// The TR's breadth-first skipping (breadth_first.h) against skipping off, on the host: the same
+// shared passes the CUDA backend launches one by one, run back to back per pixel. Skipping on ≡ off
+// within 1/255, for the composite cases of skip_test.cpp and the stand-in presets.
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <optional>
+#include <variant>
+
+#include "render_test_util.h"
+#include "vx/kernels/breadth_first.h"
+#include "vx/kernels/dispatch.h"
+#include "vx/kernels/samplers.h"
+
+namespace vx {
+namespace {
+
+constexpr float kSkipTolerance = 1.0f / 255.0f;
+
+struct Case {
+    const char* name;
+    bool preintegrate;
+    bool shade;
+    bool float64;
+};
+
+const Case kCases[] = {
+    {"composite", false, false, false}, {"preintegrated", true, false, false},
+    {"shaded", false, true, false},     {"shadedPreintegrated", true, true, false},
+    {"composite64", false, false, true},
+};
+
+/// Renders every pixel of `fp` breadth-first on the host; returns the samples taken and skipped.
+RenderStats renderBreadthFirst(const Volume& v, const FrameParams& fp, bool float64,
+                               std::vector<float>& rgba) {
+    rgba.assign(std::size_t(fp.width) * fp.height * 4, -1.0f);
+    RenderStats st;
+    std::visit(
+        [&](const auto& voxels) {
+            using T = typename std::decay_t<decltype(voxels)>::value_type;
+            const VolumeView<T> view{voxels.data(), v.dims[0], v.dims[1], v.dims[2]};
+            dispatchKernel(fp, float64, [&](auto config) {
+                using C = decltype(config);
+                const TrilinearSampler<T, typename C::Real> s{view};
+                for (int i = 0; i < fp.width * fp.height; ++i) {
+                    const PixelStats ps =
+                        renderPixelBreadthFirst<TrilinearSampler<T, typename C::Real>, typename C::Tf,
+                                                typename C::Mode, typename C::Shade, typename C::Real>(
+                            i, fp, s, &rgba[std::size_t(i) * 4]);
+                    st.samplesTaken += ps.taken;
+                    st.samplesSkipped += ps.skipped;
+                }
+            });
+        },
+        v.storage());
+    return st;
+}
+
+class BreadthFirstTest : public ::testing::TestWithParam<std::tuple<std::string, int>> {};
+
+TEST_P(BreadthFirstTest, SkipOnEqualsOff) {
+    const auto& [tfName, caseIndex] = GetParam();
+    const Case& c = kCases[caseIndex];
+    if (!std::filesystem::exists(test::presetPath(tfName))) {
+        GTEST_SKIP() << "Preset " << tfName << " not found at " << test::presetPath(tfName)
+                     << "; set VOXCAST_SHARED_DIR to the shared/ folder.";
+    }
+    const TransferFunction tf = TransferFunction::load(test::presetPath(tfName));
+    static const Volume v = test::makeCtLikeVolume({72, 76, 60});
+    CpuRenderer r(v, 2);
+    std::uint64_t skippedTotal = 0, takenTotal = 0, offTotal = 0;
+    int view = 0;
+    for (const NamedView& nv : {NamedView{0, 0, 1}, NamedView{60, 25, 1.3}, NamedView{170, -35, 2.5}}) {
+        RenderOptions o;
+        o.width = o.height = 40;
+        o.projection = projectionForNamedView(nv, v.dims, v.indexToPatient, 40, 40);
+        o.preintegrate = c.preintegrate;
+        o.shade = c.shade;
+        o.float64 = c.float64;
+        o.jitter = view == 1;
+        if (view == 2) o.clipPlanes = {{0.3, -1, 0.2, 40}};
+        std::vector<float> off, bf;
+        RenderStats sOff;
+        o.skip = false;
+        r.render(o, tf, off, &sOff);
+        o.skip = true;
+        const FrameParams fp = r.prepareFrame(o, tf);
+        ASSERT_EQ(fp.numSkipLevels, 2);
+        const RenderStats sBf = renderBreadthFirst(v, fp, c.float64, bf);
+        for (float f : bf) ASSERT_GE(f, 0.0f) << "a pixel was not written";
+        EXPECT_LE(test::maxAbsDiff(bf, off), kSkipTolerance) << tfName << " " << c.name << " view " << view;
+        // Skipping only leaves samples out; a pre-integrated ray resuming after a skipped run
+        // fetches the sample before it once more (at most one per ray here: one run per ray).
+        EXPECT_LE(sBf.samplesTaken, sOff.samplesTaken + std::uint64_t(o.width) * o.height);
+        skippedTotal += sBf.samplesSkipped;
+        takenTotal += sBf.samplesTaken;
+        offTotal += sOff.samplesTaken;
+        ++view;
+    }
+    EXPECT_GT(skippedTotal, 0u) << "breadth-first skipping should find empty space on a torso";
+    EXPECT_LE(takenTotal, offTotal);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Presets, BreadthFirstTest,
+    ::testing::Combine(::testing::Values("internal", "muscle", "bones", "native"),
+                       ::testing::Range(0, int(std::size(kCases)))),
+    [](const auto& p) { return std::get<0>(p.param) + "_" + kCases[std::get<1>(p.param)].name; });
+
+TEST(BreadthFirst, ScalarModesFallBackToTheFusedWalk) {
+    static const Volume v = test::makeCtLikeVolume({40, 44, 36});
+    CpuRenderer r(v, 2);
+    const TransferFunction tf({{-1024, 0, 0, 0, 0}, {300, 0.5, 0.5, 0.5, 0.5}, {1500, 1, 1, 1, 1}});
+    RenderOptions o;
+    o.width = o.height = 24;
+    o.projection = projectionForNamedView({30, 10, 1.1}, v.dims, v.indexToPatient, 24, 24);
+    o.mode = IntegrationMode::MaximumIntensity;
+    std::vector<float> fused, bf;
+    r.render(o, tf, fused);
+    renderBreadthFirst(v, r.prepareFrame(o, tf), false, bf);
+    EXPECT_EQ(test::maxAbsDiff(bf, fused), 0.0f);
+}
+
+}  // namespace
+}  // namespace vx
