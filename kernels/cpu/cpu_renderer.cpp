@@ -117,7 +117,6 @@ struct CpuRenderer::Impl {
     const Volume* volume = nullptr;
     ThreadPool pool;
     std::optional<SkipPyramid> pyramid;
-    std::vector<float> jitter = makeJitterTable();
     Mat4d gradientToPatient;
 
     // Tables of the last transfer function, rebuilt only when it or their settings change.
@@ -154,10 +153,46 @@ CpuRenderer::~CpuRenderer() = default;
 
 int CpuRenderer::threadCount() const { return mImpl->pool.size(); }
 
-FrameParams CpuRenderer::prepareFrame(const RenderOptions& o, const TransferFunction& tf) {
+FrameParams prepareFrameGeometry(const Volume& vol, const RenderOptions& o) {
     validateRenderOptions(o);
+    const auto& d = vol.dims;
+    if (d[0] <= 0 || d[1] <= 0 || d[2] <= 0 || vol.voxelCount() == 0) {
+        throw std::invalid_argument("The volume is empty.");
+    }
+    Mat4d inv;
+    if (!finiteMatrix(vol.indexToPatient) || !invert(vol.indexToPatient, inv)) {
+        throw std::invalid_argument(
+            "The volume's IndexToPatient matrix is singular or not "
+            "finite.");
+    }
+    static const std::vector<float> jitter = makeJitterTable();
+    FrameParams fp;
+    invert(o.projection, fp.invP);
+    fp.indexToPatient = vol.indexToPatient;
+    fp.gradientToPatient = transpose(inv);
+    fp.width = o.width;
+    fp.height = o.height;
+    fp.nx = vol.dims[0];
+    fp.ny = vol.dims[1];
+    fp.nz = vol.dims[2];
+    fp.mode = o.mode;
+    fp.preintegrate = o.preintegrate && o.mode == IntegrationMode::Composite;
+    fp.shade = o.shade && o.mode == IntegrationMode::Composite;
+    fp.step = o.step;
+    fp.ertThreshold = o.ertThreshold;
+    fp.numPlanes = int(o.clipPlanes.size());
+    for (int k = 0; k < fp.numPlanes; ++k) fp.planes[k] = o.clipPlanes[std::size_t(k)];
+    if (o.jitter) {
+        fp.jitter = jitter.data();
+        fp.jitterSize = kJitterSize;
+    }
+    return fp;
+}
+
+FrameParams CpuRenderer::prepareFrame(const RenderOptions& o, const TransferFunction& tf) {
     Impl& s = *mImpl;
     const Volume& vol = *s.volume;
+    FrameParams fp = prepareFrameGeometry(vol, o);  // validates first, as before
 
     // TF tables span the TF's keypoints and the volume's values, so a pre-integrated segment is
     // never cut short by clamping.
@@ -193,28 +228,8 @@ FrameParams CpuRenderer::prepareFrame(const RenderOptions& o, const TransferFunc
         }
     }
 
-    FrameParams fp;
-    invert(o.projection, fp.invP);
-    fp.indexToPatient = vol.indexToPatient;
-    fp.gradientToPatient = s.gradientToPatient;
-    fp.width = o.width;
-    fp.height = o.height;
-    fp.nx = vol.dims[0];
-    fp.ny = vol.dims[1];
-    fp.nz = vol.dims[2];
-    fp.mode = o.mode;
-    fp.preintegrate = o.preintegrate && o.mode == IntegrationMode::Composite;
-    fp.shade = o.shade && o.mode == IntegrationMode::Composite;
-    fp.step = o.step;
-    fp.ertThreshold = o.ertThreshold;
-    fp.numPlanes = int(o.clipPlanes.size());
-    for (int k = 0; k < fp.numPlanes; ++k) fp.planes[k] = o.clipPlanes[std::size_t(k)];
     fp.tf1d = s.lut1d.view();
     if (fp.preintegrate) fp.tf2d = s.lut2d.view();
-    if (o.jitter) {
-        fp.jitter = s.jitter.data();
-        fp.jitterSize = kJitterSize;
-    }
     if (o.skip) {
         const int levels = s.pyramid->levelCount();
         fp.numSkipLevels = levels;

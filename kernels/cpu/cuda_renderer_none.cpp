@@ -17,5 +17,8 @@ void CudaRenderer::renderBatch(const std::vector<RenderOptions>&, const Transfer
                                std::vector<std::vector<std::uint8_t>>&, GpuSampler, GpuFrameTimes*) {}
 std::uint64_t CudaRenderer::deviceBytes() const { return 0; }
 void CudaRenderer::setPoisonOutput(bool) {}
+void CudaRenderer::setSkipScheme(GpuSkipScheme) {}
+void CudaRenderer::setGradient(GpuGradient) {}
+void CudaRenderer::setTileOrder(GpuTileOrder) {}
 
 }  // namespace vx

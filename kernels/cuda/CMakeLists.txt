@@ -3,7 +3,13 @@
 # No --use_fast_math: the parity-tested kernels keep IEEE division and libm accuracy (STYLE.md G10).
 add_library(vx_kernels_cuda STATIC
   gpu_devices.cu
+  device_textures.cu
+  gpu_pyramid.cu
+  gpu_tables.cu
   cuda_renderer.cu)
+# The device TF tables and brick classification repeat the host's double arithmetic operation for
+# operation (gpu_tables.cu): no FMA contraction there, so that the classification is bit-exact.
+set_source_files_properties(gpu_tables.cu PROPERTIES COMPILE_OPTIONS "-fmad=false")
 target_include_directories(vx_kernels_cuda PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
                                                   ${CMAKE_CURRENT_SOURCE_DIR}/../include)
 target_link_libraries(vx_kernels_cuda PUBLIC vx_kernels CUDA::cudart_static PRIVATE vx_warnings)

@@ -1,6 +1,8 @@
 // The CUDA backend: CudaRenderer (cuda_renderer.h). One thread per pixel runs the shared
 // renderPixel; blockIdx.z selects the frame of a batch.
 
+#include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -10,7 +12,11 @@
 
 #include "cuda_check.h"
 #include "device_buffer.h"
+#include "device_textures.h"
+#include "gpu_pyramid.h"
+#include "gpu_tables.h"
 #include "tex_sampler.cuh"
+#include "vx/kernels/breadth_first.h"
 #include "vx/kernels/cuda_renderer.h"
 #include "vx/kernels/dispatch.h"
 #include "vx/kernels/march.h"
@@ -23,43 +29,100 @@ namespace {
 // texture and pyramid fetches), and a 512² frame still gives 4096 blocks.
 constexpr int kTileX = 8, kTileY = 8;
 
+/// Which tiles the blocks render: block b of a frame takes tile order[b] (null: tile b), tiles
+/// numbered row by row, `tilesX` to a row. The grid is one-dimensional over tiles; blocks start
+/// roughly in index order, so the order decides which rays start first.
+struct TileMap {
+    const int* order = nullptr;
+    int tilesX = 1;
+    __device__ void pixel(int& x, int& y) const {
+        const int b = int(blockIdx.x);
+        const int tile = order != nullptr ? order[b] : b;
+        x = (tile % tilesX) * kTileX + int(threadIdx.x);
+        y = (tile / tilesX) * kTileY + int(threadIdx.y);
+    }
+};
+
+/// Writes one pixel of frame-major output, RGBA8 (quantised as the server encodes) or float.
+template <bool kRgba8>
+__device__ inline void writePixel(void* out, std::int64_t pixel, const float* rgba) {
+    if constexpr (kRgba8) {
+        uchar4 q;
+        q.x = static_cast<unsigned char>(__float2int_rn(__saturatef(rgba[0]) * 255.0f));
+        q.y = static_cast<unsigned char>(__float2int_rn(__saturatef(rgba[1]) * 255.0f));
+        q.z = static_cast<unsigned char>(__float2int_rn(__saturatef(rgba[2]) * 255.0f));
+        q.w = static_cast<unsigned char>(__float2int_rn(__saturatef(rgba[3]) * 255.0f));
+        static_cast<uchar4*>(out)[pixel] = q;
+    } else {
+        static_cast<float4*>(out)[pixel] = make_float4(rgba[0], rgba[1], rgba[2], rgba[3]);
+    }
+}
+
+/// Adds a block's sample counts to counters[0..1], one atomic per warp (every thread calls it).
+__device__ inline void addCounts(const PixelStats& ps, unsigned long long* counters) {
+    if (counters == nullptr) return;
+    unsigned long long taken = ps.taken, skipped = ps.skipped;
+    for (int o = 16; o > 0; o >>= 1) {
+        taken += __shfl_down_sync(0xffffffffu, taken, o);
+        skipped += __shfl_down_sync(0xffffffffu, skipped, o);
+    }
+    if ((threadIdx.y * kTileX + threadIdx.x) % 32 == 0) {
+        atomicAdd(&counters[0], taken);
+        atomicAdd(&counters[1], skipped);
+    }
+}
+
 template <class Sampler, class Config, bool kRgba8>
-__global__ void renderFramesKernel(const FrameParams* __restrict__ frames, Sampler sampler, void* out,
+__global__ void renderFramesKernel(const FrameParams* __restrict__ frames, Sampler sampler, TileMap tiles, void* out,
                                    unsigned long long* counters) {
     const int frame = int(blockIdx.z);
     const FrameParams& fp = frames[frame];
-    const int x = int(blockIdx.x) * kTileX + int(threadIdx.x);
-    const int y = int(blockIdx.y) * kTileY + int(threadIdx.y);
-    const bool inside = x < fp.width && y < fp.height;
+    int x, y;
+    tiles.pixel(x, y);
     PixelStats ps;
-    if (inside) {
+    if (x < fp.width && y < fp.height) {
         const int i = y * fp.width + x;
-        const std::int64_t pixel = std::int64_t(frame) * fp.width * fp.height + i;
         float rgba[4];
         ps = renderPixel<Sampler, typename Config::Tf, typename Config::Mode, typename Config::Shade,
                          typename Config::Real>(i, fp, sampler, rgba);
-        if constexpr (kRgba8) {
-            uchar4 q;
-            q.x = static_cast<unsigned char>(__float2int_rn(__saturatef(rgba[0]) * 255.0f));
-            q.y = static_cast<unsigned char>(__float2int_rn(__saturatef(rgba[1]) * 255.0f));
-            q.z = static_cast<unsigned char>(__float2int_rn(__saturatef(rgba[2]) * 255.0f));
-            q.w = static_cast<unsigned char>(__float2int_rn(__saturatef(rgba[3]) * 255.0f));
-            static_cast<uchar4*>(out)[pixel] = q;
-        } else {
-            static_cast<float4*>(out)[pixel] = make_float4(rgba[0], rgba[1], rgba[2], rgba[3]);
-        }
+        writePixel<kRgba8>(out, std::int64_t(frame) * fp.width * fp.height + i, rgba);
     }
-    if (counters != nullptr) {  // one atomic per warp
-        unsigned long long taken = ps.taken, skipped = ps.skipped;
-        for (int o = 16; o > 0; o >>= 1) {
-            taken += __shfl_down_sync(0xffffffffu, taken, o);
-            skipped += __shfl_down_sync(0xffffffffu, skipped, o);
-        }
-        if ((threadIdx.y * kTileX + threadIdx.x) % 32 == 0) {
-            atomicAdd(&counters[0], taken);
-            atomicAdd(&counters[1], skipped);
-        }
+    addCounts(ps, counters);
+}
+
+/// Breadth-first skipping (breadth_first.h): pass `level` over every ray of every frame.
+template <class Real>
+__global__ void tightenKernel(const FrameParams* __restrict__ frames, int level, TileMap tiles,
+                              RayInterval<Real>* intervals) {
+    const int frame = int(blockIdx.z);
+    const FrameParams& fp = frames[frame];
+    int x, y;
+    tiles.pixel(x, y);
+    if (x >= fp.width || y >= fp.height) return;
+    const std::int64_t pixel = std::int64_t(frame) * fp.width * fp.height + y * fp.width + x;
+    RayInterval<Real> iv = intervals[pixel];
+    tightenPass(x, y, fp, level, iv);
+    intervals[pixel] = iv;
+}
+
+/// Breadth-first skipping: the integration pass over the tightened intervals (composite only).
+template <class Sampler, class Config, bool kRgba8>
+__global__ void integrateIntervalsKernel(const FrameParams* __restrict__ frames, Sampler sampler,
+                                         TileMap tiles, const RayInterval<typename Config::Real>* __restrict__ intervals,
+                                         void* out, unsigned long long* counters) {
+    const int frame = int(blockIdx.z);
+    const FrameParams& fp = frames[frame];
+    int x, y;
+    tiles.pixel(x, y);
+    PixelStats ps;
+    if (x < fp.width && y < fp.height) {
+        const std::int64_t pixel = std::int64_t(frame) * fp.width * fp.height + y * fp.width + x;
+        float rgba[4];
+        ps = integratePass<Sampler, typename Config::Tf, typename Config::Shade, typename Config::Real>(
+            x, y, fp, sampler, intervals[pixel], rgba);
+        writePixel<kRgba8>(out, pixel, rgba);
     }
+    addCounts(ps, counters);
 }
 
 cudaChannelFormatDesc channelFor(ScalarType t) {
@@ -88,30 +151,44 @@ float normalisedScale(ScalarType t) {
 struct CudaRenderer::Impl {
     const Volume* volume = nullptr;
     int device = 0;
-    CpuRenderer host;  ///< host-side frame preparation (tables, pyramid, classification)
     DeviceBuffer voxels;
     cudaArray_t array = nullptr;
     cudaTextureObject_t tex = 0;
-    DeviceBuffer tf1d, tf2d, jitter, frames, output, counters;
-    std::vector<DeviceBuffer> minMax, occupancy, minOpacity;  ///< per pyramid level, as prepareFrame orders them
-    // What the device tables were uploaded for.
-    std::optional<TransferFunction> tablesTf;
-    int tablesLut1D = 0, tablesLut2D = 0;
-    bool tablesPre = false, tablesSkip = false;
-    float tablesTheta = -1.0f;
-    std::vector<int> tablesBricks;
+    DeviceBuffer jitter, frames, output, counters;
+    // Frame preparation on the device (issue 5): the min/max pyramid, built from `voxels` at
+    // upload (and again only for other brick sizes), and the TF tables with the pyramid's
+    // classification, rebuilt by kernels when the TF or a table option changes.
+    GpuPyramid pyramid;
+    GpuTables tables;
+    std::array<double, 2> valueRange{0.0, 0.0};  ///< Volume::valueRange(), from the pyramid
+    double prepareMs = 0.0;                      ///< prepare()'s wall time since the frame began
     void* pinned = nullptr;
     std::size_t pinnedBytes = 0;
     bool poison = false;
     cudaEvent_t start = nullptr, stop = nullptr;
+    cudaEvent_t skipDone = nullptr;  ///< after the breadth-first passes
+    GpuSkipScheme skipScheme = GpuSkipScheme::Fused;
+    GpuTileOrder tileOrder = GpuTileOrder::RowMajor;
+    DeviceBuffer tileOrderBuffer;                  ///< the centre-first permutation of the tiles
+    std::array<int, 2> tileOrderFor{0, 0};        ///< the frame size it was built for
+    bool usedBreadthFirst = false;  ///< the last launch ran the breadth-first passes
+    DeviceBuffer intervals;         ///< RayInterval per pixel per frame (breadth-first)
+    GpuGradient gradientSource = GpuGradient::OnTheFly;
+    GradientVolume gradient;  ///< built at the first frame that needs it
+    // Texture copies of the TF tables for the hardware sampler, and what they were copied from.
+    TableTexture tex1d, tex2d;
+    std::uint64_t tablesVersion = 0, texturesVersion = ~std::uint64_t(0);
+    const Vec4f* tex1dFor = nullptr;
+    const Vec4f* tex2dFor = nullptr;
 
-    Impl(const Volume& v, int dev) : volume(&v), device(dev), host(v, 0) {}
+    Impl(const Volume& v, int dev) : volume(&v), device(dev) {}
     ~Impl() {
         if (tex) cudaDestroyTextureObject(tex);
         if (array) cudaFreeArray(array);
         if (pinned) cudaFreeHost(pinned);
         if (start) cudaEventDestroy(start);
         if (stop) cudaEventDestroy(stop);
+        if (skipDone) cudaEventDestroy(skipDone);
     }
 
     void* pinnedFor(std::size_t bytes) {
@@ -125,66 +202,144 @@ struct CudaRenderer::Impl {
         return pinned;
     }
 
-    /// The frame with device pointers; uploads tables when the TF or the table settings changed.
+    /// The frame with device pointers: the host's geometry (prepareFrameGeometry: validation,
+    /// matrices, planes, jitter), the device's tables and pyramid. What a TF edit or a change of
+    /// table size, theta or brick sizes made stale is rebuilt on the device (gpu_tables.h),
+    /// exactly when the CPU backend's prepareFrame would rebuild it; the time goes to prepareMs.
     FrameParams prepare(const RenderOptions& o, const TransferFunction& tf) {
-        FrameParams fp = host.prepareFrame(o, tf);
-        const bool stale = !tablesTf || !(*tablesTf == tf) || tablesLut1D != o.lut1DSize ||
-                           tablesLut2D != (fp.preintegrate ? o.lut2DSize : 0) || tablesPre != fp.preintegrate ||
-                           tablesSkip != o.skip || tablesTheta != o.theta || tablesBricks != o.brickSizes;
-        if (stale) {
-            tf1d.upload(fp.tf1d.rgba, std::size_t(fp.tf1d.n));
-            if (fp.preintegrate) tf2d.upload(fp.tf2d.rgba, std::size_t(fp.tf2d.n) * std::size_t(fp.tf2d.n));
-            if (fp.jitter) jitter.upload(fp.jitter, std::size_t(fp.jitterSize) * std::size_t(fp.jitterSize));
-            // Every pointer of a SkipLevelView must be replaced by a device copy (FrameParams carries
-            // only views; a host pointer left behind would fault on the device).
-            minMax.resize(std::size_t(fp.numSkipLevels));
-            occupancy.resize(std::size_t(fp.numSkipLevels));
-            minOpacity.resize(std::size_t(fp.numSkipLevels));
-            for (int l = 0; l < fp.numSkipLevels; ++l) {
-                const SkipLevelView& h = fp.skipLevels[l];
-                const std::size_t bricks = std::size_t(h.nbx) * h.nby * h.nbz;
-                minMax[std::size_t(l)].upload(h.minMax, 2 * bricks);
-                occupancy[std::size_t(l)].upload(h.occupancy, bricks);
-                if (h.minOpacity) minOpacity[std::size_t(l)].upload(h.minOpacity, bricks);
-            }
-            tablesTf = tf;
-            tablesLut1D = o.lut1DSize;
-            tablesLut2D = fp.preintegrate ? o.lut2DSize : 0;
-            tablesPre = fp.preintegrate;
-            tablesSkip = o.skip;
-            tablesTheta = o.theta;
-            tablesBricks = o.brickSizes;
-        } else if (fp.jitter && jitter.bytes() == 0) {
-            jitter.upload(fp.jitter, std::size_t(fp.jitterSize) * std::size_t(fp.jitterSize));
+        const auto t0 = std::chrono::steady_clock::now();
+        FrameParams fp = prepareFrameGeometry(*volume, o);
+        if (o.skip && pyramid.brickSizes() != o.brickSizes)
+            pyramid.build(voxels.get<void>(), volume->type(), volume->dims, o.brickSizes);
+        tables.update(tf, o, valueRange, o.skip ? &pyramid : nullptr);
+        tablesVersion = tables.version();
+        fp.tf1d = tables.lut1D();
+        if (fp.preintegrate) fp.tf2d = tables.lut2D();
+        if (fp.jitter) {  // a constant table: uploaded once
+            if (jitter.bytes() == 0)
+                jitter.upload(fp.jitter, std::size_t(fp.jitterSize) * std::size_t(fp.jitterSize));
+            fp.jitter = jitter.get<float>();
         }
-        fp.tf1d.rgba = tf1d.get<Vec4f>();
-        if (fp.preintegrate) fp.tf2d.rgba = tf2d.get<Vec4f>();
-        if (fp.jitter) fp.jitter = jitter.get<float>();
-        for (int l = 0; l < fp.numSkipLevels; ++l) {
-            SkipLevelView& d = fp.skipLevels[l];
-            d.minMax = minMax[std::size_t(l)].get<float>();
-            d.occupancy = occupancy[std::size_t(l)].get<std::uint8_t>();
-            if (d.minOpacity) d.minOpacity = minOpacity[std::size_t(l)].get<float>();
+        if (o.skip) {  // coarse to fine, as prepareFrame
+            const int levels = pyramid.levelCount();
+            fp.numSkipLevels = levels;
+            for (int l = 0; l < levels; ++l) fp.skipLevels[l] = pyramid.view(levels - 1 - l);
         }
+        prepareMs += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
         return fp;
+    }
+
+    /// With the hardware sampler the TF tables are read through filtered textures (tf_lut.h);
+    /// refreshes the texture copies when prepare() rebuilt the tables, and sets the handles.
+    void useTableTextures(FrameParams& fp, GpuSampler sampler) {
+        if (sampler != GpuSampler::Hardware) return;
+        if (texturesVersion != tablesVersion || tex1dFor != fp.tf1d.rgba || tex2dFor != fp.tf2d.rgba) {
+            tex1d.update(fp.tf1d.rgba, fp.tf1d.n, 1);
+            if (fp.preintegrate) tex2d.update(fp.tf2d.rgba, fp.tf2d.n, fp.tf2d.n);
+            texturesVersion = tablesVersion;
+            tex1dFor = fp.tf1d.rgba;
+            tex2dFor = fp.preintegrate ? fp.tf2d.rgba : nullptr;
+        }
+        fp.tf1d.texture = tex1d.texture();
+        if (fp.preintegrate) fp.tf2d.texture = tex2d.texture();
+    }
+
+    /// The tile order for a frame size (rebuilt when the size or the order changes): row by row,
+    /// or centre first — tiles by distance from the image centre, where the longest rays of a
+    /// centred volume are, so that they start first and the cheap border tiles fill the tail.
+    TileMap tileMap(int width, int height) {
+        TileMap m;
+        m.tilesX = (width + kTileX - 1) / kTileX;
+        const int tilesY = (height + kTileY - 1) / kTileY;
+        if (tileOrder == GpuTileOrder::RowMajor) return m;
+        if (tileOrderFor != std::array<int, 2>{width, height}) {
+            std::vector<int> order(std::size_t(m.tilesX) * std::size_t(tilesY));
+            for (std::size_t t = 0; t < order.size(); ++t) order[t] = int(t);
+            const double cx = 0.5 * (m.tilesX - 1), cy = 0.5 * (tilesY - 1);
+            auto dist = [&](int t) {
+                const double dx = (t % m.tilesX) - cx, dy = (t / m.tilesX) - cy;
+                return dx * dx + dy * dy;
+            };
+            std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return dist(a) < dist(b); });
+            tileOrderBuffer.upload(order.data(), order.size());
+            tileOrderFor = {width, height};
+        }
+        m.order = tileOrderBuffer.get<int>();
+        return m;
+    }
+
+    /// Everything a frame needs on the device besides prepare()'s tables: the texture copies of
+    /// the tables and, for shaded frames that use it, the gradient volume (built once).
+    void ready(FrameParams& fp, GpuSampler sampler) {
+        useTableTextures(fp, sampler);
+        if (sampler == GpuSampler::Hardware && fp.shade && gradientSource == GpuGradient::Volume && !gradient.built())
+            gradient.build(voxels.get<void>(), volume->type(), volume->dims, volume->valueRange());
+    }
+
+    /// The kernel and skip-pass times of the last launch, from its events.
+    void eventTimes(GpuFrameTimes& t) const {
+        float ms = 0;
+        VX_CUDA_CHECK(cudaEventElapsedTime(&ms, start, stop));
+        t.kernelMs = double(ms);
+        t.skipPassMs = 0.0;
+        if (usedBreadthFirst) {
+            VX_CUDA_CHECK(cudaEventElapsedTime(&ms, start, skipDone));
+            t.skipPassMs = double(ms);
+        }
+    }
+
+    /// Launches one configuration over `count` frames (already in `frames` on the device): the
+    /// breadth-first passes and the integration pass, or the fused kernel.
+    template <bool kRgba8, class Sampler, class C>
+    void launchConfig(const Sampler& s, const FrameParams& first, int count, unsigned long long* ctr) {
+        using Real = typename C::Real;
+        const dim3 block(kTileX, kTileY, 1);
+        const TileMap tiles = tileMap(first.width, first.height);
+        const dim3 grid(unsigned(tiles.tilesX * ((first.height + kTileY - 1) / kTileY)), 1, unsigned(count));
+        const FrameParams* df = frames.get<FrameParams>();
+        void* out = output.get<void>();
+        usedBreadthFirst = false;
+        if constexpr (C::Mode::kComposite) {  // the scalar modes' skipping rules follow the running value
+            if (skipScheme == GpuSkipScheme::BreadthFirst && first.numSkipLevels > 0) {
+                usedBreadthFirst = true;
+                intervals.resize(sizeof(RayInterval<Real>) * std::size_t(first.width) *
+                                 std::size_t(first.height) * std::size_t(count));
+                auto* iv = intervals.get<RayInterval<Real>>();
+                for (int l = 0; l < first.numSkipLevels; ++l) {
+                    tightenKernel<Real><<<grid, block>>>(df, l, tiles, iv);
+                    VX_CUDA_CHECK_LAUNCH();
+                }
+                VX_CUDA_CHECK(cudaEventRecord(skipDone));
+                integrateIntervalsKernel<Sampler, C, kRgba8><<<grid, block>>>(df, s, tiles, iv, out, ctr);
+            }
+        }
+        if (!usedBreadthFirst) renderFramesKernel<Sampler, C, kRgba8><<<grid, block>>>(df, s, tiles, out, ctr);
+        VX_CUDA_CHECK_LAUNCH();
     }
 
     /// Launches the frames (already in `frames` on the device) with the configuration of `first`.
     template <bool kRgba8>
     void launch(const FrameParams& first, int count, bool float64, GpuSampler sampler, unsigned long long* ctr) {
-        const dim3 block(kTileX, kTileY, 1);
-        const dim3 grid(unsigned((first.width + kTileX - 1) / kTileX), unsigned((first.height + kTileY - 1) / kTileY),
-                        unsigned(count));
-        const FrameParams* df = frames.get<FrameParams>();
-        void* out = output.get<void>();
         if (sampler == GpuSampler::Hardware) {
             if (float64) throw std::invalid_argument("The hardware sampler filters in float32; float64 needs the software sampler.");
-            const TexSampler s{tex, normalisedScale(volume->type())};
-            dispatchKernel(first, false, [&](auto config) {
-                using C = decltype(config);
-                if constexpr (std::is_same_v<typename C::Real, float>)
-                    renderFramesKernel<TexSampler, C, kRgba8><<<grid, block>>>(df, s, out, ctr);
-            });
+            const TexSampler plain{tex, normalisedScale(volume->type())};
+            if (first.shade && gradientSource == GpuGradient::Volume) {
+                TexGradientSampler g;
+                static_cast<TexSampler&>(g) = plain;
+                g.gradient = gradient.texture();
+                g.gradientScale = gradient.scale();
+                dispatchKernel(first, false, [&](auto config) {
+                    using C = decltype(config);
+                    if constexpr (std::is_same_v<typename C::Real, float> && C::Shade::kShaded)
+                        launchConfig<kRgba8, TexGradientSampler, C>(g, first, count, ctr);
+                });
+            } else {
+                dispatchKernel(first, false, [&](auto config) {
+                    using C = decltype(config);
+                    if constexpr (std::is_same_v<typename C::Real, float>)
+                        launchConfig<kRgba8, TexSampler, C>(plain, first, count, ctr);
+                });
+            }
         } else {
             std::visit(
                 [&](const auto& host_voxels) {
@@ -193,18 +348,21 @@ struct CudaRenderer::Impl {
                     dispatchKernel(first, float64, [&](auto config) {
                         using C = decltype(config);
                         const TrilinearSampler<T, typename C::Real> s{view};
-                        renderFramesKernel<TrilinearSampler<T, typename C::Real>, C, kRgba8>
-                            <<<grid, block>>>(df, s, out, ctr);
+                        launchConfig<kRgba8, TrilinearSampler<T, typename C::Real>, C>(s, first, count, ctr);
                     });
                 },
                 volume->storage());
         }
-        VX_CUDA_CHECK_LAUNCH();
     }
 };
 
 CudaRenderer::CudaRenderer(const Volume& volume, int device) : mImpl(std::make_unique<Impl>(volume, device)) {
     Impl& m = *mImpl;
+    {  // The CPU backend's checks of the volume (empty, IndexToPatient singular), before any CUDA.
+        RenderOptions probe;
+        probe.width = probe.height = 1;
+        (void)prepareFrameGeometry(volume, probe);
+    }
     int count = 0;
     VX_CUDA_CHECK(cudaGetDeviceCount(&count));
     if (device < 0 || device >= count)
@@ -212,8 +370,24 @@ CudaRenderer::CudaRenderer(const Volume& volume, int device) : mImpl(std::make_u
     VX_CUDA_CHECK(cudaSetDevice(device));
     VX_CUDA_CHECK(cudaEventCreate(&m.start));
     VX_CUDA_CHECK(cudaEventCreate(&m.stop));
+    VX_CUDA_CHECK(cudaEventCreate(&m.skipDone));
     // Linear copy for the software sampler.
     std::visit([&](const auto& v) { m.voxels.upload(v.data(), v.size()); }, volume.storage());
+    // The min/max pyramid from that copy (gpu_pyramid.h; the host builds none for this backend),
+    // and the value range the TF tables span from its coarsest level: every voxel lies in one
+    // of its bricks, so this is Volume::valueRange() without a pass over the host's voxels.
+    m.pyramid.build(m.voxels.get<void>(), volume.type(), volume.dims, RenderOptions{}.brickSizes);
+    {
+        const GpuPyramid::Level& top = m.pyramid.level(m.pyramid.levelCount() - 1);
+        std::vector<float> mm(2 * top.count());
+        VX_CUDA_CHECK(cudaMemcpy(mm.data(), top.minMax.get<void>(), mm.size() * sizeof(float), cudaMemcpyDeviceToHost));
+        double lo = double(mm[0]), hi = double(mm[1]);
+        for (std::size_t i = 1; i < top.count(); ++i) {
+            lo = std::min(lo, double(mm[2 * i]));
+            hi = std::max(hi, double(mm[2 * i + 1]));
+        }
+        m.valueRange = {lo, hi};
+    }
     // 3D texture for the hardware sampler.
     const cudaChannelFormatDesc ch = channelFor(volume.type());
     const cudaExtent extent = make_cudaExtent(std::size_t(volume.dims[0]), std::size_t(volume.dims[1]),
@@ -247,22 +421,25 @@ CudaRenderer::~CudaRenderer() = default;
 
 std::uint64_t CudaRenderer::deviceBytes() const {
     const Impl& m = *mImpl;
-    std::uint64_t b = m.voxels.bytes() + m.volume->sizeBytes() + m.tf1d.bytes() + m.tf2d.bytes() + m.jitter.bytes() +
-                      m.frames.bytes() + m.output.bytes();
-    for (const auto& d : m.minMax) b += d.bytes();
-    for (const auto& d : m.occupancy) b += d.bytes();
-    for (const auto& d : m.minOpacity) b += d.bytes();
+    std::uint64_t b = m.voxels.bytes() + m.volume->sizeBytes() + m.jitter.bytes() + m.frames.bytes() + m.output.bytes();
+    b += m.pyramid.bytes() + m.tables.bytes();
+    b += m.intervals.bytes() + m.gradient.bytes() + m.tex1d.bytes() + m.tex2d.bytes();
     return b;
 }
 
 void CudaRenderer::setPoisonOutput(bool on) { mImpl->poison = on; }
+void CudaRenderer::setSkipScheme(GpuSkipScheme scheme) { mImpl->skipScheme = scheme; }
+void CudaRenderer::setGradient(GpuGradient gradient) { mImpl->gradientSource = gradient; }
+void CudaRenderer::setTileOrder(GpuTileOrder order) { mImpl->tileOrder = order; }
 
 void CudaRenderer::render(const RenderOptions& o, const TransferFunction& tf, std::vector<float>& rgba,
                           GpuSampler sampler, GpuFrameTimes* times, RenderStats* stats) {
     Impl& m = *mImpl;
     const auto t0 = std::chrono::steady_clock::now();
+    m.prepareMs = 0.0;
     VX_CUDA_CHECK(cudaSetDevice(m.device));
-    const FrameParams fp = m.prepare(o, tf);
+    FrameParams fp = m.prepare(o, tf);
+    m.ready(fp, sampler);
     m.frames.upload(&fp, 1);
     const std::size_t bytes = std::size_t(o.width) * std::size_t(o.height) * 4 * sizeof(float);
     m.output.resize(bytes);
@@ -279,10 +456,12 @@ void CudaRenderer::render(const RenderOptions& o, const TransferFunction& tf, st
     VX_CUDA_CHECK(cudaMemcpy(pinned, m.output.get<void>(), bytes, cudaMemcpyDeviceToHost));
     rgba.resize(bytes / sizeof(float));
     std::memcpy(rgba.data(), pinned, bytes);
-    float kernelMs = 0;
-    VX_CUDA_CHECK(cudaEventElapsedTime(&kernelMs, m.start, m.stop));
     const double total = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    if (times) *times = {double(kernelMs), total};
+    if (times) {
+        m.eventTimes(*times);
+        times->totalMs = total;
+        times->prepareMs = m.prepareMs;
+    }
     if (stats) {
         unsigned long long c[2];
         VX_CUDA_CHECK(cudaMemcpy(c, ctr, sizeof c, cudaMemcpyDeviceToHost));
@@ -300,6 +479,7 @@ void CudaRenderer::renderBatch(const std::vector<RenderOptions>& frames, const T
         return;
     }
     const auto t0 = std::chrono::steady_clock::now();
+    m.prepareMs = 0.0;
     VX_CUDA_CHECK(cudaSetDevice(m.device));
     std::vector<FrameParams> fps;
     fps.reserve(frames.size());
@@ -312,6 +492,7 @@ void CudaRenderer::renderBatch(const std::vector<RenderOptions>& frames, const T
             throw std::invalid_argument("The frames of a batch must share size, mode, shading, pre-integration, "
                                         "skipping and precision.");
     }
+    for (FrameParams& fp : fps) m.ready(fp, sampler);
     m.frames.upload(fps.data(), fps.size());
     const std::size_t perFrame = std::size_t(fps[0].width) * std::size_t(fps[0].height) * 4;
     m.output.resize(perFrame * fps.size());
@@ -323,10 +504,11 @@ void CudaRenderer::renderBatch(const std::vector<RenderOptions>& frames, const T
     VX_CUDA_CHECK(cudaMemcpy(pinned, m.output.get<void>(), perFrame * fps.size(), cudaMemcpyDeviceToHost));
     rgba8.resize(fps.size());
     for (std::size_t f = 0; f < fps.size(); ++f) rgba8[f].assign(pinned + f * perFrame, pinned + (f + 1) * perFrame);
-    float kernelMs = 0;
-    VX_CUDA_CHECK(cudaEventElapsedTime(&kernelMs, m.start, m.stop));
-    if (times)
-        *times = {double(kernelMs), std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count()};
+    if (times) {
+        m.eventTimes(*times);
+        times->totalMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+        times->prepareMs = m.prepareMs;
+    }
 }
 
 }  // namespace vx

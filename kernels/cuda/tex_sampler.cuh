@@ -22,4 +22,16 @@ struct TexSampler {
     }
 };
 
+/// The hardware sampler with the precomputed gradient volume (device_textures.h): shading takes
+/// one filtered fetch instead of six taps (shading.h uses centralDifference when a sampler has it).
+struct TexGradientSampler : TexSampler {
+    cudaTextureObject_t gradient = 0;  ///< half4 central differences, linear filter
+    float gradientScale = 1.0f;        ///< stored value → value units per voxel
+
+    __device__ Vec3<float> centralDifference(const Vec3<float>& p) const {
+        const float4 g = tex3D<float4>(gradient, p.x + 0.5f, p.y + 0.5f, p.z + 0.5f);
+        return Vec3<float>{g.x * gradientScale, g.y * gradientScale, g.z * gradientScale};
+    }
+};
+
 }  // namespace vx

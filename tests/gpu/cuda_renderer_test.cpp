@@ -4,11 +4,15 @@
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
+#include <variant>
 
 #include <gtest/gtest.h>
 
 #include "render_test_util.h"
 #include "vx/io/volume_io.h"
+#include "vx/kernels/breadth_first.h"
+#include "vx/kernels/dispatch.h"
+#include "vx/kernels/samplers.h"
 #include "vx/kernels/cuda_renderer.h"
 #include "vx/kernels/gpu_devices.h"
 
@@ -125,6 +129,89 @@ TEST_P(CudaParity, HardwareSamplerStaysWithinItsMeasuredBound) {
     EXPECT_LE(mean, kHardwareMeanTolerance) << c.name;
 }
 
+/// The breadth-first passes of breadth_first.h run back to back per pixel on the host.
+RenderStats hostBreadthFirst(const Volume& v, const FrameParams& fp, bool float64, std::vector<float>& rgba) {
+    rgba.assign(std::size_t(fp.width) * fp.height * 4, 0.0f);
+    RenderStats st;
+    std::visit(
+        [&](const auto& voxels) {
+            using T = typename std::decay_t<decltype(voxels)>::value_type;
+            const VolumeView<T> view{voxels.data(), v.dims[0], v.dims[1], v.dims[2]};
+            dispatchKernel(fp, float64, [&](auto config) {
+                using C = decltype(config);
+                using S = TrilinearSampler<T, typename C::Real>;
+                const S s{view};
+                for (int i = 0; i < fp.width * fp.height; ++i) {
+                    const PixelStats ps = renderPixelBreadthFirst<S, typename C::Tf, typename C::Mode, typename C::Shade,
+                                                                  typename C::Real>(i, fp, s, &rgba[std::size_t(i) * 4]);
+                    st.samplesTaken += ps.taken;
+                    st.samplesSkipped += ps.skipped;
+                }
+            });
+        },
+        v.storage());
+    return st;
+}
+
+TEST_P(CudaParity, BreadthFirstSkippingMatchesTheSharedPasses) {
+    VX_REQUIRE_GPU();
+    const GpuCase c = GetParam();
+    static const Volume v = test::makeCtLikeVolume({96, 100, 80});
+    const TransferFunction tf = tfFor(c.mode);
+    CpuRenderer cpu(v, 0);
+    CudaRenderer gpu(v);
+    gpu.setPoisonOutput(true);
+    gpu.setSkipScheme(GpuSkipScheme::BreadthFirst);
+    const RenderOptions o = optionsFor(c, v, 160, 144);
+    std::vector<float> off, hostBf, device;
+    RenderOptions oOff = o;
+    oOff.skip = false;
+    cpu.render(oOff, tf, off);
+    const RenderStats hs = hostBreadthFirst(v, cpu.prepareFrame(o, tf), o.float64, hostBf);
+    RenderStats gs;
+    GpuFrameTimes t;
+    gpu.render(o, tf, device, GpuSampler::Software, &t, &gs);
+    ASSERT_TRUE(allFinite(device)) << "unwritten (poisoned) or non-finite pixels";
+    const float worst = test::maxAbsDiff(device, hostBf);
+    std::printf("[ gpu      ] %s breadth-first: max |GPU - host passes| = %.3g, |GPU - skip off| = %.3g, "
+                "skip passes %.3f of %.3f ms\n",
+                c.name, double(worst), double(test::maxAbsDiff(device, off)), t.skipPassMs, t.kernelMs);
+    EXPECT_LE(worst, c.float64 ? kSoftwareDoubleTolerance : kSoftwareFloatTolerance) << c.name;
+    EXPECT_LE(test::maxAbsDiff(device, off), 1.0f / 255.0f) << c.name;
+    EXPECT_EQ(gs.samplesTaken, hs.samplesTaken);
+    EXPECT_EQ(gs.samplesSkipped, hs.samplesSkipped);
+    if (o.skip && c.mode == IntegrationMode::Composite) {
+        EXPECT_GT(gs.samplesSkipped, 0u);
+        EXPECT_GT(t.skipPassMs, 0.0);
+    }
+}
+
+TEST_P(CudaParity, GradientVolumeStaysWithinTheHardwareBound) {
+    VX_REQUIRE_GPU();
+    const GpuCase c = GetParam();
+    if (c.float64 || !c.shade) GTEST_SKIP() << "the gradient volume serves shaded float32 frames of the hardware sampler";
+    static const Volume v = test::makeCtLikeVolume({96, 100, 80});
+    const TransferFunction tf = tfFor(c.mode);
+    CpuRenderer cpu(v, 0);
+    CudaRenderer gpu(v);
+    gpu.setPoisonOutput(true);
+    const RenderOptions o = optionsFor(c, v, 160, 144);
+    std::vector<float> host, taps, volume;
+    cpu.render(o, tf, host);
+    gpu.render(o, tf, taps, GpuSampler::Hardware);
+    const std::uint64_t before = gpu.deviceBytes();
+    gpu.setGradient(GpuGradient::Volume);
+    gpu.render(o, tf, volume, GpuSampler::Hardware);
+    ASSERT_TRUE(allFinite(volume));
+    EXPECT_GE(gpu.deviceBytes(), before + v.voxelCount() * 8) << "the half4 gradient volume";
+    const float worst = test::maxAbsDiff(volume, host);
+    const double mean = test::meanAbsDiff(volume, host);
+    std::printf("[ gpu      ] %s gradient volume: max |GPU - CPU| = %.3g, mean %.3g; against six taps max %.3g\n",
+                c.name, double(worst), mean, double(test::maxAbsDiff(volume, taps)));
+    EXPECT_LE(worst, kHardwareMaxTolerance) << c.name;
+    EXPECT_LE(mean, kHardwareMeanTolerance) << c.name;
+}
+
 INSTANTIATE_TEST_SUITE_P(
     Modes, CudaParity,
     ::testing::Values(GpuCase{"composite", IntegrationMode::Composite, false, false, false, false, false},
@@ -153,6 +240,34 @@ TEST(CudaRenderer, SkippingOnEqualsOffOnTheGpu) {
         gpu.render(on, tfFor(mode), a);
         gpu.render(off, tfFor(mode), b);
         EXPECT_LE(test::maxAbsDiff(a, b), 1.0f / 255.0f) << int(mode);
+    }
+}
+
+TEST(CudaRenderer, TileOrderDoesNotChangeTheImage) {
+    VX_REQUIRE_GPU();
+    const Volume v = test::makeCtLikeVolume({96, 100, 80});
+    CudaRenderer gpu(v);
+    gpu.setPoisonOutput(true);
+    const GpuCase c{"", IntegrationMode::Composite, true, true, true, false, false};
+    const TransferFunction tf = tfFor(c.mode);
+    // 100 × 70: partial tiles on both axes.
+    std::vector<RenderOptions> frames;
+    for (int k = 0; k < 3; ++k) frames.push_back(optionsFor(c, v, 100, 70, {60.0 * k, 10, 1.2}));
+    for (GpuSkipScheme scheme : {GpuSkipScheme::Fused, GpuSkipScheme::BreadthFirst}) {
+        gpu.setSkipScheme(scheme);
+        for (GpuSampler sampler : {GpuSampler::Software, GpuSampler::Hardware}) {
+            std::vector<float> rowMajor, centreFirst;
+            std::vector<std::vector<std::uint8_t>> batchRow, batchCentre;
+            gpu.setTileOrder(GpuTileOrder::RowMajor);
+            gpu.render(frames[0], tf, rowMajor, sampler);
+            gpu.renderBatch(frames, tf, batchRow, sampler);
+            gpu.setTileOrder(GpuTileOrder::CentreFirst);
+            gpu.render(frames[0], tf, centreFirst, sampler);
+            gpu.renderBatch(frames, tf, batchCentre, sampler);
+            ASSERT_TRUE(allFinite(centreFirst)) << "unwritten (poisoned) pixels";
+            EXPECT_EQ(test::maxAbsDiff(rowMajor, centreFirst), 0.0f);
+            EXPECT_EQ(batchRow, batchCentre);
+        }
     }
 }
 
@@ -237,11 +352,29 @@ TEST(CudaRenderer, RealCtParityForEveryModeAndOption) {
             const TransferFunction& t = c.mode == IntegrationMode::Composite ? *tf : tfFor(c.mode);
             std::vector<float> host, device;
             cpu.render(o, t, host);
+            gpu.setSkipScheme(GpuSkipScheme::Fused);
             gpu.render(o, t, device, GpuSampler::Software);
             ASSERT_TRUE(allFinite(device)) << c.name;
             const float worst = test::maxAbsDiff(device, host);
-            std::printf("[ gpu      ] real CT %s %s: max |GPU - CPU| = %.3g\n", c.name, t.name().c_str(), double(worst));
+            gpu.setSkipScheme(GpuSkipScheme::BreadthFirst);
+            gpu.render(o, t, device, GpuSampler::Software);
+            ASSERT_TRUE(allFinite(device)) << c.name;
+            const float worstBf = test::maxAbsDiff(device, host);
+            std::printf("[ gpu      ] real CT %s %s: max |GPU - CPU| = %.3g, breadth-first %.3g\n", c.name,
+                        t.name().c_str(), double(worst), double(worstBf));
             EXPECT_LE(worst, kRealCtTolerance) << c.name << " " << t.name();
+            EXPECT_LE(worstBf, kRealCtTolerance) << c.name << " " << t.name() << " breadth-first";
+            if (c.shade) {
+                gpu.setGradient(GpuGradient::Volume);
+                gpu.render(o, t, device, GpuSampler::Hardware);
+                gpu.setGradient(GpuGradient::OnTheFly);
+                const float worstHw = test::maxAbsDiff(device, host);
+                const double meanHw = test::meanAbsDiff(device, host);
+                std::printf("[ gpu      ] real CT %s %s: hardware sampler + gradient volume max %.3g, mean %.3g\n",
+                            c.name, t.name().c_str(), double(worstHw), meanHw);
+                EXPECT_LE(worstHw, kHardwareMaxTolerance) << c.name << " " << t.name();
+                EXPECT_LE(meanHw, kHardwareMeanTolerance) << c.name << " " << t.name();
+            }
         }
     }
 }

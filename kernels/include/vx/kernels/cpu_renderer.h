@@ -83,4 +83,13 @@ private:
 /// Checks `options` as render() does; throws std::invalid_argument on the first problem.
 void validateRenderOptions(const RenderOptions& options);
 
+/// The geometry part of the FrameParams that CpuRenderer::prepareFrame() returns for `volume` and
+/// these options: validation (as render()), P⁻¹, IndexToPatient and the gradient matrix, image and
+/// volume sizes, the mode and its flags, step, ERT, clip planes and the jitter table (a static
+/// host table, valid for the program's lifetime). No TF tables and no pyramid: tf1d, tf2d and
+/// skipLevels stay empty and numSkipLevels 0, for the caller to fill (prepareFrame() from its
+/// host tables; the CUDA backend with tables it builds on the device). Throws
+/// std::invalid_argument as render() does, and for an empty volume or a singular IndexToPatient.
+FrameParams prepareFrameGeometry(const Volume& volume, const RenderOptions& options);
+
 }  // namespace vx

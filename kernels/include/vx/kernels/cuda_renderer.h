@@ -5,9 +5,11 @@
 /// 3D texture for the hardware trilinear sampler). Host-only API; builds without nvcc, and in a
 /// build without CUDA its constructor throws.
 ///
-/// Host-side frame preparation (tables, pyramid classification) is the CPU backend's, so both
-/// backends render from identical FrameParams; only the arithmetic and, with the hardware sampler,
-/// the interpolation differ.
+/// Frame preparation: the geometry is the CPU backend's (prepareFrameGeometry); the min/max
+/// pyramid is built on the GPU at upload and the TF tables and brick classification by kernels
+/// after a TF edit, with the CPU backend's values (the same 1D table and classification, the
+/// pre-integrated table within float rounding), so both backends render from matching
+/// FrameParams; only the arithmetic and, with the hardware sampler, the interpolation differ.
 
 #include <cstdint>
 #include <memory>
@@ -27,7 +29,30 @@ enum class GpuSampler { Software, Hardware };
 struct GpuFrameTimes {
     double kernelMs = 0.0;  ///< CUDA events around the render launch(es)
     double totalMs = 0.0;   ///< request to image in host memory: preparation, uploads, launch, read-back
+    double skipPassMs = 0.0;  ///< CUDA events around the breadth-first skip passes (0 for the fused scheme)
+    /// Wall time of the frame preparation before the launch (summed over a batch's frames): the
+    /// geometry, and after a TF edit (or a change of table size, theta or brick sizes) the
+    /// device's table builds and brick classification, synchronised. The TF-edit cost.
+    double prepareMs = 0.0;
 };
+
+/// Empty-space skipping on the GPU. Fused: each ray tightens its interval on the coarse levels and
+/// walks the finest level's bricks while integrating (one kernel). BreadthFirst (TR §4.2): one
+/// kernel per pyramid level tightens every ray's [λ_near, λ_far], then the integration kernel
+/// samples the tightened intervals without further skipping. Both take the samples that skipping
+/// off takes, up to the skip budget (skip.h); the benchmark measures which is faster.
+enum class GpuSkipScheme { Fused, BreadthFirst };
+
+/// Where shading's gradient comes from with the hardware sampler: six texture taps per sample
+/// (central differences on the fly), or one fetch from a precomputed gradient volume (the per-voxel
+/// central differences, interpolated by the texture unit: the same gradient, since trilinear
+/// interpolation commutes with a one-voxel shift; 8 bytes per voxel more device memory).
+enum class GpuGradient { OnTheFly, Volume };
+
+/// The order in which a launch's blocks take the image's 8 × 8 tiles: row by row, or centre first
+/// (the longest rays of a centred volume start first; the cheap border tiles fill the tail of a
+/// single frame). The image is the same either way.
+enum class GpuTileOrder { RowMajor, CentreFirst };
 
 class CudaRenderer {
 public:
@@ -52,6 +77,14 @@ public:
     /// Fills the device output with all-ones bytes (NaN floats, 255 bytes) before each launch, so a
     /// pixel the kernel failed to write shows (tests; costs a memset per frame).
     void setPoisonOutput(bool on);
+
+    /// Chooses the skipping scheme for later frames (default Fused).
+    void setSkipScheme(GpuSkipScheme scheme);
+    /// Chooses the gradient source of the hardware sampler (default OnTheFly); Volume builds the
+    /// gradient volume on the device at the first shaded frame that needs it.
+    void setGradient(GpuGradient gradient);
+    /// Chooses the tile order for later frames (default RowMajor).
+    void setTileOrder(GpuTileOrder order);
 
     /// Device memory this renderer holds, bytes.
     std::uint64_t deviceBytes() const;
