@@ -1,3 +1,12 @@
+# The card's fetch rates (issue 5's limit: samples × fetches per sample against the measured
+# trilinear rate). CUDA only, no VTK: before the VTK check below. Compiles without a GPU; run on
+# the lent one: `bin/vx_gpu_texture_rate --json texture_rate.json`.
+if(VOXCAST_WITH_CUDA)
+  add_executable(vx_gpu_texture_rate gpu_texture_rate.cu)
+  target_link_libraries(vx_gpu_texture_rate PRIVATE CUDA::cudart_static vx_warnings)
+  set_target_properties(vx_gpu_texture_rate PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+endif()
+
 # Benchmark programs that need a peer renderer (VTK): built with the tests, run by scripts/bench-cpu.sh.
 if(NOT TARGET vx_vtk_reference_test)
   return()  # no VTK

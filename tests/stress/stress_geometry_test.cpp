@@ -154,9 +154,10 @@ std::vector<AffineCase> affineCases() {
 class AffineGeometry : public ::testing::TestWithParam<AffineCase> {};
 
 TEST_P(AffineGeometry, ConstantVolumeMatchesChordOracle) {
+    VX_STRESS_REQUIRE_BACKEND();
     const AffineCase& c = GetParam();
     const Volume vol = makeVolume(c.dims, c.spacing, [](int, int, int) { return 100; });
-    CpuRenderer r(vol, 2);
+    StressRenderer r(vol, 2);
     for (const Options& opt : allOptions()) {
         RenderOptions o = baseOptions(c.cam.projection(), c.w, c.h, opt);
         const auto img = renderPoisoned(r, o, flatTf(kAlpha, kGrey));
@@ -328,6 +329,7 @@ std::vector<PerspectiveCase> perspectiveCases() {
 class PerspectiveGeometry : public ::testing::TestWithParam<PerspectiveCase> {};
 
 TEST_P(PerspectiveGeometry, ConstantVolumeMatchesChordOracle) {
+    VX_STRESS_REQUIRE_BACKEND();
     const PerspectiveCase& c = GetParam();
     const Volume vol = makeVolume(
         c.dims, c.spacing, [](int, int, int) { return 100; }, c.origin);
@@ -336,7 +338,7 @@ TEST_P(PerspectiveGeometry, ConstantVolumeMatchesChordOracle) {
     cam.position = transformPoint(vol.indexToPatient, c.cam.position);
     cam.focalPoint = transformPoint(vol.indexToPatient, c.cam.focalPoint);
     const Mat4d p = projectionFromCamera(cam, vol.indexToPatient, c.w, c.h);
-    CpuRenderer r(vol, 2);
+    StressRenderer r(vol, 2);
     for (const Options& opt : allOptions()) {
         RenderOptions o = baseOptions(p, c.w, c.h, opt);
         std::vector<float> img;
@@ -382,6 +384,7 @@ double columnValue(const Volume& v, int w, const std::array<int, 3>& at, double 
 }
 
 TEST(StressColumns, AxisRaysThroughKnownColumnsMatchHandComposite) {
+    VX_STRESS_REQUIRE_BACKEND();
     // Sparse values so that skipping has transparent bricks to skip on the same rays.
     const Volume vol = makeVolume({9, 10, 11}, {1, 1, 1}, [](int x, int y, int z) {
         if ((x < 3 && z > 6) || y > 7) return 200 + 150 * ((x + 2 * y + 3 * z) % 5);
@@ -389,7 +392,7 @@ TEST(StressColumns, AxisRaysThroughKnownColumnsMatchHandComposite) {
     });
     // α(v) = v / 2000 on [0, 2000]: the 1D table is exact for a linear TF (up to float storage).
     const TransferFunction tf({{0, 0, 0, 0, 0}, {2000, 1, 0.5, 0.5, 0.5}});
-    CpuRenderer r(vol, 2);
+    StressRenderer r(vol, 2);
     int nonTrivial = 0;
     for (int w = 0; w < 3; ++w) {
         for (int s : {1, -1}) {
@@ -434,13 +437,14 @@ TEST(StressColumns, AxisRaysThroughKnownColumnsMatchHandComposite) {
 }
 
 TEST(StressColumns, FaceRaysSurviveRoundingOfP) {
+    VX_STRESS_REQUIRE_BACKEND();
     // Pixel centres on voxel columns at x = k·sx, y = k·sy with scales that are not powers of two:
     // P holds 1/sx, and P⁻¹ as the renderer recomputes it may put the first and last columns an
     // ulp outside the faces x = 0 and x = 30. DESIGN.md §3: the boundary counts as inside, and
     // march.h already keeps the far end's boundary sample against rounding; the faces' rays must
     // not flicker away either (the outer row and column of an axis-aligned view).
     const Volume vol = makeVolume({31, 31, 9}, {0.7, 0.7, 1.3}, [](int, int, int) { return 100; });
-    CpuRenderer r(vol, 2);
+    StressRenderer r(vol, 2);
     for (const auto& [sx, sy, depth] : std::vector<std::tuple<double, double, double>>{
              {5, 3, 10}, {3, 5, 7.3}, {10, 6, 1e3}, {1.5, 2.5, 11}}) {
         AffineCamera cam{};
@@ -465,13 +469,14 @@ TEST(StressColumns, FaceRaysSurviveRoundingOfP) {
 }
 
 TEST(StressColumns, SkippingKeepsTheInclusiveEndSample) {
+    VX_STRESS_REQUIRE_BACKEND();
     // march.h keeps a sample up to inclusiveEnd(λ_far) = λ_far + 1e-4 + 1e-6·λ_far past the exit
     // (rounding tolerance). Rays here run along −z, so they leave the box through z = 0, which is
     // also the lower face of every brick; Δ puts the last sample just inside that tolerance
     // (5e-5 past the exit, or 5e-3 past it for a near plane 1e4 voxels away). Skipping must take
     // the same samples as no skipping (DESIGN.md §4: skipping never moves or drops a sample).
     const Volume vol = makeVolume({9, 9, 9}, {1, 1, 1}, [](int, int, int) { return 100; });
-    CpuRenderer r(vol, 2);
+    StressRenderer r(vol, 2);
     for (const auto& [nearDist, past] :
          std::vector<std::pair<double, double>>{{1.0, 5e-5}, {1e4, 5e-3}}) {
         AffineCamera cam = axisCamera(vol.dims, 2, -1);
@@ -506,9 +511,10 @@ double kappaInf(const Mat4d& p) {
 }
 
 TEST(StressProjection, NearlySingularPIsRejectedBeyondTheStatedCondition) {
+    VX_STRESS_REQUIRE_BACKEND();
     // cpu_renderer.h/.cpp state the bound: κ∞(P) = ‖P‖∞‖P⁻¹‖∞ < 1e14 is accepted.
     const Volume vol = makeVolume({8, 8, 8}, {1, 1, 1}, [](int, int, int) { return 100; });
-    CpuRenderer r(vol, 1);
+    StressRenderer r(vol, 1);
     const Mat4d base = axisCamera(vol.dims, 2, 1).projection();
     for (double e : {0.0, 1e-17, 1e-16, 1e-15}) {
         // Image row y becomes x + e·y: two rows of P nearly equal, κ ≈ 1/e.
@@ -523,10 +529,11 @@ TEST(StressProjection, NearlySingularPIsRejectedBeyondTheStatedCondition) {
 }
 
 TEST(StressProjection, IllConditionedButAcceptedPRendersCorrectly) {
+    VX_STRESS_REQUIRE_BACKEND();
     // A far plane 1/e depths away (P's depth row scaled by e): κ∞ ≈ 10/e, still accepted below
     // 1e14, and then the image must be right, not merely produced.
     const Volume vol = makeVolume({8, 8, 8}, {1, 1, 1}, [](int, int, int) { return 100; });
-    CpuRenderer r(vol, 2);
+    StressRenderer r(vol, 2);
     for (double e : {1e-4, 1e-8, 1e-11}) {
         AffineCamera cam = axisCamera(vol.dims, 2, 1);
         cam.ex = Vec3d{0.9, 0.1, 0};
@@ -548,13 +555,14 @@ TEST(StressProjection, IllConditionedButAcceptedPRendersCorrectly) {
 }
 
 TEST(StressProjection, DistantNearPlaneFloat32MatchesFloat64) {
+    VX_STRESS_REQUIRE_BACKEND();
     // The near plane 1e2 … 1e6 voxels before the box (an orthographic VTK camera with a wide
     // clipping range): λ of the samples is then ~1e6 and float32 has 1/16 voxel of resolution
     // there, unless the ray is re-based at its entry point. A smooth ramp makes positions matter.
     const Volume vol = makeVolume({16, 16, 16}, {1, 1, 1},
                                   [](int x, int y, int z) { return 40 * x + 25 * y + 60 * z; });
     const TransferFunction tf({{0, 0, 0, 0, 0}, {2500, 0.3, 0.3, 0.2, 0.1}});
-    CpuRenderer r(vol, 2);
+    StressRenderer r(vol, 2);
     for (double far : {1e2, 1e3, 1e4, 1e5, 1e6}) {
         AffineCamera cam = axisCamera(vol.dims, 2, 1);
         cam.ex = Vec3d{0.93, 0.11, 0.02};

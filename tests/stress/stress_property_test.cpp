@@ -1,6 +1,7 @@
 // Properties on randomized scenes (issue 4), with fixed seeds reported on failure: no NaN/Inf and
 // every pixel written, float32 ≈ float64, skipping on ≡ off, bit-exact for any thread count and
-// tile order, continuity under a tiny camera nudge and a sub-voxel sweep (no cracks at brick
+// tile order (CPU; on the CUDA backend: bit-exact when repeated, and float32 ≈ the CPU's
+// float64), continuity under a tiny camera nudge and a sub-voxel sweep (no cracks at brick
 // faces); and the measured convergence order against the step size.
 
 #include <gtest/gtest.h>
@@ -19,6 +20,7 @@ namespace {
 class RandomScenes : public ::testing::TestWithParam<std::uint64_t> {};
 
 TEST_P(RandomScenes, Properties) {
+    VX_STRESS_REQUIRE_BACKEND();
     const Scene s = makeScene(GetParam());
     SCOPED_TRACE("seed " + std::to_string(s.seed) + ": " + s.description);
     const PropertyResult p = checkScene(s);
@@ -27,9 +29,18 @@ TEST_P(RandomScenes, Properties) {
         EXPECT_LE(p.f32VsF64, f32Tol(s.options));
     }
     EXPECT_LE(p.skipVsNoSkip, kSkipTol);
-    EXPECT_TRUE(p.threadsBitExact);
+    EXPECT_TRUE(p.bitExact) << (VX_STRESS_GPU_TEST ? "GPU: a repeated render differs"
+                                                   : "CPU: the thread count changed the image");
     if (p.perturbation >= 0) {
         EXPECT_LE(p.perturbation, perturbationTol(s.options));
+    }
+    if (p.gpuVsCpuF64 >= 0) {  // CUDA backend: its float32 image against the CPU's float64
+        EXPECT_LE(p.gpuVsCpuF64, f32Tol(s.options));
+    }
+    // CUDA backend, hardware sampler: only the sampler-independent bounds.
+    EXPECT_TRUE(p.hwSane) << "hardware sampler: " << p.hwSaneMessage;
+    if (p.hwSkipVsNoSkip >= 0) {
+        EXPECT_LE(p.hwSkipVsNoSkip, kSkipTol) << "hardware sampler";
     }
 }
 
@@ -37,6 +48,7 @@ TEST_P(RandomScenes, Properties) {
 INSTANTIATE_TEST_SUITE_P(Stress, RandomScenes, ::testing::Range<std::uint64_t>(1, 101));
 
 TEST(StressProperties, Seed1664ShadedFloat32MatchesFloat64) {
+    VX_STRESS_REQUIRE_BACKEND();
     // A case vx_stress_random found (kept here by its seed): a 3 × 1 × 17 slab one voxel thick,
     // shaded; pixel 199's single sample sits on the voxel centre (1, 0, 8), where the gradient
     // vanishes (float64: ~2e-8 HU/mm → unshaded). float32 puts the sample ~1e-7 voxel off and
@@ -47,7 +59,7 @@ TEST(StressProperties, Seed1664ShadedFloat32MatchesFloat64) {
     // stress_volume_tf_test.cpp and ShadingIsContinuousAcrossAVanishingGradient below remain.
     const Scene s = makeScene(1664);
     RenderOptions o = s.options;
-    CpuRenderer r(s.volume, 2);
+    StressRenderer r(s.volume, 2);
     const auto f32 = renderPoisoned(r, o, s.tf);
     o.float64 = true;
     const auto f64 = renderPoisoned(r, o, s.tf);
@@ -57,6 +69,7 @@ TEST(StressProperties, Seed1664ShadedFloat32MatchesFloat64) {
 }
 
 TEST(StressProperties, SkippedSubThetaBricksStayWithinTheSkipTolerance) {
+    VX_STRESS_REQUIRE_BACKEND();
     // vx_stress_random found 8 of 20000 scenes (seeds below: composite, "ball in air", skip on vs
     // off up to 0.070) where the air's α was below θ but not zero: every brick of air was
     // transparent, and the samples left out along a long chord added up to far more than 1/255.
@@ -69,7 +82,12 @@ TEST(StressProperties, SkippedSubThetaBricksStayWithinTheSkipTolerance) {
         const PropertyResult p = checkScene(s);
         ASSERT_TRUE(p.sane) << p.saneMessage;
         EXPECT_LE(p.skipVsNoSkip, kSkipTol);
-        EXPECT_TRUE(p.threadsBitExact);
+        EXPECT_TRUE(p.bitExact);
+        // CUDA backend, hardware sampler: the same skip bound (sampler-independent).
+        EXPECT_TRUE(p.hwSane) << "hardware sampler: " << p.hwSaneMessage;
+        if (p.hwSkipVsNoSkip >= 0) {
+            EXPECT_LE(p.hwSkipVsNoSkip, kSkipTol) << "hardware sampler";
+        }
     }
 
     // A ball in air whose air has α = 0.0019 per mm, just below θ = 0.002: a chord of ~60 mm of
@@ -88,7 +106,7 @@ TEST(StressProperties, SkippedSubThetaBricksStayWithinTheSkipTolerance) {
                                      {0, 0, 0, 0, 0},
                                      {100, 0.6, 0.6, 0.3, 0.1},
                                      {2000, 0.6, 0.6, 0.3, 0.1}});
-    CpuRenderer r(v, 2);
+    StressRenderer r(v, 2);
     RenderOptions o;
     o.width = o.height = 24;
     o.projection = projectionFromCamera(
@@ -126,6 +144,7 @@ TEST(StressProperties, SkippedSubThetaBricksStayWithinTheSkipTolerance) {
 }
 
 TEST(StressProperties, ShadingIsContinuousAcrossAVanishingGradient) {
+    VX_STRESS_REQUIRE_BACKEND();
     // vx_stress_random (e.g. seed 3434) found the camera nudge changing a shaded image by ~0.2
     // in float64. Mechanism, reduced: a slab one voxel thick (3 × 1 × 3) with a ridge at x = 1
     // (values 0, 1000, 0 across x), seen along y, so each ray takes one sample where it crosses
@@ -135,7 +154,7 @@ TEST(StressProperties, ShadingIsContinuousAcrossAVanishingGradient) {
     const Volume v =
         makeVolume({3, 1, 3}, {1, 1, 1}, [](int x, int, int) { return x == 1 ? 1000 : 0; });
     const TransferFunction tf({{0, 0, 0, 0, 0}, {1000, 0.8, 0.8, 0.4, 0.2}});
-    CpuRenderer r(v, 2);
+    StressRenderer r(v, 2);
     for (bool f64 : {true, false}) {
         // Image x ↔ volume x = 1 + (px − 6)·1e-9 (13 pixels), y ↔ z = 1, depth along +y.
         AffineCamera cam{};
@@ -164,6 +183,7 @@ TEST(StressProperties, ShadingIsContinuousAcrossAVanishingGradient) {
 }
 
 TEST(StressProperties, PropertiesCanFail) {
+    VX_STRESS_REQUIRE_BACKEND();
     // The checks must be able to fail: a render with one pixel left unwritten, a NaN, or an
     // un-premultiplied colour is caught.
     std::vector<float> img(4 * 4 * 4, 0.0f);
@@ -175,20 +195,21 @@ TEST(StressProperties, PropertiesCanFail) {
     EXPECT_FALSE(imageSane(img, 4, 4));
     // Poisoning: renderPoisoned leaves NaN where nothing is written; a real render writes all.
     const Scene s = makeScene(7);
-    CpuRenderer r(s.volume, 2);
+    StressRenderer r(s.volume, 2);
     const auto out = renderPoisoned(r, s.options, s.tf);
     EXPECT_TRUE(imageSane(out, s.options.width, s.options.height));
     // A scene mostly shows something (the generator is not vacuous).
     int visible = 0;
     for (std::uint64_t seed = 1; seed <= 40; ++seed) {
         const Scene t = makeScene(seed);
-        CpuRenderer rt(t.volume, 2);
+        StressRenderer rt(t.volume, 2);
         if (meanAlpha(renderPoisoned(rt, t.options, t.tf)) > 1e-3) ++visible;
     }
     EXPECT_GE(visible, 20);
 }
 
 TEST(StressProperties, SubVoxelCameraSweepHasNoCracks) {
+    VX_STRESS_REQUIRE_BACKEND();
     // An oblique orthographic camera moved in 40 steps of 0.013 voxel across brick faces of 2, 4
     // and 8 voxels. The image is a Lipschitz function of the shift for a smooth volume and TF, so
     // each step may change a pixel by at most L·0.013; a crack (a sample lost at a brick face)
@@ -203,7 +224,7 @@ TEST(StressProperties, SubVoxelCameraSweepHasNoCracks) {
     });
     const TransferFunction tf(
         {{0, 0, 0, 0, 0}, {300, 0.02, 0.02, 0.01, 0.0}, {700, 0.08, 0.06, 0.05, 0.04}});
-    CpuRenderer r(v, 2);
+    StressRenderer r(v, 2);
     for (const std::vector<int>& bricks : {std::vector<int>{2, 4}, std::vector<int>{8, 64}}) {
         std::vector<float> prev;
         double worstStep = 0.0, worstSkip = 0.0;
@@ -255,6 +276,7 @@ double exactColumnAlpha(const TransferFunction& tf, const std::vector<double>& v
 }
 
 TEST(StressConvergence, ErrorOrderAgainstStepSize) {
+    VX_STRESS_REQUIRE_BACKEND();
     // v(z) = 3200·(z/30)^1.5 at voxel centres: smooth, nonlinear (kinks of the linear interpolant
     // at every voxel). The TF is a smooth bump sampled at 129 keypoints, α = 0 at v = 0 (the ray's
     // start) and α ≈ 0.06 at v = 3200 (its end). Steps Δ = 0.75·2⁻ᵏ are exact in float, divide the
@@ -279,7 +301,7 @@ TEST(StressConvergence, ErrorOrderAgainstStepSize) {
     const TransferFunction tf(pts);
     const double exact = exactColumnAlpha(tf, vz);
     ASSERT_GT(exact, 0.3);
-    CpuRenderer r(v, 1);
+    StressRenderer r(v, 1);
     std::vector<double> steps, errPlain, errPre;
     for (int N : {40, 80, 160, 320, 640}) {
         const double step = 30.0 / N;

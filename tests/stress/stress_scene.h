@@ -190,18 +190,36 @@ struct PropertyResult {
     std::string saneMessage;
     double f32VsF64 = 0.0;      ///< max |f32 − f64| (scenes without TF steps only; else −1)
     double skipVsNoSkip = 0.0;  ///< max |skip − no skip|
-    bool threadsBitExact = true;
+    /// Bit-exact repeatability. CPU: 1, 2 and 3 threads and a second render with 2 (the result
+    /// must not depend on the thread count or tile order). CUDA (no thread count to vary): the
+    /// same frame rendered twice more on the same renderer (no races, no order-dependent sums).
+    bool bitExact = true;
     double perturbation = 0.0;  ///< max |image − image of the nudged camera| (no steps; else −1)
+    /// CUDA backend only (else −1): max |GPU float32 − CPU float64|, the GPU image against the
+    /// CPU backend's float64 reference path (no TF steps; else −1). Same bound as f32VsF64: the
+    /// two float64 paths run the same code and differ only by double rounding (gpuF64VsCpuF64
+    /// measures it), so what is left is the GPU's float32 rounding.
+    double gpuVsCpuF64 = -1.0;
+    /// CUDA backend only (else −1): max |GPU float64 − CPU float64|, measured (no tolerance).
+    double gpuF64VsCpuF64 = -1.0;
+    /// CUDA backend only: the hardware sampler on the same frame. Its bounds do not depend on
+    /// interpolation accuracy: sane and fully written; skipping on vs off within kSkipTol (the
+    /// texture unit's lerps stay within the 8 voxels' range, so the brick classes still hold).
+    bool hwSane = true;
+    std::string hwSaneMessage;
+    double hwSkipVsNoSkip = -1.0;  ///< max |skip − no skip|, hardware sampler (else −1)
+    double hwVsSw = -1.0;  ///< max |hardware − software|, measured (no tolerance; else −1)
     double meanAlpha = 0.0;
     std::uint64_t samples = 0;
 };
 
-/// Renders a scene under every property: poisoned output, f32 vs f64, skip on vs off, 1 vs 2 vs 3
-/// threads (bit-exact), and a nudged camera.
-inline PropertyResult checkScene(const Scene& s) {
+/// Renders a scene under every property: poisoned output, f32 vs f64, skip on vs off, bit-exact
+/// repeatability (CPU: across 1, 2, 3 threads), and a nudged camera — all on `backend`; with the
+/// CUDA backend also against the CPU backend's float64 reference.
+inline PropertyResult checkScene(const Scene& s, Backend backend = defaultBackend()) {
     PropertyResult res;
     const RenderOptions& o = s.options;
-    CpuRenderer r2(s.volume, 2);
+    StressRenderer r2(s.volume, 2, backend);
     RenderStats st;
     const auto base = renderPoisoned(r2, o, s.tf, &st);
     res.samples = st.samplesTaken;
@@ -219,10 +237,27 @@ inline PropertyResult checkScene(const Scene& s) {
     RenderOptions noSkip = o;
     noSkip.skip = !o.skip;
     res.skipVsNoSkip = maxAbsDiff(base, renderPoisoned(r2, noSkip, s.tf));
-    CpuRenderer r1(s.volume, 1), r3(s.volume, 3);
-    res.threadsBitExact = bitEqual(base, renderPoisoned(r1, o, s.tf)) &&
-                          bitEqual(base, renderPoisoned(r3, o, s.tf)) &&
-                          bitEqual(base, renderPoisoned(r2, o, s.tf));
+    if (backend == Backend::Cpu) {
+        StressRenderer r1(s.volume, 1, backend), r3(s.volume, 3, backend);
+        res.bitExact = bitEqual(base, renderPoisoned(r1, o, s.tf)) &&
+                       bitEqual(base, renderPoisoned(r3, o, s.tf)) &&
+                       bitEqual(base, renderPoisoned(r2, o, s.tf));
+    } else {
+        res.bitExact = bitEqual(base, renderPoisoned(r2, o, s.tf)) &&
+                       bitEqual(base, renderPoisoned(r2, o, s.tf));
+        CpuRenderer cpu(s.volume, 2);
+        const auto cpuRef = renderPoisoned(cpu, f64, s.tf);
+        res.gpuF64VsCpuF64 = maxAbsDiff(ref, cpuRef);
+        res.gpuVsCpuF64 = s.tfHasStep ? -1.0 : maxAbsDiff(base, cpuRef);
+        r2.setHardwareSampler(true);
+        const auto hw = renderPoisoned(r2, o, s.tf);
+        const auto hwSane = imageSane(hw, o.width, o.height);
+        res.hwSane = bool(hwSane);
+        if (!hwSane) res.hwSaneMessage = hwSane.message();
+        res.hwVsSw = maxAbsDiff(hw, base);
+        res.hwSkipVsNoSkip = maxAbsDiff(hw, renderPoisoned(r2, noSkip, s.tf));
+        r2.setHardwareSampler(false);
+    }
     if (s.tfHasStep) {
         res.perturbation = -1.0;
     } else {

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "render_test_util.h"
+#include "stress_renderer.h"
 #include "vx/core/math.h"
 #include "vx/geometry/camera.h"
 #include "vx/kernels/cpu_renderer.h"
@@ -41,8 +42,10 @@ inline TransferFunction flatTf(double a, double grey = 0.5) {
 }
 
 /// Renders into an output poisoned with NaN, so a pixel the renderer never writes stays NaN.
-inline std::vector<float> renderPoisoned(CpuRenderer& r, const RenderOptions& o,
-                                         const TransferFunction& tf, RenderStats* stats = nullptr) {
+/// `R`: StressRenderer (either backend; the CUDA one poisons its device output) or CpuRenderer.
+template <class R>
+inline std::vector<float> renderPoisoned(R& r, const RenderOptions& o, const TransferFunction& tf,
+                                         RenderStats* stats = nullptr) {
     std::vector<float> img(std::size_t(o.width) * std::size_t(o.height) * 4,
                            std::numeric_limits<float>::quiet_NaN());
     r.render(o, tf, img, stats);

@@ -38,7 +38,7 @@ RenderOptions orthoOptions(const AffineCamera& cam, int w, int h, bool float64, 
 int checkAgainstHand(const Volume& vol, const TransferFunction& tf, const AffineCamera& cam, int w,
                      int h, const std::string& what, double tol = kHandTol,
                      std::vector<int> bricks = {8, 64}) {
-    CpuRenderer r(vol, 2);
+    StressRenderer r(vol, 2);
     int visible = 0;
     for (bool f64 : {false, true}) {
         for (bool skip : {false, true}) {
@@ -87,6 +87,7 @@ AffineCamera zCamera(const std::array<int, 3>& dims, int w, int h, double x0, do
 // ---- volumes ------------------------------------------------------------------------------------
 
 TEST(StressVolumes, OneVoxelVolume) {
+    VX_STRESS_REQUIRE_BACKEND();
     const Volume v = makeVolume({1, 1, 1}, {0.7, 0.7, 2}, [](int, int, int) { return 800; });
     // Each axis camera has exactly one pixel, centred on the only voxel: one sample, the whole box.
     for (int w = 0; w < 3; ++w) {
@@ -95,7 +96,7 @@ TEST(StressVolumes, OneVoxelVolume) {
         EXPECT_EQ(vis, 1);
     }
     // A named view frames it; every pixel is written and MIP gives T(800) where the point is hit.
-    CpuRenderer r(v, 2);
+    StressRenderer r(v, 2);
     for (IntegrationMode m : {IntegrationMode::Composite, IntegrationMode::MaximumIntensity,
                               IntegrationMode::AverageIntensity}) {
         RenderOptions o;
@@ -114,6 +115,7 @@ TEST(StressVolumes, OneVoxelVolume) {
 }
 
 TEST(StressVolumes, OneByNByOneLine) {
+    VX_STRESS_REQUIRE_BACKEND();
     const Volume v = makeVolume({1, 9, 1}, {1, 1, 1}, [](int, int y, int) { return 100 * y; });
     // Along y: one pixel sees the whole line (17 samples at Δ = 0.5, both ends included).
     EXPECT_EQ(checkAgainstHand(v, rampTf(0, 1000), axisCamera(v.dims, 1, 1), 1, 1, "1x9x1 along y"),
@@ -128,6 +130,7 @@ TEST(StressVolumes, OneByNByOneLine) {
 }
 
 TEST(StressVolumes, TwoByTwoByTwoTrilinear) {
+    VX_STRESS_REQUIRE_BACKEND();
     const Volume v = makeVolume({2, 2, 2}, {1, 1, 1}, [](int x, int y, int z) {
         return 100 + 300 * x + 500 * y + 700 * z;
     });
@@ -137,13 +140,14 @@ TEST(StressVolumes, TwoByTwoByTwoTrilinear) {
 }
 
 TEST(StressVolumes, ThinSlab512x512x2) {
+    VX_STRESS_REQUIRE_BACKEND();
     const Volume v = makeVolume({512, 512, 2}, {0.7, 0.7, 5}, [](int x, int y, int z) {
         return 500 + int(400 * std::sin(0.05 * x + 0.03 * y)) + 200 * z;
     });
     const AffineCamera c = zCamera(v.dims, 32, 32, 0, 511, 0, 511);
     EXPECT_GT(checkAgainstHand(v, rampTf(0, 1200), c, 32, 32, "512x512x2"), 900);
     // Oblique views through 2 voxels of depth: sane, and float32 ≈ float64.
-    CpuRenderer r(v, 2);
+    StressRenderer r(v, 2);
     RenderOptions o;
     o.width = o.height = 32;
     o.projection = projectionForNamedView({20, 60, 1}, v.dims, v.indexToPatient, 32, 32);
@@ -157,6 +161,7 @@ TEST(StressVolumes, ThinSlab512x512x2) {
 }
 
 TEST(StressVolumes, Large2048x2048x4) {
+    VX_STRESS_REQUIRE_BACKEND();
     const Volume v = makeVolume({2048, 2048, 4}, {0.25, 0.25, 3}, [](int x, int y, int z) {
         return ((x / 256 + y / 256) % 2) * 900 + 30 * z;
     });
@@ -165,6 +170,7 @@ TEST(StressVolumes, Large2048x2048x4) {
 }
 
 TEST(StressVolumes, AnisotropicSpacing) {
+    VX_STRESS_REQUIRE_BACKEND();
     // 0.3 × 0.3 × 10 mm: a step of Δ = 0.5 is 5 mm along z but 0.15 mm along x.
     const Volume v = makeVolume({12, 12, 6}, {0.3, 0.3, 10},
                                 [](int x, int y, int z) { return 100 * x + 50 * y + 80 * z; });
@@ -180,6 +186,7 @@ TEST(StressVolumes, AnisotropicSpacing) {
 }
 
 TEST(StressVolumes, Int16Extremes) {
+    VX_STRESS_REQUIRE_BACKEND();
     const Volume v = makeVolume({6, 6, 6}, {1, 1, 1}, [](int x, int y, int z) {
         return ((x + y + z) % 2) ? 32767 : -32768;
     });
@@ -188,7 +195,7 @@ TEST(StressVolumes, Int16Extremes) {
     const TransferFunction tf({{-32768, 0.0, 0, 0, 0}, {32767, 0.9, 0.9, 0.45, 0.1}});
     EXPECT_EQ(checkAgainstHand(v, tf, axisCamera(v.dims, 2, 1), 6, 6, "int16 extremes"), 36);
     // MIP and MinIP down voxel columns reach the exact extremes.
-    CpuRenderer r(v, 2);
+    StressRenderer r(v, 2);
     for (bool f64 : {false, true}) {
         for (bool skip : {false, true}) {
             RenderOptions o = orthoOptions(axisCamera(v.dims, 2, 1), 6, 6, f64, skip);
@@ -216,6 +223,7 @@ TEST(StressVolumes, Int16Extremes) {
 }
 
 TEST(StressVolumes, Int16ExtremesShadedFloat32MatchesFloat64) {
+    VX_STRESS_REQUIRE_BACKEND();
     // The ±32767 checkerboard has a vanishing gradient at every voxel centre and along symmetry
     // lines between them. DESIGN.md §3: where the gradient vanishes the sample is unshaded — in
     // both precisions alike. float32 taps of ±32767 carry ~2e-3 of rounding, so "vanishes" must
@@ -224,7 +232,7 @@ TEST(StressVolumes, Int16ExtremesShadedFloat32MatchesFloat64) {
         return ((x + y + z) % 2) ? 32767 : -32768;
     });
     const TransferFunction tf({{-32768, 0.0, 0, 0, 0}, {32767, 0.9, 0.9, 0.45, 0.1}});
-    CpuRenderer r(v, 2);
+    StressRenderer r(v, 2);
     for (bool pre : {false, true}) {
         RenderOptions o;
         o.width = o.height = 24;
@@ -245,7 +253,7 @@ TEST(StressVolumes, Int16ExtremesShadedFloat32MatchesFloat64) {
     // scale, not the shading itself.
     const Volume small = makeVolume({6, 6, 6}, {1, 1, 1},
                                     [](int x, int y, int z) { return ((x + y + z) % 2) ? 1 : -1; });
-    CpuRenderer rs(small, 2);
+    StressRenderer rs(small, 2);
     RenderOptions o;
     o.width = o.height = 24;
     o.projection = projectionForNamedView({33, 21, 1}, small.dims, small.indexToPatient, 24, 24);
@@ -259,6 +267,7 @@ TEST(StressVolumes, Int16ExtremesShadedFloat32MatchesFloat64) {
 }
 
 TEST(StressVolumes, VanishingGradientAtAVoxelCentreIsUnshadedInBothPrecisions) {
+    VX_STRESS_REQUIRE_BACKEND();
     // Found by vx_stress_random (seed 1664): a 3 × 1 × 3 slab, a peak at its centre voxel. A named
     // view aims at the box centre = the voxel centre (1, 0, 1), and a slab one voxel thick gives
     // each ray a single sample where it crosses, so the centre pixel samples exactly where the
@@ -276,7 +285,7 @@ TEST(StressVolumes, VanishingGradientAtAVoxelCentreIsUnshadedInBothPrecisions) {
     rot.m[2][3] = -567.8;
     v.indexToPatient = rot * v.indexToPatient;
     const TransferFunction tf({{0, 0, 0, 0, 0}, {1000, 0.8, 0.8, 0.4, 0.2}});
-    CpuRenderer r(v, 2);
+    StressRenderer r(v, 2);
     int compared = 0;
     for (double az : {0.0, 17.0, 33.0, 71.0, 123.0, 200.0, 301.0}) {
         for (double el : {-35.0, -10.0, 25.0, 60.0, 80.0}) {
@@ -303,11 +312,12 @@ TEST(StressVolumes, VanishingGradientAtAVoxelCentreIsUnshadedInBothPrecisions) {
 }
 
 TEST(StressVolumes, ConstantVolumes) {
+    VX_STRESS_REQUIRE_BACKEND();
     for (int value : {-32768, 0, 300, 32767}) {
         const Volume v =
             makeVolume({10, 9, 8}, {0.8, 0.8, 1.5}, [&](int, int, int) { return value; });
         const TransferFunction tf({{-32768, 0.05, 0.05, 0.02, 0.01}, {32767, 0.3, 0.3, 0.2, 0.1}});
-        CpuRenderer r(v, 2);
+        StressRenderer r(v, 2);
         RenderOptions o;
         o.width = o.height = 24;
         o.projection = projectionForNamedView({40, 30, 1.3}, v.dims, v.indexToPatient, 24, 24);
@@ -333,6 +343,10 @@ TEST(StressVolumes, ConstantVolumes) {
 
 // ---- transfer functions -------------------------------------------------------------------------
 
+#if !VX_STRESS_GPU_TEST
+// CPU binary only: it checks TransferFunction::meanOver, host code of the TF itself; nothing here
+// renders, so there is nothing of the CUDA backend to run (its tables are checked through the
+// renders of the cases below).
 TEST(StressTf, StepMeanOverTinyIntervalsKeepsPrecision) {
     // α steps from 0 to 0.8 at x = 100: the mean over [100 − h, 100 + k] is 0.8·k/(h + k) exactly.
     const TransferFunction tf({{-1000, 0, 0, 0, 0},
@@ -352,8 +366,10 @@ TEST(StressTf, StepMeanOverTinyIntervalsKeepsPrecision) {
         }
     }
 }
+#endif  // !VX_STRESS_GPU_TEST
 
 TEST(StressTf, StepTfPreintegratedTableAndRender) {
+    VX_STRESS_REQUIRE_BACKEND();
     // The step on a grid point of the 2D table and between grid points.
     for (double stepAt : {0.0, 37.3}) {
         const TransferFunction tf({{-1000, 0, 0, 0, 0},
@@ -388,7 +404,7 @@ TEST(StressTf, StepTfPreintegratedTableAndRender) {
         // A ramp volume crossing the step, rendered both ways: finite, and close to each other.
         const Volume v =
             makeVolume({8, 8, 40}, {1, 1, 1}, [](int, int, int z) { return -800 + 40 * z; });
-        CpuRenderer r(v, 2);
+        StressRenderer r(v, 2);
         RenderOptions o = orthoOptions(axisCamera(v.dims, 2, 1), 8, 8, false, true);
         o.preintegrate = true;
         const auto pre = renderPoisoned(r, o, tf);
@@ -398,9 +414,10 @@ TEST(StressTf, StepTfPreintegratedTableAndRender) {
 }
 
 TEST(StressTf, FullyOpaqueAndFullyTransparent) {
+    VX_STRESS_REQUIRE_BACKEND();
     const Volume v = makeVolume({12, 11, 10}, {0.9, 0.9, 1.7},
                                 [](int x, int y, int z) { return 200 + 30 * x - 20 * y + 10 * z; });
-    CpuRenderer r(v, 2);
+    StressRenderer r(v, 2);
     const TransferFunction opaque({{-2000, 1, 0.6, 0.3, 0.1}, {2000, 1, 0.6, 0.3, 0.1}});
     const TransferFunction clear({{-2000, 0, 0, 0, 0}, {2000, 0, 0, 0, 0}});
     for (bool pre : {false, true}) {
@@ -439,6 +456,7 @@ TEST(StressTf, FullyOpaqueAndFullyTransparent) {
 }
 
 TEST(StressTf, ThinOpaqueLayerHidesWhatIsBehind) {
+    VX_STRESS_REQUIRE_BACKEND();
     // One voxel of an opaque red material (α = 1 per mm) in front of opaque blue, 0.3 mm voxels,
     // Δ = 0.25 voxel (0.075 mm): physically nothing of the blue shows, whatever the step.
     const Volume v = makeVolume({4, 4, 12}, {0.3, 0.3, 0.3},
@@ -449,7 +467,7 @@ TEST(StressTf, ThinOpaqueLayerHidesWhatIsBehind) {
                                {1500, 1, 1, 0, 0},
                                {1500, 1, 0, 0, 1},
                                {3000, 1, 0, 0, 1}});
-    CpuRenderer r(v, 2);
+    StressRenderer r(v, 2);
     for (bool pre : {false, true}) {
         for (bool f64 : {false, true}) {
             RenderOptions o = orthoOptions(axisCamera(v.dims, 2, 1), 4, 4, f64, true);
@@ -467,6 +485,7 @@ TEST(StressTf, ThinOpaqueLayerHidesWhatIsBehind) {
 }
 
 TEST(StressTf, OpacityOneAtASingleValue) {
+    VX_STRESS_REQUIRE_BACKEND();
     // α = 1 at v = 1000 only, 0 beyond ±1 HU; the column's values are v = 100·z.
     const Volume v = makeVolume({4, 4, 30}, {1, 1, 1}, [](int, int, int z) { return 100 * z; });
     const TransferFunction tf({{0, 0, 0, 0, 0},
@@ -474,7 +493,7 @@ TEST(StressTf, OpacityOneAtASingleValue) {
                                {1000, 1, 0.7, 0.7, 0.7},
                                {1001, 0, 0, 0, 0},
                                {3000, 0, 0, 0, 0}});
-    CpuRenderer r(v, 2);
+    StressRenderer r(v, 2);
     for (bool f64 : {false, true}) {
         for (bool skip : {false, true}) {
             RenderOptions o = orthoOptions(axisCamera(v.dims, 2, 1), 4, 4, f64, skip);
@@ -516,6 +535,7 @@ double exactAlpha(const TransferFunction& tf, double g, double zLen) {
 }
 
 TEST(StressTf, NarrowSpikePreintegrationBeatsPlainSampling) {
+    VX_STRESS_REQUIRE_BACKEND();
     // A spike 2 HU wide at 1000 HU on a ramp of 35 HU per voxel: plain samples (17.5 HU apart)
     // mostly miss it or hit it, depending on the phase; pre-integration sees its integral every
     // time.
@@ -529,7 +549,7 @@ TEST(StressTf, NarrowSpikePreintegrationBeatsPlainSampling) {
                                {2100, 0, 0, 0, 0}});
     const double want = exactAlpha(tf, g, 59);
     ASSERT_GT(want, 0.005);
-    CpuRenderer r(v, 2);
+    StressRenderer r(v, 2);
     double errPlain = 0, errPre = 0;
     RenderOptions o = orthoOptions(axisCamera(v.dims, 2, 1), 1, 64, true, false);
     o.width = 64;  // 64 columns (x), one row (y = 0)
@@ -558,12 +578,13 @@ TEST(StressTf, NarrowSpikePreintegrationBeatsPlainSampling) {
 // ---- clipping -----------------------------------------------------------------------------------
 
 TEST(StressClip, PlanesCoplanarWithFacesChangeNothing) {
+    VX_STRESS_REQUIRE_BACKEND();
     const Volume v = makeVolume({7, 6, 5}, {1, 1, 1},
                                 [](int x, int y, int z) { return 100 + 90 * x + 40 * y + 15 * z; });
     const TransferFunction tf = rampTf(0, 1200, 0.3);
     const std::vector<Vec4d> faces = {{1, 0, 0, 0},  {-1, 0, 0, 6}, {0, 1, 0, 0},
                                       {0, -1, 0, 5}, {0, 0, 1, 0},  {0, 0, -1, 4}};
-    CpuRenderer r(v, 2);
+    StressRenderer r(v, 2);
     for (int w = 0; w < 3; ++w) {
         const AffineCamera cam = axisCamera(v.dims, w, 1);  // face rays lie in the planes
         const int W = v.dims[std::size_t((w + 1) % 3)], H = v.dims[std::size_t((w + 2) % 3)];
@@ -593,8 +614,9 @@ TEST(StressClip, PlanesCoplanarWithFacesChangeNothing) {
 }
 
 TEST(StressClip, EightPlanesWithAnEmptyIntersection) {
+    VX_STRESS_REQUIRE_BACKEND();
     const Volume v = makeVolume({16, 16, 16}, {1, 1, 1}, [](int, int, int) { return 500; });
-    CpuRenderer r(v, 2);
+    StressRenderer r(v, 2);
     RenderOptions o;
     o.width = o.height = 24;
     o.projection = projectionForNamedView({30, 30, 1}, v.dims, v.indexToPatient, 24, 24);
@@ -632,11 +654,12 @@ TEST(StressClip, EightPlanesWithAnEmptyIntersection) {
 }
 
 TEST(StressClip, PlaneThroughTheCamera) {
+    VX_STRESS_REQUIRE_BACKEND();
     const Volume v = makeVolume({20, 18, 16}, {1, 1, 1}, [](int x, int y, int z) {
         return 300 + int(200 * std::sin(0.4 * x) * std::cos(0.3 * y + 0.2 * z));
     });
     const TransferFunction tf = rampTf(0, 600, 0.2);
-    CpuRenderer r(v, 2);
+    StressRenderer r(v, 2);
     // Outside and inside the volume: the plane contains the eye and the view direction, so it
     // splits the image between columns W/2 − 1 and W/2 (no pixel ray lies in it).
     for (const Vec3d& eye : {Vec3d{9.5, -25, 7.5}, Vec3d{9.5, 4, 7.5}}) {
@@ -679,6 +702,7 @@ TEST(StressClip, PlaneThroughTheCamera) {
 // ---- accumulation -------------------------------------------------------------------------------
 
 TEST(StressAccumulation, FiveThousandSamplesFloat32AgainstFloat64) {
+    VX_STRESS_REQUIRE_BACKEND();
     // 63 voxels at Δ = 1/80: 5041 samples per ray.
     const Volume flat = makeVolume({4, 4, 64}, {1, 1, 1}, [](int, int, int) { return 100; });
     const Volume noisy = makeVolume({4, 4, 64}, {1, 1, 1}, [](int x, int y, int z) {
@@ -686,7 +710,7 @@ TEST(StressAccumulation, FiveThousandSamplesFloat32AgainstFloat64) {
     });
     const TransferFunction tf = rampTf(0, 200, 0.08);
     for (const Volume* v : {&flat, &noisy}) {
-        CpuRenderer r(*v, 2);
+        StressRenderer r(*v, 2);
         RenderOptions o = orthoOptions(axisCamera(v->dims, 2, 1), 4, 4, false, false);
         o.step = 1.0f / 80.0f;
         RenderStats st;
@@ -713,11 +737,12 @@ TEST(StressAccumulation, FiveThousandSamplesFloat32AgainstFloat64) {
 }
 
 TEST(StressAccumulation, ErtThresholdsNextToOne) {
+    VX_STRESS_REQUIRE_BACKEND();
     const Volume v = makeVolume({24, 24, 24}, {1, 1, 1}, [](int x, int y, int z) {
         return 200 + int(150 * std::sin(0.3 * x + 0.2 * y) * std::cos(0.25 * z));
     });
     const TransferFunction tf = rampTf(0, 400, 0.5);
-    CpuRenderer r(v, 2);
+    StressRenderer r(v, 2);
     RenderOptions o;
     o.width = o.height = 32;
     o.projection = projectionForNamedView({25, 15, 1}, v.dims, v.indexToPatient, 32, 32);
