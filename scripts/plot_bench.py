@@ -29,6 +29,8 @@ def plot_sweep(data, out):
                 key = "no skipping (step 0.5)"
             else:
                 key = "ERT (step 0.5)"
+            if "sampler" in r:  # the GPU sweep: one curve per sampler (and gradient source)
+                key = f"{r['sampler']}{', gradient volume' if r.get('gradient') == 'volume' else ''}: {key}"
             groups.setdefault(key, []).append(r)
         for key, rs in groups.items():
             # Median over views per setting.
@@ -53,7 +55,8 @@ def plot_sweep(data, out):
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)
     m = data.get("machine", {})
-    fig.suptitle(f"voxcast bench --sweep: {m.get('cpu', '')}, {m.get('threads', '?')} threads, {data.get('date', '')}")
+    who = m.get("gpu") or f"{m.get('cpu', '')}, {m.get('threads', '?')} threads"
+    fig.suptitle(f"voxcast bench --sweep: {who}, {data.get('date', '')}")
     fig.tight_layout()
     fig.savefig(out, dpi=110)
 

@@ -1,6 +1,7 @@
 // voxcast bench: frame times over an orbit of views, and (--sweep) run time against error.
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <ctime>
 #include <fstream>
@@ -12,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
+#include "vx/codec/png.h"
 #include "vx/geometry/camera.h"
 #include "vx/io/presets.h"
 #include "vx/io/volume_io.h"
@@ -31,9 +33,13 @@ struct BenchArgs {
     std::vector<std::string> tfs{"bones", "internal"};  ///< preset names or files
     std::string size = "512x512", mode = "composite", backend = "cpu", sampler = "software";
     std::vector<int> batches{1, 8, 32};
+    std::vector<std::string> gpuSkip{"fused"};       ///< CUDA skipping schemes to measure
+    std::vector<std::string> gradient{"on-the-fly"};  ///< CUDA gradient sources (hardware sampler)
+    std::vector<std::string> tileOrder{"row-major"};  ///< CUDA tile orders
     int device = 0;
     int views = 24, sweepViews = 2, resampleZ = 0, threads = 0, warmup = 1;
     std::string sweepSize = "256x256";
+    std::string cameraJson, peerPng;  ///< the GPU peer run: VTK's cameras, and where to put our montage
     double elevation = 0;
     float step = 0.5f, ert = 0.99f;
     bool skip = true, shade = true, preintegrate = true, sweep = false, bothShading = false;
@@ -128,6 +134,212 @@ RenderOptions orbitOptions(const BenchArgs& a, const Volume& volume, Integration
     return o;
 }
 
+/// Run time against error on the GPU (as the CPU sweep): both samplers, steps 2 … 0.25, plain and
+/// pre-integrated, and the gradient volume, each against a converged float64 render of the same
+/// view (step/16, no skipping or termination, pre-integrated) that the GPU's software sampler
+/// computes in double, the shared code the CPU's float64 path runs. Kernel times by CUDA events.
+json sweepCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene>& scenes, IntegrationMode mode,
+               CudaRenderer& renderer) {
+    const auto [sw, sh] = parseImageSize(a.sweepSize, "--sweep-size");
+    struct Variant {
+        GpuSampler sampler;
+        GpuGradient gradient;
+        float step;
+        bool preintegrate;
+    };
+    std::vector<Variant> variants;
+    for (GpuSampler sm : {GpuSampler::Software, GpuSampler::Hardware})
+        for (float st : {2.0f, 1.0f, 0.5f, 0.25f})
+            for (bool pre : {false, true}) variants.push_back({sm, GpuGradient::OnTheFly, st, pre});
+    for (float st : {1.0f, 0.5f}) variants.push_back({GpuSampler::Hardware, GpuGradient::Volume, st, true});
+    renderer.setSkipScheme(GpuSkipScheme::Fused);
+    json sweep = json::array();
+    std::vector<float> ref, frame;
+    for (const Scene& s : scenes) {
+        for (int v = 0; v < a.sweepViews; ++v) {
+            const double az = 360.0 * v / a.sweepViews + 15.0;  // off the axes
+            RenderOptions base = orbitOptions(a, volume, mode, s.shade, az, sw, sh);
+            base.step = 0.5f;
+            RenderOptions r = base;
+            r.step = base.step / 16;
+            r.float64 = true;
+            r.skip = false;
+            r.ertThreshold = 1.0f;
+            r.preintegrate = mode == IntegrationMode::Composite;
+            renderer.setGradient(GpuGradient::OnTheFly);
+            renderer.render(r, s.tf, ref, GpuSampler::Software);
+            for (const Variant& var : variants) {
+                RenderOptions o = base;
+                o.step = var.step;
+                o.preintegrate = var.preintegrate && mode == IntegrationMode::Composite;
+                renderer.setGradient(var.gradient);
+                renderer.render(o, s.tf, frame, var.sampler);  // warm the tables
+                std::vector<double> ms;
+                for (int k = 0; k < 5; ++k) {
+                    GpuFrameTimes t;
+                    renderer.render(o, s.tf, frame, var.sampler, &t);
+                    ms.push_back(t.kernelMs);
+                }
+                sweep.push_back({{"tf", s.tfName}, {"shade", s.shade}, {"view", v}, {"variant", "step"},
+                                 {"sampler", var.sampler == GpuSampler::Hardware ? "hardware" : "software"},
+                                 {"gradient", var.gradient == GpuGradient::Volume ? "volume" : "on-the-fly"},
+                                 {"step", var.step}, {"ert", o.ertThreshold}, {"preintegrate", o.preintegrate},
+                                 {"skip", o.skip}, {"medianMs", percentile(ms, 0.5)}, {"rmse", rmse(frame, ref)},
+                                 {"size", {sw, sh}}});
+            }
+        }
+    }
+    renderer.setGradient(GpuGradient::OnTheFly);
+    return sweep;
+}
+
+/// VTK-style cameras (vtk_gpu_bench.py's `cameras`, bare or under "cameras") in VTK's world frame.
+std::vector<CameraParams> loadVtkCameras(const std::string& file, const std::array<int, 3>& dims, const Mat4d& indexToWorld) {
+    std::ifstream in(file);
+    if (!in) throw std::runtime_error("cannot read --camera-json " + file);
+    json j;
+    try {
+        in >> j;
+    } catch (const json::exception& e) {
+        throw std::invalid_argument("--camera-json " + file + " is not JSON: " + e.what());
+    }
+    const json list = j.is_object() && j.contains("cameras") ? j["cameras"] : j;
+    if (!list.is_array() || list.empty()) throw std::invalid_argument("--camera-json " + file + " holds no cameras");
+    auto vec = [&](const json& c, const char* key, Vec3d fallback) {
+        if (!c.contains(key)) return fallback;
+        const json& v = c[key];
+        if (!v.is_array() || v.size() != 3) throw std::invalid_argument(std::string("camera ") + key + " must be 3 numbers");
+        return Vec3d{v[0].get<double>(), v[1].get<double>(), v[2].get<double>()};
+    };
+    // The box's bounding sphere, for cameras without a clipping range.
+    const Vec3d lo{indexToWorld.m[0][3], indexToWorld.m[1][3], indexToWorld.m[2][3]};
+    const Vec3d hi{indexToWorld.m[0][0] * (dims[0] - 1) + lo.x, indexToWorld.m[1][1] * (dims[1] - 1) + lo.y,
+                   indexToWorld.m[2][2] * (dims[2] - 1) + lo.z};
+    const Vec3d centre = (lo + hi) * 0.5;
+    const double radius = length(hi - lo) * 0.5;
+    std::vector<CameraParams> cams;
+    for (const json& c : list) {
+        if (!c.contains("position") || !c.contains("focalPoint"))
+            throw std::invalid_argument("every camera needs a position and a focalPoint");
+        CameraParams cam;
+        cam.position = vec(c, "position", {});
+        cam.focalPoint = vec(c, "focalPoint", {});
+        cam.viewUp = vec(c, "viewUp", {0, 0, 1});
+        cam.viewAngleDeg = c.value("viewAngle", 30.0);
+        cam.parallelProjection = c.value("parallelProjection", false);
+        cam.parallelScale = c.value("parallelScale", 1.0);
+        if (c.contains("clippingRange")) {
+            cam.clippingNear = c["clippingRange"][0].get<double>();
+            cam.clippingFar = c["clippingRange"][1].get<double>();
+        } else {
+            const double d = length(centre - cam.position);
+            cam.clippingNear = std::max((d - radius) * 0.99, radius * 1e-3);
+            cam.clippingFar = (d + radius) * 1.01;
+        }
+        cams.push_back(cam);
+    }
+    return cams;
+}
+
+/// 8-bit RGB over black, as a PNG stores a frame, back in [0, 1].
+std::vector<double> rgb8(const std::vector<float>& rgba, int w, int h) {
+    const Image8 im = overBlackRgb8(rgba, w, h);
+    std::vector<double> out(im.pixels.size());
+    for (std::size_t i = 0; i < out.size(); ++i) out[i] = im.pixels[i] / 255.0;
+    return out;
+}
+
+/// The GPU peer run (issue 5): VTK's cameras (VTK's world frame: voxel (i, j, k) at
+/// (i·sx, j·sy, k·sz)), our converged render (float64, step/16, no skipping or termination,
+/// pre-integrated) and our variants (steps 2 … 0.25, plain and pre-integrated), each timed as a
+/// whole frame — request to the RGBA8 image in host memory (what the server encodes), wall clock —
+/// and its error taken as the RMSE of its 8-bit RGB image against the converged render's, as
+/// VTK's PNGs are compared.
+json peerCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene>& scenes, int w, int h,
+              CudaRenderer& renderer, GpuSampler sampler) {
+    const std::vector<CameraParams> cams = loadVtkCameras(a.cameraJson, volume.dims, volume.indexToPatient);
+    renderer.setSkipScheme(a.gpuSkip.front() == "breadth-first" ? GpuSkipScheme::BreadthFirst : GpuSkipScheme::Fused);
+    renderer.setGradient(a.gradient.front() == "volume" ? GpuGradient::Volume : GpuGradient::OnTheFly);
+    renderer.setTileOrder(a.tileOrder.front() == "centre-first" ? GpuTileOrder::CentreFirst : GpuTileOrder::RowMajor);
+    json scenesOut = json::array();
+    std::vector<float> frame;
+    Image8 montage;
+    const int cols = int(std::ceil(std::sqrt(double(cams.size()))));
+    const int rows = int((cams.size() + std::size_t(cols) - 1) / std::size_t(cols));
+    for (const Scene& s : scenes) {
+        auto optionsAt = [&](std::size_t c) {
+            RenderOptions o;
+            o.projection = projectionFromCamera(cams[c], volume.indexToPatient, w, h);
+            o.width = w;
+            o.height = h;
+            o.step = a.step;
+            o.ertThreshold = a.ert;
+            o.skip = true;
+            o.shade = s.shade;
+            o.preintegrate = true;
+            return o;
+        };
+        std::vector<std::vector<double>> refs;
+        for (std::size_t c = 0; c < cams.size(); ++c) {
+            RenderOptions r = optionsAt(c);
+            r.step = 0.5f / 16;
+            r.float64 = true;
+            r.skip = false;
+            r.ertThreshold = 1.0f;
+            renderer.render(r, s.tf, frame, GpuSampler::Software);
+            refs.push_back(rgb8(frame, w, h));
+        }
+        json variants = json::array();
+        for (float st : {2.0f, 1.0f, 0.5f, 0.25f}) {
+            for (bool pre : {false, true}) {
+                std::vector<double> total, kernel;
+                double sq = 0, n = 0;
+                for (std::size_t c = 0; c < cams.size(); ++c) {
+                    RenderOptions o = optionsAt(c);
+                    o.step = st;
+                    o.preintegrate = pre;
+                    // The frame as the server sends it: RGBA8 in host memory (a batch of one).
+                    const std::vector<RenderOptions> one{o};
+                    std::vector<std::vector<std::uint8_t>> rgba8;
+                    renderer.renderBatch(one, s.tf, rgba8, sampler);  // warm
+                    for (int k = 0; k < 5; ++k) {
+                        GpuFrameTimes t;
+                        renderer.renderBatch(one, s.tf, rgba8, sampler, &t);
+                        total.push_back(t.totalMs);
+                        kernel.push_back(t.kernelMs);
+                    }
+                    frame.resize(rgba8[0].size());
+                    for (std::size_t i = 0; i < frame.size(); ++i) frame[i] = float(rgba8[0][i]) / 255.0f;
+                    const std::vector<double> img = rgb8(frame, w, h);
+                    for (std::size_t i = 0; i < img.size(); ++i) {
+                        const double d = img[i] - refs[c][i];
+                        sq += d * d;
+                    }
+                    n += double(img.size());
+                    if (!a.peerPng.empty() && st == 0.5f && pre && &s == &scenes.front()) {
+                        if (montage.pixels.empty()) montage = {cols * w, rows * h, 3, std::vector<std::uint8_t>(std::size_t(cols * w) * std::size_t(rows * h) * 3)};
+                        const Image8 im = overBlackRgb8(frame, w, h);
+                        const int ox = int(c % std::size_t(cols)) * w, oy = int(c / std::size_t(cols)) * h;
+                        for (int y = 0; y < h; ++y)
+                            std::copy_n(&im.pixels[std::size_t(y) * w * 3], std::size_t(w) * 3,
+                                        &montage.pixels[(std::size_t(oy + y) * std::size_t(cols * w) + std::size_t(ox)) * 3]);
+                    }
+                }
+                variants.push_back({{"step", st}, {"preintegrate", pre}, {"totalMedianMs", percentile(total, 0.5)},
+                                    {"totalP95Ms", percentile(total, 0.95)}, {"kernelMedianMs", percentile(kernel, 0.5)},
+                                    {"rmse8", std::sqrt(sq / n)}});
+            }
+        }
+        scenesOut.push_back({{"tf", s.tfName}, {"shade", s.shade}, {"variants", variants}});
+        progressToStderr(double(scenesOut.size()) / double(scenes.size()), "peer " + s.tfName);
+    }
+    if (!a.peerPng.empty() && !montage.pixels.empty()) writePng(a.peerPng, montage);
+    return json{{"cameras", int(cams.size())}, {"size", {w, h}}, {"sampler", a.sampler},
+                {"skipScheme", a.gpuSkip.front()}, {"gradient", a.gradient.front()}, {"tileOrder", a.tileOrder.front()},
+                {"frame", "VTK world: voxel (i, j, k) at (i·sx, j·sy, k·sz)"}, {"scenes", scenesOut},
+                {"montage", {{"cols", cols}, {"rows", rows}, {"tf", scenes.front().tfName}, {"step", 0.5}, {"preintegrate", true}}}};
+}
+
 /// The CUDA orbit: per scene, single frames (kernel time by CUDA events, and request → image in
 /// host memory by wall clock), batches of B frames per launch, skipping on against off, and the
 /// cost of a TF edit before the next frame.
@@ -145,16 +357,42 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
     out["sampler"] = a.sampler;
     out["volume"] = {{"path", a.path}, {"id", volume.id}, {"dims", volume.dims}, {"sourceDims", srcDims},
                      {"resampledAlongZ", a.resampleZ > 0}, {"spacing", {volume.spacing.x, volume.spacing.y, volume.spacing.z}}};
+    if (!a.cameraJson.empty()) {
+        out["peer"] = peerCuda(a, volume, scenes, w, h, renderer, sampler);
+        return out;
+    }
     out["orbit"] = json::array();
     std::vector<float> frame;
-    for (std::size_t si = 0; si < scenes.size(); ++si) {
-        const Scene& s = scenes[si];
+    struct Variant {
+        std::string skip, gradient, tiles;
+    };
+    std::vector<Variant> variants;
+    for (const std::string& k : a.gpuSkip) {
+        if (k != "fused" && k != "breadth-first") throw std::invalid_argument("--gpu-skip takes fused and breadth-first");
+        for (const std::string& g : a.gradient) {
+            if (g != "on-the-fly" && g != "volume") throw std::invalid_argument("--gradient takes on-the-fly and volume");
+            // The software sampler always differentiates on the fly.
+            if (sampler == GpuSampler::Software && g != "on-the-fly") continue;
+            for (const std::string& t : a.tileOrder) {
+                if (t != "row-major" && t != "centre-first")
+                    throw std::invalid_argument("--tile-order takes row-major and centre-first");
+                variants.push_back({k, g, t});
+            }
+        }
+    }
+    if (variants.empty()) variants.push_back({a.gpuSkip.front(), "on-the-fly", a.tileOrder.front()});
+    for (std::size_t si = 0; si < scenes.size() * variants.size(); ++si) {
+        const Scene& s = scenes[si / variants.size()];
+        const Variant& variant = variants[si % variants.size()];
+        renderer.setSkipScheme(variant.skip == "breadth-first" ? GpuSkipScheme::BreadthFirst : GpuSkipScheme::Fused);
+        renderer.setGradient(variant.gradient == "volume" ? GpuGradient::Volume : GpuGradient::OnTheFly);
+        renderer.setTileOrder(variant.tiles == "centre-first" ? GpuTileOrder::CentreFirst : GpuTileOrder::RowMajor);
         auto measure = [&](bool skip) {
             BenchArgs b = a;
             b.skip = skip;
             for (int i = 0; i < std::max(1, a.warmup); ++i)
                 renderer.render(orbitOptions(b, volume, mode, s.shade, 0, w, h), s.tf, frame, sampler);
-            std::vector<double> kernel, total;
+            std::vector<double> kernel, total, skipPass;
             double taken = 0, skipped = 0;
             for (int v = 0; v < a.views; ++v) {
                 GpuFrameTimes t;
@@ -162,15 +400,18 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
                 renderer.render(orbitOptions(b, volume, mode, s.shade, 360.0 * v / a.views, w, h), s.tf, frame, sampler, &t, &st);
                 kernel.push_back(t.kernelMs);
                 total.push_back(t.totalMs);
+                skipPass.push_back(t.skipPassMs);
                 taken += double(st.samplesTaken);
                 skipped += double(st.samplesSkipped);
             }
             return json{{"kernelMedianMs", percentile(kernel, 0.5)}, {"kernelP95Ms", percentile(kernel, 0.95)},
                         {"totalMedianMs", percentile(total, 0.5)}, {"totalP95Ms", percentile(total, 0.95)},
+                        {"skipPassMedianMs", percentile(skipPass, 0.5)},
                         {"samplesTakenPerFrame", taken / a.views}, {"samplesSkippedPerFrame", skipped / a.views}};
         };
         json entry{{"tf", s.tfName}, {"shade", s.shade}, {"mode", a.mode}, {"size", {w, h}}, {"step", a.step},
-                   {"ert", a.ert}, {"preintegrate", a.preintegrate}, {"views", a.views}};
+                   {"ert", a.ert}, {"preintegrate", a.preintegrate}, {"views", a.views},
+                   {"skipScheme", variant.skip}, {"gradient", variant.gradient}, {"tileOrder", variant.tiles}};
         entry["skip"] = measure(true);
         entry["noSkip"] = measure(false);
         entry["skipSpeedup"] = entry["noSkip"]["kernelMedianMs"].get<double>() / entry["skip"]["kernelMedianMs"].get<double>();
@@ -196,8 +437,8 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
         // A TF edit: the next frame's host preparation and uploads, beyond an unchanged frame's.
         {
             const RenderOptions o = orbitOptions(a, volume, mode, s.shade, 0, w, h);
-            std::vector<double> edit, same;
-            for (int k = 0; k < 5; ++k) {
+            std::vector<double> edit, same, prepare;
+            for (int k = 0; k < 9; ++k) {
                 // Scale the most opaque point's opacity and colour together (they stay
                 // pre-multiplied); a point of α = 0 would leave the TF unchanged.
                 std::vector<TfPoint> pts = s.tf.points();
@@ -214,12 +455,19 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
                 renderer.render(o, edited, frame, sampler, &t2);
                 edit.push_back(t1.totalMs - t1.kernelMs);
                 same.push_back(t2.totalMs - t2.kernelMs);
+                prepare.push_back(t1.prepareMs);
             }
+            // The edit's cost before the next frame: what an edited frame spends outside its kernel
+            // beyond an unchanged one (tables, classification, texture copies, uploads).
             entry["tfEditMs"] = percentile(edit, 0.5) - percentile(same, 0.5);
+            entry["tfEditPrepareMs"] = percentile(prepare, 0.5);
         }
         out["orbit"].push_back(entry);
-        progressToStderr(double(si + 1) / double(scenes.size()), "CUDA " + s.tfName + (s.shade ? " shaded" : ""));
+        progressToStderr(double(si + 1) / double(scenes.size() * variants.size()),
+                         "CUDA " + s.tfName + (s.shade ? " shaded" : "") + " " + variant.skip + " " + variant.gradient +
+                             " " + variant.tiles);
     }
+    if (a.sweep) out["sweep"] = sweepCuda(a, volume, scenes, mode, renderer);
     return out;
 }
 
@@ -254,6 +502,17 @@ Command addBenchCommand(CLI::App& app) {
     cmd->add_option("--device", a->device, "CUDA device index")->capture_default_str();
     cmd->add_option("--batch", a->batches, "CUDA: frames per launch to measure (frames per second per GPU)")
         ->capture_default_str();
+    cmd->add_option("--gpu-skip", a->gpuSkip, "CUDA skipping schemes to measure: fused, breadth-first (TR §4.2)")
+        ->capture_default_str();
+    cmd->add_option("--gradient", a->gradient,
+                    "CUDA hardware sampler's gradients to measure: on-the-fly (6 taps), volume (precomputed)")
+        ->capture_default_str();
+    cmd->add_option("--tile-order", a->tileOrder, "CUDA tile orders to measure: row-major, centre-first")
+        ->capture_default_str();
+    cmd->add_option("--camera-json", a->cameraJson,
+                    "CUDA peer run: render VTK's cameras (vtk_gpu_bench.py JSON) in VTK's world frame, against "
+                    "our converged render, instead of the orbit");
+    cmd->add_option("--peer-png", a->peerPng, "With --camera-json: a PNG montage of our step-0.5 frames of the first TF");
     cmd->add_option("--json", a->json, "Write the results here (default: stdout)");
     cmd->add_flag("--sweep", a->sweep, "Also measure run time against error");
     cmd->add_option("--sweep-views", a->sweepViews, "Views of the sweep (few: each needs a converged reference)")
@@ -284,6 +543,15 @@ Command addBenchCommand(CLI::App& app) {
         if (a->resampleZ > 0) {
             progressToStderr(0.0, "resampling along z to " + std::to_string(a->resampleZ) + " slices");
             volume = resampleTrilinear(volume, {volume.dims[0], volume.dims[1], a->resampleZ});
+        }
+        if (!a->cameraJson.empty()) {
+            if (a->backend != "cuda") throw std::invalid_argument("--camera-json needs --backend cuda");
+            // VTK's world frame (vtk_gpu_bench.py with --spacing and no origin): no direction, origin 0.
+            Mat4d m = Mat4d::identity();
+            m.m[0][0] = volume.spacing.x;
+            m.m[1][1] = volume.spacing.y;
+            m.m[2][2] = volume.spacing.z;
+            volume.indexToPatient = m;
         }
         if (a->backend == "cuda") {
             const json out = benchCuda(*a, volume, scenes, mode, w, h, srcDims);

@@ -11,6 +11,12 @@ stage=$(mktemp -d)
 trap 'rm -rf "$stage"' EXIT
 mkdir -p "$stage/vx/bin" "$stage/vx/lib" "$stage/vx/presets" "$root/.device"
 bins=("$build/bin/voxcast" "$build/tests/vx_gpu_test")
+# Optional GPU programs, where built: the stability suite on the GPU, the texture-rate probe, the
+# server's GPU tests and its latency benchmark.
+for b in "$build/tests/vx_stress_gpu_test" "$build/tests/vx_stress_random" "$build/bin/vx_gpu_texture_rate" \
+         "$build/tests/vx_server_tests" "$build/bin/vx_server_latency"; do
+  if [ -x "$b" ]; then bins+=("$b"); else echo "bundle: $(basename "$b") not built; left out" >&2; fi
+done
 for b in "${bins[@]}"; do
   [ -x "$b" ] || { echo "bundle: $b is missing; run scripts/build.sh" >&2; exit 1; }
   cp "$b" "$stage/vx/bin/"
@@ -22,6 +28,8 @@ for b in "${bins[@]}"; do ldd "$b"; done | awk '/=> \//{print $3}' | sort -u | w
     *) cp -L "$lib" "$stage/vx/lib/" ;;
   esac
 done
+# Symbols are not needed there, and a call carries at most 64 MiB (bundle, torso and checkout).
+strip --strip-unneeded "$stage"/vx/bin/* "$stage"/vx/lib/* 2>/dev/null || true
 cp "$root"/../shared/presets/*.json "$stage/vx/presets/"
 cp "$root"/data/presets/*.json "$stage/vx/presets/"
 cp "$root/scripts/device/run.sh" "$stage/vx/"
