@@ -10,9 +10,6 @@
 
 #include "render_test_util.h"
 #include "vx/io/volume_io.h"
-#include "vx/kernels/breadth_first.h"
-#include "vx/kernels/dispatch.h"
-#include "vx/kernels/samplers.h"
 #include "vx/kernels/cuda_renderer.h"
 #include "vx/kernels/gpu_devices.h"
 
@@ -129,30 +126,6 @@ TEST_P(CudaParity, HardwareSamplerStaysWithinItsMeasuredBound) {
     EXPECT_LE(mean, kHardwareMeanTolerance) << c.name;
 }
 
-/// The breadth-first passes of breadth_first.h run back to back per pixel on the host.
-RenderStats hostBreadthFirst(const Volume& v, const FrameParams& fp, bool float64, std::vector<float>& rgba) {
-    rgba.assign(std::size_t(fp.width) * fp.height * 4, 0.0f);
-    RenderStats st;
-    std::visit(
-        [&](const auto& voxels) {
-            using T = typename std::decay_t<decltype(voxels)>::value_type;
-            const VolumeView<T> view{voxels.data(), v.dims[0], v.dims[1], v.dims[2]};
-            dispatchKernel(fp, float64, [&](auto config) {
-                using C = decltype(config);
-                using S = TrilinearSampler<T, typename C::Real>;
-                const S s{view};
-                for (int i = 0; i < fp.width * fp.height; ++i) {
-                    const PixelStats ps = renderPixelBreadthFirst<S, typename C::Tf, typename C::Mode, typename C::Shade,
-                                                                  typename C::Real>(i, fp, s, &rgba[std::size_t(i) * 4]);
-                    st.samplesTaken += ps.taken;
-                    st.samplesSkipped += ps.skipped;
-                }
-            });
-        },
-        v.storage());
-    return st;
-}
-
 TEST_P(CudaParity, BreadthFirstSkippingMatchesTheSharedPasses) {
     VX_REQUIRE_GPU();
     const GpuCase c = GetParam();
@@ -167,7 +140,7 @@ TEST_P(CudaParity, BreadthFirstSkippingMatchesTheSharedPasses) {
     RenderOptions oOff = o;
     oOff.skip = false;
     cpu.render(oOff, tf, off);
-    const RenderStats hs = hostBreadthFirst(v, cpu.prepareFrame(o, tf), o.float64, hostBf);
+    const RenderStats hs = test::renderBreadthFirst(v, cpu.prepareFrame(o, tf), o.float64, hostBf);
     RenderStats gs;
     GpuFrameTimes t;
     gpu.render(o, tf, device, GpuSampler::Software, &t, &gs);

@@ -5,13 +5,8 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
-#include <optional>
-#include <variant>
 
 #include "render_test_util.h"
-#include "vx/kernels/breadth_first.h"
-#include "vx/kernels/dispatch.h"
-#include "vx/kernels/samplers.h"
 
 namespace vx {
 namespace {
@@ -30,32 +25,6 @@ const Case kCases[] = {
     {"shaded", false, true, false},     {"shadedPreintegrated", true, true, false},
     {"composite64", false, false, true},
 };
-
-/// Renders every pixel of `fp` breadth-first on the host; returns the samples taken and skipped.
-RenderStats renderBreadthFirst(const Volume& v, const FrameParams& fp, bool float64,
-                               std::vector<float>& rgba) {
-    rgba.assign(std::size_t(fp.width) * fp.height * 4, -1.0f);
-    RenderStats st;
-    std::visit(
-        [&](const auto& voxels) {
-            using T = typename std::decay_t<decltype(voxels)>::value_type;
-            const VolumeView<T> view{voxels.data(), v.dims[0], v.dims[1], v.dims[2]};
-            dispatchKernel(fp, float64, [&](auto config) {
-                using C = decltype(config);
-                const TrilinearSampler<T, typename C::Real> s{view};
-                for (int i = 0; i < fp.width * fp.height; ++i) {
-                    const PixelStats ps =
-                        renderPixelBreadthFirst<TrilinearSampler<T, typename C::Real>, typename C::Tf,
-                                                typename C::Mode, typename C::Shade, typename C::Real>(
-                            i, fp, s, &rgba[std::size_t(i) * 4]);
-                    st.samplesTaken += ps.taken;
-                    st.samplesSkipped += ps.skipped;
-                }
-            });
-        },
-        v.storage());
-    return st;
-}
 
 class BreadthFirstTest : public ::testing::TestWithParam<std::tuple<std::string, int>> {};
 
@@ -87,7 +56,7 @@ TEST_P(BreadthFirstTest, SkipOnEqualsOff) {
         o.skip = true;
         const FrameParams fp = r.prepareFrame(o, tf);
         ASSERT_EQ(fp.numSkipLevels, 2);
-        const RenderStats sBf = renderBreadthFirst(v, fp, c.float64, bf);
+        const RenderStats sBf = test::renderBreadthFirst(v, fp, c.float64, bf);
         for (float f : bf) ASSERT_GE(f, 0.0f) << "a pixel was not written";
         EXPECT_LE(test::maxAbsDiff(bf, off), kSkipTolerance) << tfName << " " << c.name << " view " << view;
         // Skipping only leaves samples out; a pre-integrated ray resuming after a skipped run
@@ -118,7 +87,7 @@ TEST(BreadthFirst, ScalarModesFallBackToTheFusedWalk) {
     o.mode = IntegrationMode::MaximumIntensity;
     std::vector<float> fused, bf;
     r.render(o, tf, fused);
-    renderBreadthFirst(v, r.prepareFrame(o, tf), false, bf);
+    test::renderBreadthFirst(v, r.prepareFrame(o, tf), false, bf);
     EXPECT_EQ(test::maxAbsDiff(bf, fused), 0.0f);
 }
 
