@@ -53,6 +53,25 @@ double percentile(std::vector<double> v, double q) {
     return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
 }
 
+// The CUDA variants' names on the command line (checked before anything loads).
+const std::vector<std::string> kSkipSchemeNames{"fused", "breadth-first"};
+const std::vector<std::string> kGradientNames{"on-the-fly", "volume"};
+const std::vector<std::string> kTileOrderNames{"row-major", "centre-first"};
+void requireNames(const std::vector<std::string>& given, const std::vector<std::string>& names,
+                  const std::string& option) {
+    for (const std::string& g : given) {
+        if (std::find(names.begin(), names.end(), g) == names.end())
+            throw std::invalid_argument(option + " takes " + names[0] + " or " + names[1] + ", not '" + g + "'");
+    }
+}
+GpuSkipScheme skipSchemeNamed(const std::string& n) {
+    return n == "breadth-first" ? GpuSkipScheme::BreadthFirst : GpuSkipScheme::Fused;
+}
+GpuGradient gradientNamed(const std::string& n) { return n == "volume" ? GpuGradient::Volume : GpuGradient::OnTheFly; }
+GpuTileOrder tileOrderNamed(const std::string& n) {
+    return n == "centre-first" ? GpuTileOrder::CentreFirst : GpuTileOrder::RowMajor;
+}
+
 std::string cpuModel() {
     std::ifstream in("/proc/cpuinfo");
     std::string line;
@@ -258,9 +277,9 @@ std::vector<double> rgb8(const std::vector<float>& rgba, int w, int h) {
 json peerCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene>& scenes, int w, int h,
               CudaRenderer& renderer, GpuSampler sampler) {
     const std::vector<CameraParams> cams = loadVtkCameras(a.cameraJson, volume.dims, volume.indexToPatient);
-    renderer.setSkipScheme(a.gpuSkip.front() == "breadth-first" ? GpuSkipScheme::BreadthFirst : GpuSkipScheme::Fused);
-    renderer.setGradient(a.gradient.front() == "volume" ? GpuGradient::Volume : GpuGradient::OnTheFly);
-    renderer.setTileOrder(a.tileOrder.front() == "centre-first" ? GpuTileOrder::CentreFirst : GpuTileOrder::RowMajor);
+    renderer.setSkipScheme(skipSchemeNamed(a.gpuSkip.front()));
+    renderer.setGradient(gradientNamed(a.gradient.front()));
+    renderer.setTileOrder(tileOrderNamed(a.tileOrder.front()));
     json scenesOut = json::array();
     std::vector<float> frame;
     Image8 montage;
@@ -368,25 +387,19 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
     };
     std::vector<Variant> variants;
     for (const std::string& k : a.gpuSkip) {
-        if (k != "fused" && k != "breadth-first") throw std::invalid_argument("--gpu-skip takes fused and breadth-first");
         for (const std::string& g : a.gradient) {
-            if (g != "on-the-fly" && g != "volume") throw std::invalid_argument("--gradient takes on-the-fly and volume");
             // The software sampler always differentiates on the fly.
             if (sampler == GpuSampler::Software && g != "on-the-fly") continue;
-            for (const std::string& t : a.tileOrder) {
-                if (t != "row-major" && t != "centre-first")
-                    throw std::invalid_argument("--tile-order takes row-major and centre-first");
-                variants.push_back({k, g, t});
-            }
+            for (const std::string& t : a.tileOrder) variants.push_back({k, g, t});
         }
     }
     if (variants.empty()) variants.push_back({a.gpuSkip.front(), "on-the-fly", a.tileOrder.front()});
     for (std::size_t si = 0; si < scenes.size() * variants.size(); ++si) {
         const Scene& s = scenes[si / variants.size()];
         const Variant& variant = variants[si % variants.size()];
-        renderer.setSkipScheme(variant.skip == "breadth-first" ? GpuSkipScheme::BreadthFirst : GpuSkipScheme::Fused);
-        renderer.setGradient(variant.gradient == "volume" ? GpuGradient::Volume : GpuGradient::OnTheFly);
-        renderer.setTileOrder(variant.tiles == "centre-first" ? GpuTileOrder::CentreFirst : GpuTileOrder::RowMajor);
+        renderer.setSkipScheme(skipSchemeNamed(variant.skip));
+        renderer.setGradient(gradientNamed(variant.gradient));
+        renderer.setTileOrder(tileOrderNamed(variant.tiles));
         auto measure = [&](bool skip) {
             BenchArgs b = a;
             b.skip = skip;
@@ -525,6 +538,11 @@ Command addBenchCommand(CLI::App& app) {
             throw std::invalid_argument("--sampler must be software or hardware");
         const auto [w, h] = parseImageSize(a->size, "--size");
         if (a->views < 1 || a->views > 3600) throw std::invalid_argument("--views must be within 1…3600");
+        requireNames(a->gpuSkip, kSkipSchemeNames, "--gpu-skip");
+        requireNames(a->gradient, kGradientNames, "--gradient");
+        requireNames(a->tileOrder, kTileOrderNames, "--tile-order");
+        if (!a->cameraJson.empty() && a->backend != "cuda")
+            throw std::invalid_argument("--camera-json needs --backend cuda");
         const IntegrationMode mode = parseMode(a->mode);
         std::vector<Scene> scenes;
         for (const auto& t : a->tfs) {
@@ -545,7 +563,6 @@ Command addBenchCommand(CLI::App& app) {
             volume = resampleTrilinear(volume, {volume.dims[0], volume.dims[1], a->resampleZ});
         }
         if (!a->cameraJson.empty()) {
-            if (a->backend != "cuda") throw std::invalid_argument("--camera-json needs --backend cuda");
             // VTK's world frame (vtk_gpu_bench.py with --spacing and no origin): no direction, origin 0.
             Mat4d m = Mat4d::identity();
             m.m[0][0] = volume.spacing.x;

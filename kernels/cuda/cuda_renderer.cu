@@ -273,7 +273,7 @@ struct CudaRenderer::Impl {
     void ready(FrameParams& fp, GpuSampler sampler) {
         useTableTextures(fp, sampler);
         if (sampler == GpuSampler::Hardware && fp.shade && gradientSource == GpuGradient::Volume && !gradient.built())
-            gradient.build(voxels.get<void>(), volume->type(), volume->dims, volume->valueRange());
+            gradient.build(voxels.get<void>(), volume->type(), volume->dims, valueRange);
     }
 
     /// The kernel and skip-pass times of the last launch, from its events.

@@ -193,5 +193,21 @@ TEST(CliRender, BadOptionsAreRefusedWithTheReason) {
     }
 }
 
+TEST(CliBench, BadCudaVariantsAreRefusedBeforeAnythingLoads) {
+    // Checked while parsing: the volume (here a path that does not exist) is never opened.
+    for (const std::string& opt : {std::string("--gpu-skip sideways"), std::string("--gradient guess"),
+                                   std::string("--tile-order random")}) {
+        const RunResult r = runVoxcast("bench /nonexistent.nrrd --backend cuda " + opt);
+        EXPECT_GE(r.exitCode, 1) << opt;
+        EXPECT_LE(r.exitCode, 2) << opt << ": " << r.err;  // a clean error, not a signal or abort
+        EXPECT_NE(r.err.find(opt.substr(0, opt.find(' '))), std::string::npos) << opt << ": " << r.err;
+        EXPECT_EQ(r.err.find("no such file"), std::string::npos) << opt << ": " << r.err;
+    }
+    const RunResult cam = runVoxcast("bench /nonexistent.nrrd --camera-json /x.json");
+    EXPECT_GE(cam.exitCode, 1);
+    EXPECT_LE(cam.exitCode, 2) << cam.err;
+    EXPECT_NE(cam.err.find("--camera-json needs --backend cuda"), std::string::npos) << cam.err;
+}
+
 }  // namespace
 }  // namespace vx
