@@ -5,7 +5,8 @@ add_library(vx_server STATIC
   src/placement.cpp
   src/validate.cpp
   src/device_worker.cpp
-  src/encoder.cpp)
+  src/encoder.cpp
+  src/command_log.cpp)
 target_include_directories(vx_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                      PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${CPPZMQ_INCLUDE_DIR})
 target_link_libraries(vx_server
@@ -16,3 +17,4 @@ target_link_libraries(vx_server
 add_executable(vx_server_latency bench/latency_bench.cpp)
 target_link_libraries(vx_server_latency PRIVATE vx_server vx_net CLI11::CLI11 vx_warnings)
 set_target_properties(vx_server_latency PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+

@@ -15,7 +15,7 @@ namespace vx::cli {
 namespace {
 struct ServeArgs {
     std::vector<std::string> listen;
-    std::string data, devices, curveSecret, curveAllow;
+    std::string data, devices, curveSecret, curveAllow, logCommands;
     int maxImageSide = net::kDefaultMaxImageSide;
     double cacheBudgetMb = 0;
     double sessionTimeout = net::kDefaultSessionTimeoutS;
@@ -51,6 +51,9 @@ Command addServeCommand(CLI::App& app) {
                     "CurveZMQ: the server's secret-key file (voxcast keygen); clients need its .pub");
     cmd->add_option("--curve-allow", a->curveAllow,
                     "CurveZMQ: file of client public keys allowed to connect, one per line");
+    cmd->add_option("--log-commands", a->logCommands,
+                    "Append every request of every connection, with its arrival time, to a file per "
+                    "connection in this folder (created if needed), for voxcast replay (docs/REPLAY.md)");
     cmd->add_flag("--insecure", a->insecure,
                   "Allow plain TCP on a non-loopback address (otherwise CurveZMQ is required there)");
     return {cmd, [a]() {
@@ -64,6 +67,7 @@ Command addServeCommand(CLI::App& app) {
         cfg.sessionTimeoutS = a->sessionTimeout;
         cfg.encoderThreads = a->encoders;
         cfg.allowInsecureRemote = a->insecure;
+        cfg.commandLogDir = a->logCommands;
         if (!a->curveSecret.empty()) {
             cfg.curveSecretKey = net::readSecretKeyFile(a->curveSecret);
             if (a->curveAllow.empty())

@@ -11,33 +11,17 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
-#include <numeric>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 #include <sys/utsname.h>
 
+#include "vx/core/latency_summary.h"
 #include "vx/geometry/camera.h"
 #include "vx/net/client.h"
 #include "vx/server/server.h"
 
-namespace {
-
-nlohmann::json summary(std::vector<double> v) {
-    std::sort(v.begin(), v.end());
-    auto pct = [&](double p) {
-        if (v.empty()) return 0.0;
-        const double idx = p / 100.0 * double(v.size() - 1);
-        const auto lo = std::size_t(idx);
-        const auto hi = std::min(lo + 1, v.size() - 1);
-        return v[lo] + (v[hi] - v[lo]) * (idx - double(lo));
-    };
-    const double mean = v.empty() ? 0.0 : std::accumulate(v.begin(), v.end(), 0.0) / double(v.size());
-    return {{"p50", pct(50)}, {"p90", pct(90)}, {"p99", pct(99)}, {"mean", mean},
-            {"min", v.empty() ? 0.0 : v.front()}, {"max", v.empty() ? 0.0 : v.back()}};
-}
-
-}  // namespace
+using vx::latencySummary;
 
 int main(int argc, char** argv) {
     CLI::App app{"End-to-end latency of interactive frames from a voxcast server on loopback, as JSON."};
@@ -121,13 +105,13 @@ int main(int argc, char** argv) {
                          {"frames", frames},
                          {"meanEncodedBytes", frames ? double(bytes) / frames : 0.0},
                          {"ms",
-                          {{"queue", summary(queue)},
-                           {"render", summary(render)},
-                           {"encode", summary(encode)},
-                           {"server", summary(serverMs)},
-                           {"transport", summary(transport)},
-                           {"decode", summary(decode)},
-                           {"endToEnd", summary(total)}}}};
+                          {{"queue", latencySummary(queue)},
+                           {"render", latencySummary(render)},
+                           {"encode", latencySummary(encode)},
+                           {"server", latencySummary(serverMs)},
+                           {"transport", latencySummary(transport)},
+                           {"decode", latencySummary(decode)},
+                           {"endToEnd", latencySummary(total)}}}};
         std::cout << j.dump(2) << std::endl;
         if (!out.empty()) std::ofstream(out) << j.dump(2) << "\n";
         return 0;

@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "catalog.h"
+#include "command_log.h"
 #include "device_worker.h"
 #include "encoder.h"
 #include "messages.h"
@@ -96,7 +97,17 @@ struct DeviceState {
     int maxBatch = 1;
     std::deque<QueuedJob> queue;
     std::uint64_t renders = 0, loads = 0, evictions = 0, batches = 0, batchedFrames = 0;
+    // For Stats: the longest the queue has been, the time spent working (dispatch → Ready), and
+    // the completion times of the last kRateWindow's renders.
+    std::size_t queuedPeak = 0;
+    bool working = false;
+    Clock::time_point workingSince{};
+    double busyMs = 0;
+    std::deque<Clock::time_point> recentRenders;
 };
+
+/// Stats' renders_per_second counts the renders finished this long before the request, seconds.
+inline constexpr double kRateWindowS = 10.0;
 
 class Frontend {
 public:
@@ -119,6 +130,7 @@ public:
             mRouter->set(zmq::sockopt::curve_secretkey, mCfg.curveSecretKey);
             mRouter->set(zmq::sockopt::zap_domain, "voxcast");
         }
+        if (!mCfg.commandLogDir.empty()) mCommandLog.emplace(mCfg.commandLogDir, mLog);
         mEvents->bind("inproc://vx-events");
         mControl->bind("inproc://vx-control");
         for (std::size_t d = 0; d < mDevices.size(); ++d) {
@@ -156,6 +168,10 @@ public:
                 if (!receiveClientMessage()) break;
             if (Clock::now() - lastSweep > std::chrono::milliseconds(250)) {
                 sweepSessions();
+                if (mCommandLog)
+                    mCommandLog->closeIdle(std::chrono::duration_cast<Clock::duration>(
+                        std::chrono::duration<double>(mCfg.sessionTimeoutS)));
+                closeEndedLogs();
                 lastSweep = Clock::now();
             }
         }
@@ -180,6 +196,15 @@ private:
     std::map<std::string, std::vector<ReplyTo>> mOpenWaiters;  // series → OpenVolume waiting for a load
     std::map<std::string, std::shared_ptr<const TransferFunction>> mDefaultTfs;
     std::uint64_t mRequests = 0, mErrors = 0, mSuperseded = 0;
+    const Clock::time_point mStarted = Clock::now();
+    std::optional<CommandLogger> mCommandLog;      // --log-commands
+    std::vector<std::string> mEndedConnections;    // whose log files close once their last request is in
+
+    void closeEndedLogs() {
+        if (mCommandLog)
+            for (const auto& ended : mEndedConnections) mCommandLog->close(ended);
+        mEndedConnections.clear();
+    }
 
     static std::vector<std::uint64_t> budgets(const std::vector<DeviceState>& ds) {
         std::vector<std::uint64_t> b;
@@ -251,6 +276,29 @@ private:
             d.message = "A request has exactly 2 frames (header, body); this one has " + std::to_string(count - 1) + ".";
         }
         to.requestId = d.request.request_id();
+        const std::string peer = frames.size() > 1 ? peerAddress(frames[1]) : std::string();
+        handleRequest(to, d, peer);
+        if (mCommandLog) {
+            // After the request is answered or queued: the log costs the client nothing.
+            const wire::Bytes body = spans.size() > 1 ? spans[1] : wire::Bytes();
+            const auto after = mSessions.find(to.routingId);
+            const std::uint64_t session = after != mSessions.end() ? after->second.number : to.session;
+            if (d.ok && d.request.body_case() == v1::Request::kOpenVolume)
+                if (const CatalogEntry* e = plausibleId(d.request.open_volume().series_id())
+                                                ? mCatalog.find(d.request.open_volume().series_id())
+                                                : nullptr) {
+                    v1::SeriesSummary summary;
+                    fillSummary(summary, *e);
+                    mCommandLog->series(to.routingId, to.arrived, session, e->id, summary.SerializeAsString());
+                }
+            mCommandLog->request(to.routingId, to.arrived, session, d.ok ? 0 : std::uint8_t(d.code), body.data(),
+                                 body.size(), peer);
+        }
+        closeEndedLogs();
+        return true;
+    }
+
+    void handleRequest(ReplyTo& to, const wire::DecodedRequest& d, const std::string& peer) {
         auto it = mSessions.find(to.routingId);
         if (it != mSessions.end()) {
             it->second.lastSeen = to.arrived;
@@ -258,18 +306,18 @@ private:
         }
         if (!d.ok) {
             sendError(to, d.code, d.message);
-            return true;
+            return;
         }
         const v1::Request& req = d.request;
         if (req.body_case() == v1::Request::kHello) {
-            hello(to, req.hello(), frames.size() > 1 ? peerAddress(frames[1]) : std::string());
-            return true;
+            hello(to, req.hello(), peer);
+            return;
         }
         if (it == mSessions.end()) {
             sendError(to, v1::ERROR_NO_SESSION,
                       "No session: send Hello first (a session silent for " +
                           std::to_string(int(mCfg.sessionTimeoutS)) + " s is freed).");
-            return true;
+            return;
         }
         Session& s = it->second;
         try {
@@ -294,7 +342,6 @@ private:
             sendError(to, v1::ERROR_INTERNAL, std::string("Internal error: ") + e.what());
             mLog(sessionName(to) + ": internal error: " + e.what());
         }
-        return true;
     }
 
     static std::string peerAddress(zmq::message_t& m) {
@@ -304,7 +351,8 @@ private:
 
     void hello(ReplyTo& to, const v1::Hello& h, const std::string& peer) {
         auto it = mSessions.find(to.routingId);
-        if (it != mSessions.end()) endSession(it, "restarted by a new Hello");
+        // The connection goes on (its command log too): only the session restarts.
+        if (it != mSessions.end()) endSession(it, "restarted by a new Hello", false);
         if (mSessions.size() >= std::size_t(net::kMaxSessions)) {
             sendError(to, v1::ERROR_LIMIT, "The server has its maximum of " +
                                                std::to_string(net::kMaxSessions) + " sessions.");
@@ -530,6 +578,7 @@ private:
             }
         }
         dev.queue.emplace_back(std::move(job));
+        dev.queuedPeak = std::max(dev.queuedPeak, dev.queue.size());
         dispatch(d);
     }
 
@@ -565,6 +614,8 @@ private:
             w.work = std::move(batch);
         }
         dev.idle = false;
+        dev.working = true;
+        dev.workingSince = Clock::now();
         sendObject(mWork[std::size_t(d)], std::move(w));
     }
 
@@ -594,8 +645,10 @@ private:
         v1::Reply r;
         r.set_request_id(to.requestId);
         v1::StatsReply& s = *r.mutable_stats();
+        const auto now = Clock::now();
+        const double uptimeS = std::max(1e-3, msBetween(mStarted, now) / 1000);
         for (std::size_t d = 0; d < mDevices.size(); ++d) {
-            const DeviceState& dev = mDevices[d];
+            DeviceState& dev = mDevices[d];
             v1::DeviceStats& ds = *s.add_devices();
             ds.set_name(dev.name);
             ds.set_budget_bytes(mPlacement.budget(int(d)));
@@ -610,7 +663,13 @@ private:
             ds.set_evictions(dev.evictions);
             ds.set_batches(dev.batches);
             ds.set_batched_frames(dev.batchedFrames);
+            ds.set_queued_peak(std::uint32_t(dev.queuedPeak));
+            ds.set_busy_ms(dev.busyMs + (dev.working ? msBetween(dev.workingSince, now) : 0.0));
+            while (!dev.recentRenders.empty() && msBetween(dev.recentRenders.front(), now) > kRateWindowS * 1000)
+                dev.recentRenders.pop_front();
+            ds.set_renders_per_second(double(dev.recentRenders.size()) / std::min(kRateWindowS, uptimeS));
         }
+        s.set_uptime_ms(uptimeS * 1000);
         s.set_sessions(std::uint32_t(mSessions.size()));
         s.set_requests(mRequests);
         s.set_errors(mErrors);
@@ -618,8 +677,9 @@ private:
         send(to, r);
     }
 
-    void endSession(std::map<std::string, Session>::iterator it, const std::string& why) {
+    void endSession(std::map<std::string, Session>::iterator it, const std::string& why, bool connectionDone = true) {
         if (it == mSessions.end()) return;
+        if (connectionDone && mCommandLog) mEndedConnections.push_back(it->first);
         Session& s = it->second;
         for (const auto& id : s.opened) mPlacement.addSessions(id, -1);
         // Its queued frames would go to no one.
@@ -648,6 +708,8 @@ private:
     void handleEvent(Event ev) {
         if (auto* ready = std::get_if<Ready>(&ev.body)) {
             DeviceState& dev = mDevices[std::size_t(ready->device)];
+            if (dev.working) dev.busyMs += msBetween(dev.workingSince, Clock::now());
+            dev.working = false;
             dev.idle = true;
             dev.maxBatch = std::max(1, ready->maxBatch);
             dispatch(ready->device);
@@ -681,7 +743,13 @@ private:
             }
         } else {
             Outgoing& o = std::get<Outgoing>(ev.body);
-            if (o.renderedOn >= 0) ++mDevices[std::size_t(o.renderedOn)].renders;
+            if (o.renderedOn >= 0) {
+                DeviceState& dev = mDevices[std::size_t(o.renderedOn)];
+                ++dev.renders;
+                dev.recentRenders.push_back(Clock::now());
+                while (msBetween(dev.recentRenders.front(), dev.recentRenders.back()) > kRateWindowS * 1000)
+                    dev.recentRenders.pop_front();
+            }
             send(o.to, o.reply, o.reply.has_frame() ? &o.image : nullptr);
         }
     }

@@ -460,7 +460,8 @@ nlohmann::json Client::stats() {
                          {"usedBytes", d.used_bytes()}, {"queued", d.queued()},
                          {"renders", d.renders()},   {"loads", d.loads()},
                          {"evictions", d.evictions()}, {"batches", d.batches()},
-                         {"batchedFrames", d.batched_frames()}};
+                         {"batchedFrames", d.batched_frames()}, {"rendersPerSecond", d.renders_per_second()},
+                         {"queuedPeak", d.queued_peak()},     {"busyMs", d.busy_ms()}};
         j["resident"] = nlohmann::json::array();
         for (const auto& id : d.resident()) j["resident"].push_back(id);
         out["devices"].push_back(j);
@@ -469,6 +470,7 @@ nlohmann::json Client::stats() {
     out["requests"] = s.requests();
     out["errors"] = s.errors();
     out["superseded"] = s.superseded();
+    out["uptimeMs"] = s.uptime_ms();
     out["seriesSessions"] = nlohmann::json::object();
     for (const auto& [id, n] : s.series_sessions()) out["seriesSessions"][id] = n;
     return out;

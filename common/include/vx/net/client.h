@@ -144,8 +144,8 @@ public:
     RenderResult receiveRender(int timeoutMs);
     void close(const std::string& seriesId);
     /// The server's Stats as JSON: {devices: [{name, budgetBytes, usedBytes, resident, queued,
-    /// renders, loads, evictions, batches, batchedFrames}], sessions, requests, errors, superseded,
-    /// seriesSessions}.
+    /// renders, loads, evictions, batches, batchedFrames, rendersPerSecond, queuedPeak, busyMs}],
+    /// sessions, requests, errors, superseded, seriesSessions, uptimeMs}.
     nlohmann::json stats();
     void ping();
 

@@ -40,6 +40,9 @@ struct ServerConfig {
     std::string curveSecretKey;
     std::vector<std::string> curveAllowedClients;  ///< Z85 public keys the ZAP handler accepts
     bool allowInsecureRemote = false;  ///< plain TCP on a non-loopback address (--insecure)
+    /// --log-commands: every request of every connection appended to a file in this folder
+    /// (docs/REPLAY.md); empty: no command log.
+    std::filesystem::path commandLogDir;
     /// One line per event (sessions, loads, evictions, errors); null: stderr with a timestamp.
     std::function<void(const std::string&)> log;
     /// Tests: a device thread sleeps this long before each render batch, ms, so that requests
