@@ -18,3 +18,8 @@ add_executable(vx_server_latency bench/latency_bench.cpp)
 target_link_libraries(vx_server_latency PRIVATE vx_server vx_net CLI11::CLI11 vx_warnings)
 set_target_properties(vx_server_latency PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
+# vx_record_session: plays the TR's clinician workload against a voxcast serve --log-commands DIR,
+# recording the sessions of data/sessions/ (docs/REPLAY.md).
+add_executable(vx_record_session bench/record_session.cpp)
+target_link_libraries(vx_record_session PRIVATE vx_net CLI11::CLI11 vx_warnings)
+set_target_properties(vx_record_session PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
