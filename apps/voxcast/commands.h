@@ -24,6 +24,7 @@ Command addRenderCommand(CLI::App& app);
 Command addBenchCommand(CLI::App& app);
 Command addConvertCommand(CLI::App& app);
 Command addServeCommand(CLI::App& app);
+Command addReplayCommand(CLI::App& app);
 Command addKeygenCommand(CLI::App& app);
 
 /// "WxH" → {W, H}, each 1…99999; throws std::invalid_argument naming `option` otherwise.

@@ -33,7 +33,8 @@ int main(int argc, char** argv) {
                                          vx::cli::addRenderCommand(app),
                                          vx::cli::addBenchCommand(app),
                                          vx::cli::addConvertCommand(app),
-                                         vx::cli::addServeCommand(app), vx::cli::addKeygenCommand(app)};
+                                         vx::cli::addServeCommand(app), vx::cli::addReplayCommand(app),
+                                         vx::cli::addKeygenCommand(app)};
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
