@@ -1,0 +1,34 @@
+#pragma once
+// Local-server mode (`voxcast-viewer --local DIR`, DESIGN.md §1): starts `voxcast serve` from the
+// viewer's own bin folder on a free loopback port, reports the endpoint it printed, and stops it
+// (SIGTERM, then a wait) when the viewer exits.
+#include <QObject>
+#include <QProcess>
+#include <QString>
+
+namespace vx::viewer {
+
+class LocalServer : public QObject {
+    Q_OBJECT
+public:
+    /// `voxcast` is looked for beside the running executable.
+    explicit LocalServer(QString dataDir, QObject* parent = nullptr);
+    ~LocalServer() override;  ///< stop()
+    void start();
+    /// SIGTERM, then up to 10 s for the server to finish its work in flight; SIGKILL after that.
+    void stop();
+    QString program() const;
+
+signals:
+    void ready(QString endpoint);
+    void failed(QString what);
+
+private:
+    void readOutput();
+    QString mDataDir;
+    QProcess mProcess;
+    QByteArray mOutput;
+    bool mReady = false;
+};
+
+}  // namespace vx::viewer
