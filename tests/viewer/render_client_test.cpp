@@ -1,0 +1,242 @@
+// RenderClient against a real server in process on loopback (no display): the catalog, opening,
+// frames identical to the client library's own, stale orders replaced, stills kept, and the calling
+// (UI) thread never blocked by a slow server.
+#include <algorithm>
+#include <chrono>
+#include <thread>
+
+#include <QCoreApplication>
+#include <QElapsedTimer>
+#include <QTimer>
+#include <gtest/gtest.h>
+
+#include "logic/render_client.h"
+#include "server/server_test_util.h"
+#include "state/view_state.h"
+
+namespace vx::viewer {
+namespace {
+
+using namespace std::chrono_literals;
+
+/// Runs the Qt event loop until `done()` or the timeout; true when done.
+template <class Pred>
+bool waitFor(Pred done, int timeoutMs = 120000) {
+    QElapsedTimer t;
+    t.start();
+    while (!done()) {
+        if (t.elapsed() > timeoutMs) return false;
+        QCoreApplication::processEvents(QEventLoop::AllEvents, 5);
+        std::this_thread::sleep_for(1ms);
+    }
+    return true;
+}
+
+/// What a RenderClient said, collected on the calling thread.
+struct Recorder {
+    std::vector<net::SeriesSummary> catalog;
+    std::optional<net::VolumeMeta> meta;
+    std::vector<std::shared_ptr<const Frame>> frames;
+    std::vector<QString> errors;
+    bool listed = false;
+    explicit Recorder(RenderClient& c) {
+        QObject::connect(&c, &RenderClient::catalogReady, [this](std::vector<net::SeriesSummary> s) {
+            catalog = std::move(s);
+            listed = true;
+        });
+        QObject::connect(&c, &RenderClient::volumeOpened, [this](net::VolumeMeta m) { meta = m; });
+        QObject::connect(&c, &RenderClient::frameReady, [this](std::shared_ptr<const Frame> f) { frames.push_back(f); });
+        QObject::connect(&c, &RenderClient::failed, [this](QString e) { errors.push_back(e); });
+    }
+};
+
+struct BallServer {
+    test::TempDir dir{"viewer-client"};
+    std::unique_ptr<test::TestServer> server;
+    explicit BallServer(int renderDelayMs = 0) {
+        test::writeBallVolume(dir.path / "ball.nrrd", {40, 36, 32}, 0);
+        server::ServerConfig cfg;
+        cfg.dataDir = dir.path;
+        cfg.devices = server::parseDeviceList("cpu");
+        cfg.testRenderDelayMs = renderDelayMs;
+        server = std::make_unique<test::TestServer>(cfg);
+    }
+};
+
+/// Connects, lists and opens the only series; returns its state for frames of w × h.
+ViewState openBall(RenderClient& client, Recorder& rec, int w, int h) {
+    client.connectAndList();
+    EXPECT_TRUE(waitFor([&] { return rec.listed || !rec.errors.empty(); }));
+    EXPECT_EQ(rec.catalog.size(), 1u);
+    if (rec.catalog.empty()) return {};
+    client.openSeries(rec.catalog[0].id);
+    EXPECT_TRUE(waitFor([&] { return rec.meta.has_value() || !rec.errors.empty(); }));
+    ViewState s;
+    if (!rec.meta) return s;
+    s.volume = VolumeGeometry::fromMeta(*rec.meta);
+    s.camera = namedViewCamera(NamedView{30, 20, 1}, s.volume, w, h);
+    s.tf = TransferFunction({{-1000, 0, 0, 0, 0}, {0, 0, 0, 0, 0}, {1000, 0.6, 0.6, 0.4, 0.2}}, 1.0, "ball");
+    s.tfVersion = 1;
+    return s;
+}
+
+FrameOrder orderOf(const ViewState& s, std::uint64_t seq, bool interactive, int w, int h) {
+    FrameOrder o;
+    o.sequence = seq;
+    o.request = toRenderRequest(s, {w, h, interactive, interactive ? 1.0f : 0.5f}, 0);
+    o.tf = std::make_shared<const TransferFunction>(s.tf);
+    o.tfVersion = s.tfVersion;
+    return o;
+}
+
+TEST(RenderClient, ListsOpensAndRendersWhatTheClientLibraryRenders) {
+    BallServer srv;
+    RenderClient client(srv.server->clientOptions("viewer-test"));
+    Recorder rec(client);
+    const ViewState s = openBall(client, rec, 64, 48);
+    ASSERT_TRUE(rec.meta) << (rec.errors.empty() ? "" : rec.errors[0].toStdString());
+    EXPECT_EQ(rec.meta->series.dims, (std::array<int, 3>{40, 36, 32}));
+    EXPECT_EQ(s.volume.valueMax, 1000);
+
+    client.requestFrame(orderOf(s, 1, false, 64, 48));
+    ASSERT_TRUE(waitFor([&] { return !rec.frames.empty() || !rec.errors.empty(); }));
+    ASSERT_TRUE(rec.errors.empty()) << rec.errors[0].toStdString();
+    const Frame& f = *rec.frames[0];
+    EXPECT_EQ(f.sequence, 1u);
+    EXPECT_FALSE(f.interactive);
+    EXPECT_EQ(f.width, 64);
+    EXPECT_EQ(f.height, 48);
+    ASSERT_EQ(f.rgba8.size(), 64u * 48u * 4u);
+    EXPECT_GT(f.latencyMs, 0);
+    const auto lit = std::count_if(f.rgba8.begin(), f.rgba8.end(), [](std::uint8_t v) { return v > 10; });
+    EXPECT_GT(lit, 64 * 48 / 10) << "the ball is visible";
+
+    // The same request straight through the client library gives the same lossless pixels.
+    net::Client direct(srv.server->clientOptions("direct"));
+    direct.openVolume(s.volume.seriesId);
+    direct.setTransferFunction(1, s.tf);
+    net::RenderRequest q = orderOf(s, 1, false, 64, 48).request;
+    q.tfId = 1;
+    EXPECT_EQ(direct.render(q).rgba8, f.rgba8);
+    EXPECT_EQ(client.framesOutstanding(), 0);
+}
+
+TEST(RenderClient, TfEditsAreStoredBeforeTheFrameThatNeedsThem) {
+    BallServer srv;
+    RenderClient client(srv.server->clientOptions());
+    Recorder rec(client);
+    ViewState s = openBall(client, rec, 32, 32);
+    ASSERT_TRUE(rec.meta);
+    client.requestFrame(orderOf(s, 1, false, 32, 32));
+    s.tf = TransferFunction({{-1000, 0, 0, 0, 0}, {1000, 0, 0, 0, 0}});  // transparent
+    ++s.tfVersion;
+    ASSERT_TRUE(waitFor([&] { return rec.frames.size() == 1; }));
+    client.requestFrame(orderOf(s, 2, false, 32, 32));
+    ASSERT_TRUE(waitFor([&] { return rec.frames.size() == 2 || !rec.errors.empty(); }));
+    const auto& before = rec.frames[0]->rgba8;
+    const auto& after = rec.frames[1]->rgba8;
+    EXPECT_GT(*std::max_element(before.begin(), before.end()), 0);
+    EXPECT_TRUE(std::all_of(after.begin(), after.end(), [](std::uint8_t v) { return v == 0; }))
+        << "the transparent TF was used";
+}
+
+TEST(RenderClient, NewerInteractiveOrdersReplaceUnsentOnes) {
+    BallServer srv(200);  // each render waits 200 ms: orders pile up behind the one in flight
+    RenderClient client(srv.server->clientOptions());
+    Recorder rec(client);
+    ViewState s = openBall(client, rec, 48, 48);
+    ASSERT_TRUE(rec.meta);
+    const int n = 20;
+    for (int i = 1; i <= n; ++i) {
+        s.camera = rotateCamera(s.camera, 3, 0);
+        client.requestFrame(orderOf(s, std::uint64_t(i), true, 48, 48));
+        std::this_thread::sleep_for(20ms);
+    }
+    ASSERT_TRUE(waitFor([&] { return client.framesOutstanding() == 0; }));
+    ASSERT_TRUE(rec.errors.empty()) << rec.errors[0].toStdString();
+    ASSERT_FALSE(rec.frames.empty());
+    EXPECT_LT(rec.frames.size(), std::size_t(n) / 2) << "stale orders were replaced, not all rendered";
+    EXPECT_EQ(rec.frames.back()->sequence, std::uint64_t(n)) << "the latest camera is always rendered";
+    for (std::size_t i = 1; i < rec.frames.size(); ++i)
+        EXPECT_GT(rec.frames[i]->sequence, rec.frames[i - 1]->sequence) << "frames arrive in order";
+    for (const auto& f : rec.frames) {
+        EXPECT_TRUE(f->interactive);
+        EXPECT_EQ(f->width, 48);
+    }
+}
+
+TEST(RenderClient, AStillIsNeverReplacedByALaterInteractiveOrder) {
+    BallServer srv(300);
+    RenderClient client(srv.server->clientOptions());
+    Recorder rec(client);
+    ViewState s = openBall(client, rec, 40, 40);
+    ASSERT_TRUE(rec.meta);
+    client.requestFrame(orderOf(s, 1, true, 40, 40));   // sent at once
+    std::this_thread::sleep_for(50ms);
+    client.requestFrame(orderOf(s, 2, false, 40, 40));  // waits behind it
+    client.requestFrame(orderOf(s, 3, true, 40, 40));   // older than the still by then: dropped
+    ASSERT_TRUE(waitFor([&] { return client.framesOutstanding() == 0; }));
+    std::vector<std::uint64_t> seqs;
+    for (const auto& f : rec.frames) seqs.push_back(f->sequence);
+    EXPECT_EQ(seqs, (std::vector<std::uint64_t>{1, 2}));
+    ASSERT_EQ(rec.frames.size(), 2u);
+    EXPECT_FALSE(rec.frames[1]->interactive);
+}
+
+TEST(RenderClient, TheCallingThreadKeepsRunningWhileTheServerIsSlow) {
+    BallServer srv(1500);  // every frame takes at least 1.5 s on the server
+    RenderClient client(srv.server->clientOptions());
+    Recorder rec(client);
+    ViewState s = openBall(client, rec, 64, 64);
+    ASSERT_TRUE(rec.meta);
+
+    // A 10 ms timer on this (the UI) thread: its ticks must keep coming while frames are awaited.
+    QElapsedTimer sinceTick;
+    double maxGapMs = 0;
+    int ticks = 0;
+    QTimer timer;
+    timer.setInterval(10);
+    QObject::connect(&timer, &QTimer::timeout, [&] {
+        maxGapMs = std::max(maxGapMs, double(sinceTick.nsecsElapsed()) / 1e6);
+        sinceTick.restart();
+        ++ticks;
+    });
+    sinceTick.start();
+    timer.start();
+    QElapsedTimer wall;
+    wall.start();
+    for (int i = 1; i <= 3; ++i) {
+        s.camera = rotateCamera(s.camera, 10, 0);
+        QElapsedTimer call;
+        call.start();
+        client.requestFrame(orderOf(s, std::uint64_t(i), i < 3, 64, 64));
+        EXPECT_LT(call.elapsed(), 20) << "requestFrame returns at once";
+    }
+    ASSERT_TRUE(waitFor([&] { return client.framesOutstanding() == 0; }, 60000));
+    const double waitedMs = double(wall.elapsed());
+    timer.stop();
+    ASSERT_TRUE(rec.errors.empty()) << rec.errors[0].toStdString();
+    EXPECT_GE(waitedMs, 1500.0) << "the server really was slow";
+    EXPECT_LT(maxGapMs, 100.0) << "the event loop stalled while frames were awaited";
+    EXPECT_GT(ticks, int(waitedMs / 10 / 3)) << "timers kept firing";
+}
+
+TEST(RenderClient, ReportsAnUnknownSeries) {
+    BallServer srv;
+    RenderClient client(srv.server->clientOptions());
+    Recorder rec(client);
+    client.connectAndList();
+    ASSERT_TRUE(waitFor([&] { return rec.listed; }));
+    client.openSeries("nrrd:does-not-exist");
+    ASSERT_TRUE(waitFor([&] { return !rec.errors.empty(); }));
+    EXPECT_FALSE(rec.meta.has_value());
+}
+
+}  // namespace
+}  // namespace vx::viewer
+
+int main(int argc, char** argv) {
+    QCoreApplication app(argc, argv);  // queued signals from the RenderClient thread need one
+    ::testing::InitGoogleTest(&argc, argv);
+    return RUN_ALL_TESTS();
+}
