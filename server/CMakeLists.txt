@@ -23,3 +23,9 @@ set_target_properties(vx_server_latency PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CM
 add_executable(vx_record_session bench/record_session.cpp)
 target_link_libraries(vx_record_session PRIVATE vx_net CLI11::CLI11 vx_warnings)
 set_target_properties(vx_record_session PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+# vx_command_log_bench: what --log-commands costs the frontend, bursts with and without the log.
+add_executable(vx_command_log_bench bench/command_log_bench.cpp)
+target_include_directories(vx_command_log_bench PRIVATE ${CPPZMQ_INCLUDE_DIR})
+target_link_libraries(vx_command_log_bench PRIVATE vx_server vx_proto CLI11::CLI11 PkgConfig::VX_ZMQ vx_warnings)
+set_target_properties(vx_command_log_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
