@@ -6,9 +6,14 @@
 #include <fstream>
 #include <sstream>
 
+#include <csignal>
+#include <sys/socket.h>
+#include <unistd.h>
+
 #include <CLI/CLI.hpp>
 #include <QApplication>
 #include <QDir>
+#include <QSocketNotifier>
 #include <QSurfaceFormat>
 #include <QTimer>
 #include <QVTKOpenGLNativeWidget.h>
@@ -21,6 +26,14 @@
 #include "widgets/script_runner.h"
 
 namespace {
+
+/// SIGINT and SIGTERM end the event loop (self-pipe: a handler may only write), so the local
+/// server is stopped and the statistics written as on a normal quit.
+int gSignalPipe[2] = {-1, -1};
+void onStopSignal(int) {
+    const char c = 1;
+    [[maybe_unused]] const auto n = ::write(gSignalPipe[0], &c, 1);
+}
 
 void writeStats(const std::string& path, const vx::viewer::MainWindow& w) {
     const auto& s = w.stats();
@@ -164,6 +177,17 @@ int main(int argc, char** argv) {
             std::fprintf(stderr, "voxcast-viewer: %s\n", e.what());
             return 2;
         }
+    }
+
+    std::unique_ptr<QSocketNotifier> stopNotifier;
+    if (::socketpair(AF_UNIX, SOCK_STREAM, 0, gSignalPipe) == 0) {
+        stopNotifier = std::make_unique<QSocketNotifier>(gSignalPipe[1], QSocketNotifier::Read);
+        QObject::connect(stopNotifier.get(), &QSocketNotifier::activated, &app, [&] {
+            std::fprintf(stderr, "voxcast-viewer: stop signal received, closing\n");
+            app.quit();
+        });
+        std::signal(SIGINT, onStopSignal);
+        std::signal(SIGTERM, onStopSignal);
     }
 
     const int loopCode = app.exec();

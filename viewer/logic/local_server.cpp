@@ -4,7 +4,15 @@
 #include <QDir>
 #include <QFileInfo>
 
+#include <csignal>
+#include <sys/prctl.h>
+
 namespace vx::viewer {
+
+void ServerProcess::setupChildProcess() {
+    // In the child, between fork and exec: SIGTERM (the clean stop) when the viewer's thread dies.
+    ::prctl(PR_SET_PDEATHSIG, SIGTERM);
+}
 
 LocalServer::LocalServer(QString dataDir, QObject* parent) : QObject(parent), mDataDir(std::move(dataDir)) {
     // The server's log (one line per event) goes where the viewer's goes.

@@ -8,6 +8,13 @@
 
 namespace vx::viewer {
 
+/// `voxcast serve` as a child that dies with the viewer: a viewer killed outright (SIGKILL, a crash)
+/// never leaves a server behind.
+class ServerProcess : public QProcess {
+protected:
+    void setupChildProcess() override;
+};
+
 class LocalServer : public QObject {
     Q_OBJECT
 public:
@@ -26,7 +33,7 @@ signals:
 private:
     void readOutput();
     QString mDataDir;
-    QProcess mProcess;
+    ServerProcess mProcess;
     QByteArray mOutput;
     bool mReady = false;
 };

@@ -210,8 +210,10 @@ void RenderView::syncPlaneWidgets() {
         rep->ScaleEnabledOff();
         rep->OutsideBoundsOff();
         rep->ConstrainToWidgetBoundsOn();
-        rep->GetPlaneProperty()->SetOpacity(0.12);
-        rep->GetSelectedPlaneProperty()->SetOpacity(0.25);
+        // The plane's polygon would veil the server's image: only its edges and normal are drawn
+        // (a grab shows the polygon while the plane is dragged).
+        rep->DrawPlaneOff();
+        rep->GetSelectedPlaneProperty()->SetOpacity(0.15);
         auto widget = vtkSmartPointer<vtkImplicitPlaneWidget2>::New();
         widget->SetInteractor(mWindow->GetInteractor());
         widget->SetRepresentation(rep);
