@@ -36,6 +36,7 @@ struct BenchArgs {
     std::vector<std::string> gpuSkip{"fused"};       ///< CUDA skipping schemes to measure
     std::vector<std::string> gradient{"on-the-fly"};  ///< CUDA gradient sources (hardware sampler)
     std::vector<std::string> tileOrder{"row-major"};  ///< CUDA tile orders
+    std::vector<std::string> sampleBatching{"single"};  ///< CUDA composite sample evaluation
     int device = 0;
     int views = 24, sweepViews = 2, resampleZ = 0, threads = 0, warmup = 1;
     std::string sweepSize = "256x256";
@@ -57,6 +58,7 @@ double percentile(std::vector<double> v, double q) {
 const std::vector<std::string> kSkipSchemeNames{"fused", "breadth-first"};
 const std::vector<std::string> kGradientNames{"on-the-fly", "volume"};
 const std::vector<std::string> kTileOrderNames{"row-major", "centre-first"};
+const std::vector<std::string> kSampleBatchingNames{"single", "batched"};
 void requireNames(const std::vector<std::string>& given, const std::vector<std::string>& names,
                   const std::string& option) {
     for (const std::string& g : given) {
@@ -70,6 +72,9 @@ GpuSkipScheme skipSchemeNamed(const std::string& n) {
 GpuGradient gradientNamed(const std::string& n) { return n == "volume" ? GpuGradient::Volume : GpuGradient::OnTheFly; }
 GpuTileOrder tileOrderNamed(const std::string& n) {
     return n == "centre-first" ? GpuTileOrder::CentreFirst : GpuTileOrder::RowMajor;
+}
+GpuSampleBatching sampleBatchingNamed(const std::string& n) {
+    return n == "batched" ? GpuSampleBatching::Batched : GpuSampleBatching::Single;
 }
 
 std::string cpuModel() {
@@ -280,6 +285,7 @@ json peerCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene>
     renderer.setSkipScheme(skipSchemeNamed(a.gpuSkip.front()));
     renderer.setGradient(gradientNamed(a.gradient.front()));
     renderer.setTileOrder(tileOrderNamed(a.tileOrder.front()));
+    renderer.setSampleBatching(sampleBatchingNamed(a.sampleBatching.front()));
     json scenesOut = json::array();
     std::vector<float> frame;
     Image8 montage;
@@ -355,6 +361,7 @@ json peerCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene>
     if (!a.peerPng.empty() && !montage.pixels.empty()) writePng(a.peerPng, montage);
     return json{{"cameras", int(cams.size())}, {"size", {w, h}}, {"sampler", a.sampler},
                 {"skipScheme", a.gpuSkip.front()}, {"gradient", a.gradient.front()}, {"tileOrder", a.tileOrder.front()},
+                {"sampleBatching", a.sampleBatching.front()},
                 {"frame", "VTK world: voxel (i, j, k) at (i·sx, j·sy, k·sz)"}, {"scenes", scenesOut},
                 {"montage", {{"cols", cols}, {"rows", rows}, {"tf", scenes.front().tfName}, {"step", 0.5}, {"preintegrate", true}}}};
 }
@@ -383,23 +390,26 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
     out["orbit"] = json::array();
     std::vector<float> frame;
     struct Variant {
-        std::string skip, gradient, tiles;
+        std::string skip, gradient, tiles, batching;
     };
     std::vector<Variant> variants;
     for (const std::string& k : a.gpuSkip) {
         for (const std::string& g : a.gradient) {
             // The software sampler always differentiates on the fly.
             if (sampler == GpuSampler::Software && g != "on-the-fly") continue;
-            for (const std::string& t : a.tileOrder) variants.push_back({k, g, t});
+            for (const std::string& t : a.tileOrder)
+                for (const std::string& b : a.sampleBatching) variants.push_back({k, g, t, b});
         }
     }
-    if (variants.empty()) variants.push_back({a.gpuSkip.front(), "on-the-fly", a.tileOrder.front()});
+    if (variants.empty())
+        variants.push_back({a.gpuSkip.front(), "on-the-fly", a.tileOrder.front(), a.sampleBatching.front()});
     for (std::size_t si = 0; si < scenes.size() * variants.size(); ++si) {
         const Scene& s = scenes[si / variants.size()];
         const Variant& variant = variants[si % variants.size()];
         renderer.setSkipScheme(skipSchemeNamed(variant.skip));
         renderer.setGradient(gradientNamed(variant.gradient));
         renderer.setTileOrder(tileOrderNamed(variant.tiles));
+        renderer.setSampleBatching(sampleBatchingNamed(variant.batching));
         auto measure = [&](bool skip) {
             BenchArgs b = a;
             b.skip = skip;
@@ -424,7 +434,8 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
         };
         json entry{{"tf", s.tfName}, {"shade", s.shade}, {"mode", a.mode}, {"size", {w, h}}, {"step", a.step},
                    {"ert", a.ert}, {"preintegrate", a.preintegrate}, {"views", a.views},
-                   {"skipScheme", variant.skip}, {"gradient", variant.gradient}, {"tileOrder", variant.tiles}};
+                   {"skipScheme", variant.skip}, {"gradient", variant.gradient}, {"tileOrder", variant.tiles},
+                   {"sampleBatching", variant.batching}};
         entry["skip"] = measure(true);
         entry["noSkip"] = measure(false);
         entry["skipSpeedup"] = entry["noSkip"]["kernelMedianMs"].get<double>() / entry["skip"]["kernelMedianMs"].get<double>();
@@ -522,6 +533,9 @@ Command addBenchCommand(CLI::App& app) {
         ->capture_default_str();
     cmd->add_option("--tile-order", a->tileOrder, "CUDA tile orders to measure: row-major, centre-first")
         ->capture_default_str();
+    cmd->add_option("--sample-batching", a->sampleBatching,
+                    "CUDA composite samples to measure: single (one at a time), batched (2 or 4 fetches in flight)")
+        ->capture_default_str();
     cmd->add_option("--camera-json", a->cameraJson,
                     "CUDA peer run: render VTK's cameras (vtk_gpu_bench.py JSON) in VTK's world frame, against "
                     "our converged render, instead of the orbit");
@@ -541,6 +555,7 @@ Command addBenchCommand(CLI::App& app) {
         requireNames(a->gpuSkip, kSkipSchemeNames, "--gpu-skip");
         requireNames(a->gradient, kGradientNames, "--gradient");
         requireNames(a->tileOrder, kTileOrderNames, "--tile-order");
+        requireNames(a->sampleBatching, kSampleBatchingNames, "--sample-batching");
         if (!a->cameraJson.empty() && a->backend != "cuda")
             throw std::invalid_argument("--camera-json needs --backend cuda");
         const IntegrationMode mode = parseMode(a->mode);

@@ -20,5 +20,6 @@ void CudaRenderer::setPoisonOutput(bool) {}
 void CudaRenderer::setSkipScheme(GpuSkipScheme) {}
 void CudaRenderer::setGradient(GpuGradient) {}
 void CudaRenderer::setTileOrder(GpuTileOrder) {}
+void CudaRenderer::setSampleBatching(GpuSampleBatching) {}
 
 }  // namespace vx

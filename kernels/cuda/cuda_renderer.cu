@@ -169,6 +169,7 @@ struct CudaRenderer::Impl {
     cudaEvent_t skipDone = nullptr;  ///< after the breadth-first passes
     GpuSkipScheme skipScheme = GpuSkipScheme::Fused;
     GpuTileOrder tileOrder = GpuTileOrder::RowMajor;
+    GpuSampleBatching sampleBatching = GpuSampleBatching::Single;
     DeviceBuffer tileOrderBuffer;                  ///< the centre-first permutation of the tiles
     std::array<int, 2> tileOrderFor{0, 0};        ///< the frame size it was built for
     bool usedBreadthFirst = false;  ///< the last launch ran the breadth-first passes
@@ -209,6 +210,7 @@ struct CudaRenderer::Impl {
     FrameParams prepare(const RenderOptions& o, const TransferFunction& tf) {
         const auto t0 = std::chrono::steady_clock::now();
         FrameParams fp = prepareFrameGeometry(*volume, o);
+        fp.batchSamples = sampleBatching == GpuSampleBatching::Batched;
         if (o.skip && pyramid.brickSizes() != o.brickSizes)
             pyramid.build(voxels.get<void>(), volume->type(), volume->dims, o.brickSizes);
         tables.update(tf, o, valueRange, o.skip ? &pyramid : nullptr);
@@ -431,6 +433,7 @@ void CudaRenderer::setPoisonOutput(bool on) { mImpl->poison = on; }
 void CudaRenderer::setSkipScheme(GpuSkipScheme scheme) { mImpl->skipScheme = scheme; }
 void CudaRenderer::setGradient(GpuGradient gradient) { mImpl->gradientSource = gradient; }
 void CudaRenderer::setTileOrder(GpuTileOrder order) { mImpl->tileOrder = order; }
+void CudaRenderer::setSampleBatching(GpuSampleBatching batching) { mImpl->sampleBatching = batching; }
 
 void CudaRenderer::render(const RenderOptions& o, const TransferFunction& tf, std::vector<float>& rgba,
                           GpuSampler sampler, GpuFrameTimes* times, RenderStats* stats) {

@@ -244,6 +244,35 @@ TEST(CudaRenderer, TileOrderDoesNotChangeTheImage) {
     }
 }
 
+TEST(CudaRenderer, SampleBatchingDoesNotChangeTheImage) {
+    VX_REQUIRE_GPU();
+    const Volume v = test::makeCtLikeVolume({96, 100, 80});
+    CudaRenderer gpu(v);
+    gpu.setPoisonOutput(true);
+    // Batches of 2 (shaded) and 4 (unshaded), with and without pre-integration, across bricks and
+    // early ray termination: the same samples and the same arithmetic, so the same bits.
+    for (const GpuCase& c : {GpuCase{"", IntegrationMode::Composite, true, true, true, false, false},
+                             GpuCase{"", IntegrationMode::Composite, false, false, true, true, false},
+                             GpuCase{"", IntegrationMode::Composite, true, false, false, false, false}}) {
+        const TransferFunction tf = tfFor(c.mode);
+        const RenderOptions o = optionsFor(c, v, 100, 70, {35.0, 20, 1.3});
+        for (GpuSkipScheme scheme : {GpuSkipScheme::Fused, GpuSkipScheme::BreadthFirst}) {
+            gpu.setSkipScheme(scheme);
+            for (GpuSampler sampler : {GpuSampler::Software, GpuSampler::Hardware}) {
+                std::vector<float> single, batched;
+                gpu.setSampleBatching(GpuSampleBatching::Single);
+                gpu.render(o, tf, single, sampler);
+                gpu.setSampleBatching(GpuSampleBatching::Batched);
+                gpu.render(o, tf, batched, sampler);
+                ASSERT_TRUE(allFinite(batched)) << "unwritten (poisoned) pixels";
+                EXPECT_EQ(test::maxAbsDiff(single, batched), 0.0f)
+                    << "shade " << c.shade << " preintegrate " << c.preintegrate << " skip " << c.skip;
+            }
+        }
+    }
+    gpu.setSampleBatching(GpuSampleBatching::Single);
+}
+
 TEST(CudaRenderer, BatchEqualsSingleFramesAndWritesEveryPixel) {
     VX_REQUIRE_GPU();
     const Volume v = test::makeCtLikeVolume({96, 100, 80});

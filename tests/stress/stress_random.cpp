@@ -10,7 +10,8 @@
 // for what does not depend on interpolation accuracy (sane output, skipping on ≡ off), and its
 // distance from the software sampler is reported as a measurement. Exit status 0: no failure; 1:
 // some scene failed; 2: bad arguments; 3: the backend cannot run here (no GPU, built without CUDA).
-// VOXCAST_STRESS_SKIP_SCHEME=breadth-first selects the CUDA backend's breadth-first skipping.
+// VOXCAST_STRESS_SKIP_SCHEME=breadth-first selects the CUDA backend's breadth-first skipping,
+// VOXCAST_STRESS_SAMPLE_BATCHING=batched its batched composite samples.
 
 #include <chrono>
 #include <cstdio>

@@ -62,6 +62,11 @@ inline GpuSkipScheme stressSkipScheme() {
     return e && !std::strcmp(e, "breadth-first") ? GpuSkipScheme::BreadthFirst
                                                  : GpuSkipScheme::Fused;
 }
+/// VOXCAST_STRESS_SAMPLE_BATCHING=batched: composite samples in batches (GpuSampleBatching).
+inline GpuSampleBatching stressSampleBatching() {
+    const char* e = std::getenv("VOXCAST_STRESS_SAMPLE_BATCHING");
+    return e && !std::strcmp(e, "batched") ? GpuSampleBatching::Batched : GpuSampleBatching::Single;
+}
 #endif
 
 /// A line naming the backend (and, on the GPU, the sampler and skipping scheme) for logs.
@@ -69,7 +74,8 @@ inline std::string backendDescription(Backend b) {
     if (b == Backend::Cpu) return "cpu";
 #if VX_STRESS_HAS_CUDA
     return std::string("cuda (software sampler; skip scheme ") +
-           (stressSkipScheme() == GpuSkipScheme::BreadthFirst ? "breadth-first" : "fused") + ")";
+           (stressSkipScheme() == GpuSkipScheme::BreadthFirst ? "breadth-first" : "fused") +
+           (stressSampleBatching() == GpuSampleBatching::Batched ? "; batched samples)" : ")");
 #else
     return "cuda (not built)";
 #endif
@@ -121,6 +127,7 @@ public:
         // (the host-side poison of renderPoisoned is overwritten by the read-back).
         mGpu->setPoisonOutput(true);
         mGpu->setSkipScheme(stressSkipScheme());
+        mGpu->setSampleBatching(stressSampleBatching());
 #else
         throw std::runtime_error("the stress suite was built without the CUDA backend");
 #endif

@@ -62,13 +62,7 @@ VX_HOSTDEV inline PixelStats integratePass(int px, int py, const FrameParams& fp
     CompositeMarcher<Sampler, Tf, Shade, Real> m{&fp, &sample, s.ray, s.shade, s.grid, s.exponent};
     int j = vxMin(s.grid.firstAtOrAfter(iv.t0), s.count);
     std::uint32_t skipped = std::uint32_t(j);
-    bool finished = false;
-    while (j < s.count && s.grid.at(j) <= tf) {
-        if (m.process(j++)) {
-            finished = true;
-            break;
-        }
-    }
+    const bool finished = m.template processRun<true>(j, s.count, tf);
     if (!finished && s.count > j) skipped += std::uint32_t(s.count - j);
     stats.taken = m.taken;
     stats.skipped = skipped;

@@ -54,6 +54,11 @@ enum class GpuGradient { OnTheFly, Volume };
 /// single frame). The image is the same either way.
 enum class GpuTileOrder { RowMajor, CentreFirst };
 
+/// How a ray evaluates its composite samples: one at a time, or in batches of 2 (shaded) or 4
+/// whose fetches are in flight together (march.h, CompositeMarcher::processBatch). The image is
+/// the same either way; batches cost registers and hide latency where a launch has few rays.
+enum class GpuSampleBatching { Single, Batched };
+
 class CudaRenderer {
 public:
     /// Uploads `volume` to GPU `device`. The volume must outlive the renderer. Throws
@@ -85,6 +90,8 @@ public:
     void setGradient(GpuGradient gradient);
     /// Chooses the tile order for later frames (default RowMajor).
     void setTileOrder(GpuTileOrder order);
+    /// Chooses how rays evaluate their composite samples for later frames (default Single).
+    void setSampleBatching(GpuSampleBatching batching);
 
     /// Device memory this renderer holds, bytes.
     std::uint64_t deviceBytes() const;

@@ -66,6 +66,10 @@ struct FrameParams {
     const float* jitter = nullptr;  ///< jitterSize² values in [0, 1); null = no jitter
     int jitterSize = 0;
 
+    /// GPU only (the CPU always batches): composite samples evaluated in batches, several fetches
+    /// in flight per ray (CompositeMarcher::batched). The same samples and arithmetic either way.
+    bool batchSamples = false;
+
     int numSkipLevels = 0;                     ///< 0 = skipping off
     SkipLevelView skipLevels[kMaxSkipLevels];  ///< coarse to fine
 };

@@ -107,14 +107,18 @@ struct CompositeMarcher {
         return Composite::done(acc, fp->ertThreshold);
     }
 
-    /// Whether runs of samples go in batches (processBatch): on the CPU, where one sample's
-    /// chain of dependent latencies (fetch → table → log/exp → divide) leaves the core idle; not
-    /// on the GPU, which hides latency with other threads and would pay the registers.
+    /// Whether runs of samples go in batches (processBatch): their fetches and table look-ups are
+    /// independent, so one ray keeps several in flight. The CPU always does (one sample's chain of
+    /// dependent latencies — fetch → table → log/exp → divide — leaves the core idle otherwise);
+    /// on the GPU it is FrameParams::batchSamples: more registers per thread against more latency
+    /// hidden per ray, which pays where a launch has too few rays to hide it (one 512² frame).
+    VX_HOSTDEV VX_ALWAYS_INLINE bool batched() const {
 #if defined(__CUDA_ARCH__)
-    static constexpr bool kPairs = false;
+        return fp->batchSamples;
 #else
-    static constexpr bool kPairs = true;
+        return true;
 #endif
+    }
 
     /// Source colour of a sample (previous value `prev` for pre-integration): zero where the
     /// table says transparent, else corrected and shaded. Blending a zero source changes nothing.
@@ -174,7 +178,7 @@ struct CompositeMarcher {
     /// sample used.
     template <bool bounded>
     VX_HOSTDEV VX_ALWAYS_INLINE bool processRun(int& j, int end, Real last) {
-        if constexpr (kPairs) {
+        if (batched()) {
             // at() is non-decreasing in j: at(j + kBatch − 1) ≤ last implies the others are.
             while (j + kBatch - 1 < end && (!bounded || grid.at(j + kBatch - 1) <= last)) {
                 int used = 0;
