@@ -10,7 +10,7 @@ target_include_directories(vx_viewer_state PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(vx_viewer_state PUBLIC vx_common vx_net PRIVATE vx_warnings)
 
 # logic: the RenderClient thread, the interactive/still policy, the local server; Qt Core only.
-add_library(vx_viewer_logic STATIC logic/frame_policy.cpp logic/render_client.cpp logic/local_server.cpp)
+add_library(vx_viewer_logic STATIC logic/frame_policy.cpp logic/histogram.cpp logic/render_client.cpp logic/local_server.cpp)
 set_target_properties(vx_viewer_logic PROPERTIES AUTOMOC ON)
 target_link_libraries(vx_viewer_logic PUBLIC vx_viewer_state Qt5::Core Threads::Threads PRIVATE vx_warnings)
 

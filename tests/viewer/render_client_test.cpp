@@ -221,6 +221,38 @@ TEST(RenderClient, TheCallingThreadKeepsRunningWhileTheServerIsSlow) {
     EXPECT_GT(ticks, int(waitedMs / 10 / 3)) << "timers kept firing";
 }
 
+TEST(RenderClient, MeasuresTheValueHistogramThroughRenders) {
+    BallServer srv;  // values −1000 outside a ball of radius √0.5 · 16 voxels, 1000 inside
+    RenderClient client(srv.server->clientOptions());
+    Recorder rec(client);
+    const ViewState s = openBall(client, rec, 32, 32);
+    ASSERT_TRUE(rec.meta);
+    std::vector<double> edges, counts;
+    QObject::connect(&client, &RenderClient::histogramReady, [&](std::vector<double> e, std::vector<double> c) {
+        edges = std::move(e);
+        counts = std::move(c);
+    });
+    client.measureHistogram(s.volume);
+    client.requestFrame(orderOf(s, 1, false, 32, 32));  // frames go first, the histogram between them
+    ASSERT_TRUE(waitFor([&] { return !counts.empty() || !rec.errors.empty(); }));
+    ASSERT_TRUE(rec.errors.empty()) << rec.errors[0].toStdString();
+    ASSERT_EQ(rec.frames.size(), 1u);
+    ASSERT_EQ(edges.size(), counts.size() + 1);
+    EXPECT_LE(edges.front(), -1000);
+    EXPECT_GE(edges.back(), 1000);
+    // The two values hold nearly everything; trilinear samples between them are few.
+    const double air = counts.front(), ball = counts.back();
+    double between = 0;
+    for (std::size_t k = 1; k + 1 < counts.size(); ++k) between += counts[k];
+    EXPECT_GT(air, 5 * between);
+    EXPECT_GT(ball, 0);
+    // Volume fractions: the ball is 4/3·π·r³ with r = √0.5·16 voxels of the 40 × 36 × 32 grid
+    // (about 13 %), the samples of the sampled box [0, w−1] × … being the measure.
+    const double r = std::sqrt(0.5) * 16;
+    const double ballShare = 4.0 / 3.0 * 3.14159265358979 * r * r * r / (39.0 * 35.0 * 31.0);
+    EXPECT_NEAR(ball / (air + ball + between), ballShare, 0.3 * ballShare);
+}
+
 TEST(RenderClient, ReportsAnUnknownSeries) {
     BallServer srv;
     RenderClient client(srv.server->clientOptions());

@@ -339,6 +339,7 @@ TEST(ViewerWindow, DraggingATfKeypointSendsFramesThatFollow) {
     w.applyPreset("ct-bone");
     ASSERT_TRUE(waitUntil([&] { return w.isSettled(); }));
     TfEditor* tf = w.tfEditor();
+    EXPECT_TRUE(waitUntil([&] { return tf->hasHistogram(); }, 60000)) << "the histogram is measured after opening";
     const std::uint64_t versionBefore = w.state().tfVersion;
     const auto pointsBefore = w.state().tf.points();
     // Find a keypoint on screen: the editor draws them where toScreen puts them; grab the third.

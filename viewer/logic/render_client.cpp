@@ -8,14 +8,17 @@ namespace {
 /// How long the worker waits for a reply before it looks at new orders again, ms. Short, so a new
 /// order is taken within a frame; the wait is in zmq_poll, not a spin.
 constexpr int kPollMs = 5;
-/// The one TF id the viewer uses: every edit re-stores it before the next frame.
+/// The one TF id the viewer's frames use: every edit re-stores it before the next frame.
 constexpr std::uint32_t kTfId = 1;
+/// The id of the histogram's measuring functions.
+constexpr std::uint32_t kHistogramTfId = 2;
 
 void registerTypes() {
     static const bool once = [] {
         qRegisterMetaType<std::vector<vx::net::SeriesSummary>>("std::vector<vx::net::SeriesSummary>");
         qRegisterMetaType<vx::net::VolumeMeta>("vx::net::VolumeMeta");
         qRegisterMetaType<std::shared_ptr<const vx::viewer::Frame>>("std::shared_ptr<const vx::viewer::Frame>");
+        qRegisterMetaType<std::vector<double>>("std::vector<double>");
         return true;
     }();
     (void)once;
@@ -40,7 +43,7 @@ RenderClient::~RenderClient() {
 void RenderClient::connectAndList() {
     {
         std::lock_guard<std::mutex> lock(mMutex);
-        mTasks.push_back({Task::Kind::ConnectAndList, {}});
+        mTasks.push_back({Task::Kind::ConnectAndList, {}, {}});
     }
     mWake.notify_all();
 }
@@ -48,7 +51,16 @@ void RenderClient::connectAndList() {
 void RenderClient::openSeries(const std::string& seriesId) {
     {
         std::lock_guard<std::mutex> lock(mMutex);
-        mTasks.push_back({Task::Kind::Open, seriesId});
+        mTasks.push_back({Task::Kind::Open, seriesId, {}});
+    }
+    mWake.notify_all();
+}
+
+void RenderClient::measureHistogram(const VolumeGeometry& volume) {
+    {
+        std::lock_guard<std::mutex> lock(mMutex);
+        Task t{Task::Kind::Histogram, {}, volume};
+        mTasks.push_back(std::move(t));
     }
     mWake.notify_all();
 }
@@ -86,7 +98,7 @@ void RenderClient::run() {
         {
             std::unique_lock<std::mutex> lock(mMutex);
             if (!mInFlight)
-                mWake.wait(lock, [this] { return mStop || !mTasks.empty() || mPending.has_value(); });
+                mWake.wait(lock, [this] { return mStop || !mTasks.empty() || mPending.has_value() || mHistogram.has_value(); });
             if (mStop) break;
             if (!mTasks.empty()) {
                 task = mTasks.front();
@@ -97,10 +109,11 @@ void RenderClient::run() {
             handle(*client, *task);
             continue;
         }
+        // Frames first; the histogram's renders go between them.
         if (mInFlight) {
             poll(*client);
-        } else {
-            sendNext(*client);
+        } else if (!sendNext(*client) && mHistogram) {
+            stepHistogram(*client);
         }
     }
 }
@@ -117,7 +130,11 @@ void RenderClient::handle(net::Client& client, const Task& task) {
                 break;
             }
             case Task::Kind::Open:
+                mHistogram.reset();  // of the series before
                 emit volumeOpened(client.openVolume(task.seriesId));
+                break;
+            case Task::Kind::Histogram:
+                mHistogram = HistogramJob{planHistogram(task.volume), 0, {}};
                 break;
             case Task::Kind::Stop: break;
         }
@@ -126,11 +143,30 @@ void RenderClient::handle(net::Client& client, const Task& task) {
     }
 }
 
-void RenderClient::sendNext(net::Client& client) {
+void RenderClient::stepHistogram(net::Client& client) {
+    HistogramJob& job = *mHistogram;
+    try {
+        client.setTransferFunction(kHistogramTfId, job.plan.tfs[job.next]);
+        net::RenderRequest q = job.plan.request;
+        q.tfId = kHistogramTfId;
+        const net::RenderResult r = client.render(q);
+        accumulateHistogram(job.plan, job.next, r.rgba, job.counts);
+    } catch (const std::exception& e) {
+        mHistogram.reset();
+        emit failed(QString::fromStdString(std::string("histogram: ") + e.what()));
+        return;
+    }
+    if (++job.next == job.plan.tfs.size()) {
+        emit histogramReady(job.plan.edges, job.counts);
+        mHistogram.reset();
+    }
+}
+
+bool RenderClient::sendNext(net::Client& client) {
     FrameOrder order;
     {
         std::lock_guard<std::mutex> lock(mMutex);
-        if (!mPending) return;
+        if (!mPending) return false;
         order = std::move(*mPending);
         mPending.reset();
     }
@@ -155,6 +191,7 @@ void RenderClient::sendNext(net::Client& client) {
         }
         emit failed(QString::fromStdString(e.what()));
     }
+    return true;
 }
 
 void RenderClient::poll(net::Client& client) {

@@ -17,6 +17,7 @@
 #include <QObject>
 #include <QString>
 
+#include "logic/histogram.h"
 #include "vx/net/client.h"
 #include "vx/tf/transfer_function.h"
 
@@ -55,6 +56,9 @@ public:
     /// volumeOpened() once the series is resident on the server, or failed().
     void openSeries(const std::string& seriesId);
     void requestFrame(FrameOrder order);
+    /// Measures the series' value histogram (histogram.h) between frames, which go first:
+    /// histogramReady() when done.
+    void measureHistogram(const VolumeGeometry& volume);
     /// Frames ordered but not yet answered (sent or waiting), for tests and the status bar.
     int framesOutstanding() const;
 
@@ -63,17 +67,21 @@ signals:
     void catalogReady(std::vector<vx::net::SeriesSummary> series);
     void volumeOpened(vx::net::VolumeMeta meta);
     void frameReady(std::shared_ptr<const vx::viewer::Frame> frame);
+    /// Bin edges (counts.size() + 1 values) and the relative volume of each bin's values.
+    void histogramReady(std::vector<double> edges, std::vector<double> counts);
     /// A request failed; `what` is a sentence for the status bar or the script's error.
     void failed(QString what);
 
 private:
     struct Task {
-        enum class Kind { ConnectAndList, Open, Stop } kind;
+        enum class Kind { ConnectAndList, Open, Histogram, Stop } kind;
         std::string seriesId;
+        VolumeGeometry volume;
     };
     void run();
     void handle(net::Client& client, const Task& task);
-    void sendNext(net::Client& client);
+    bool sendNext(net::Client& client);
+    void stepHistogram(net::Client& client);
     void poll(net::Client& client);
 
     net::ClientOptions mOptions;
@@ -90,6 +98,12 @@ private:
         std::chrono::steady_clock::time_point sentAt;
     };
     std::optional<InFlight> mInFlight;
+    struct HistogramJob {
+        HistogramPlan plan;
+        std::size_t next = 0;
+        std::vector<double> counts;
+    };
+    std::optional<HistogramJob> mHistogram;
     std::uint64_t mStoredTfVersion = 0;
     bool mTfStored = false;
     std::thread mThread;  ///< last: starts after every member above exists

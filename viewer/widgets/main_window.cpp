@@ -252,6 +252,9 @@ void MainWindow::connectTo(const net::ClientOptions& options) {
     connect(mClient.get(), &RenderClient::catalogReady, this, &MainWindow::onCatalog);
     connect(mClient.get(), &RenderClient::volumeOpened, this, &MainWindow::onVolumeOpened);
     connect(mClient.get(), &RenderClient::frameReady, this, &MainWindow::onFrame);
+    connect(mClient.get(), &RenderClient::histogramReady, this, [this](std::vector<double> edges, std::vector<double> counts) {
+        mTfEditor->setHistogram(std::move(edges), std::move(counts));
+    });
     connect(mClient.get(), &RenderClient::failed, this, &MainWindow::onFailed);
     mConnectionLabel->setText("Connecting to " + QString::fromStdString(options.address) + "…");
     mClient->connectAndList();
@@ -302,6 +305,8 @@ void MainWindow::onVolumeOpened(net::VolumeMeta meta) {
                                  .arg(QString::fromStdString(meta.device)), 5000);
     mState.volume = VolumeGeometry::fromMeta(meta);
     mTfEditor->setValueRange(mState.volume.valueMin, mState.volume.valueMax);
+    mTfEditor->setHistogram({}, {});
+    mClient->measureHistogram(mState.volume);  // between frames, which go first
     mView->setVolume(mState.volume);
     const QSize size = mView->frameSize();
     mView->setCamera(namedViewCamera(NamedView{}, mState.volume, std::max(1, size.width()), std::max(1, size.height())));

@@ -26,6 +26,13 @@ void TfEditor::setValueRange(double lo, double hi) {
     update();
 }
 
+void TfEditor::setHistogram(std::vector<double> edges, std::vector<double> counts) {
+    if (edges.size() != counts.size() + 1) counts.clear();
+    mEdges = std::move(edges);
+    mCounts = std::move(counts);
+    update();
+}
+
 void TfEditor::setTransferFunction(const TransferFunction& tf) {
     mPoints.clear();
     for (const TfPoint& p : tf.points()) {
@@ -110,6 +117,18 @@ void TfEditor::paintEvent(QPaintEvent*) {
         const double x = toScreen(v, 0).x();
         painter.drawLine(QPointF(x, r.top()), QPointF(x, r.bottom()));
         painter.drawText(QPointF(x + 2, height() - 4), QString::number(v));
+    }
+    // The histogram, log scale over four decades: air and soft tissue outnumber bone by far.
+    if (!mCounts.empty()) {
+        const double top = *std::max_element(mCounts.begin(), mCounts.end());
+        if (top > 0) {
+            constexpr double kDecades = 1e4;
+            for (std::size_t k = 0; k < mCounts.size(); ++k) {
+                const double h = std::log1p(std::max(mCounts[k], 0.0) / top * kDecades) / std::log1p(kDecades);
+                const QPointF a = toScreen(mEdges[k], h), b = toScreen(mEdges[k + 1], 0);
+                painter.fillRect(QRectF(a, b), QColor(80, 90, 110));
+            }
+        }
     }
     if (mPoints.empty()) return;
     // The colour the function gives each value, under its opacity curve.

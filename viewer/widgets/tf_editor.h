@@ -1,11 +1,8 @@
 #pragma once
-// The transfer-function editor: keypoints (value, opacity) drawn over the volume's value axis, each
-// with its own colour. Drag a point to move it (frames follow the drag), double-click to add one,
-// right-click to remove one, Colour… to recolour the selected point.
-//
-// TODO(histogram): the protocol's VolumeInfo carries only the value range, so the editor draws the
-// value axis without the histogram of DESIGN.md §7 until the server sends one (asked for in the
-// issue 7 report: an optional `histogram` field of VolumeInfo).
+// The transfer-function editor: keypoints (value, opacity) drawn over the volume's histogram (log
+// scale; measured through the protocol, logic/histogram.h), each with its own colour. Drag a point
+// to move it (frames follow the drag), double-click to add one, right-click to remove one, Colour…
+// to recolour the selected point.
 #include <vector>
 
 #include <QWidget>
@@ -21,6 +18,9 @@ public:
 
     /// The value axis shown (the volume's range).
     void setValueRange(double lo, double hi);
+    /// Bars behind the curve: `counts` of the bins between consecutive `edges`; empty clears them.
+    void setHistogram(std::vector<double> edges, std::vector<double> counts);
+    bool hasHistogram() const { return !mCounts.empty(); }
     void setTransferFunction(const TransferFunction& tf);
     /// The edited function (colours pre-multiplied, as voxcast.tf/1).
     TransferFunction transferFunction() const;
@@ -56,6 +56,7 @@ private:
     int pointNear(const QPointF& pos) const;
 
     std::vector<Point> mPoints;
+    std::vector<double> mEdges, mCounts;
     double mUnitDistance = 1.0;
     std::string mName;
     double mLo = -1024, mHi = 3071;
