@@ -19,6 +19,7 @@
 
 #include "server/server_test_util.h"
 #include "vx/codec/png.h"
+#include "vx/net/curve.h"
 #include "widgets/main_window.h"
 #include "widgets/render_view.h"
 #include "widgets/tf_editor.h"
@@ -241,6 +242,33 @@ TEST(ViewerScript, AScreenshotWithoutItsStillFrameFailsAfterTheTimeout) {
     EXPECT_EQ(r.exitCode, 3) << r.stdErr;
     EXPECT_NE(r.stdErr.find("line 2:"), std::string::npos) << r.stdErr;
     EXPECT_FALSE(fs::exists(out / "never.png"));
+}
+
+TEST(ViewerScript, ConnectsWithCurveZmqKeysAndIsRefusedWithoutAnAllowedOne) {
+    if (!net::curveAvailable()) GTEST_SKIP() << "this libzmq has no CurveZMQ";
+    const fs::path out = outputDir("curve");
+    const net::CurveKeyPair serverKeys = net::generateCurveKeyPair(), alice = net::generateCurveKeyPair();
+    net::writeKeyFiles(out / "server", serverKeys);
+    net::writeKeyFiles(out / "alice", alice);
+    test::TempDir data("viewer-curve");
+    test::writeBallVolume(data.path / "ball.nrrd", {32, 32, 32}, 0);
+    server::ServerConfig cfg;
+    cfg.dataDir = data.path;
+    cfg.devices = server::parseDeviceList("cpu");
+    cfg.curveSecretKey = serverKeys.secretKey;
+    cfg.curveAllowedClients = {alice.publicKey};
+    test::TestServer srv(cfg);
+    const QString endpoint = QString::fromStdString(srv.endpoint);
+    const QString serverPub = QString::fromStdString((out / "server.pub").string());
+    const ViewerRun ok = runViewer(out, "open *\nscreenshot ok.png\nquit\n",
+                                   {"--server", endpoint, "--server-key", serverPub, "--client-key",
+                                    QString::fromStdString((out / "alice.key").string()), "--geometry", "480x360"});
+    EXPECT_EQ(ok.exitCode, 0) << ok.stdErr;
+    EXPECT_TRUE(fs::exists(out / "ok.png"));
+    // An ephemeral key is not on the allow-list: the server never answers, the client says why.
+    const ViewerRun refused = runViewer(out, "open *\nquit\n", {"--server", endpoint, "--server-key", serverPub}, 120);
+    EXPECT_EQ(refused.exitCode, 3) << refused.stdErr;
+    EXPECT_NE(refused.stdErr.find("refused"), std::string::npos) << refused.stdErr;
 }
 
 // ---- QTest: the window in this process -------------------------------------------------------

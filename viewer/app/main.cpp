@@ -3,6 +3,8 @@
 //   voxcast-viewer --local [DATA_DIR]      starts `voxcast serve` on loopback itself
 //   … [--open SERIES] [--script FILE] [--geometry WxH] [--stats-out FILE] [--timeout S]
 #include <cstdio>
+#include <cstdlib>
+#include <optional>
 #include <fstream>
 #include <sstream>
 
@@ -55,9 +57,18 @@ void writeStats(const std::string& path, const vx::viewer::MainWindow& w) {
 }  // namespace
 
 int main(int argc, char** argv) {
+    // --help needs no display; everything else does (Debian's VTK renders through X11/GLX only).
+    bool wantsHelp = false;
+    for (int i = 1; i < argc; ++i) wantsHelp = wantsHelp || std::string(argv[i]) == "--help" || std::string(argv[i]) == "-h";
+    if (!wantsHelp && !std::getenv("DISPLAY") && !std::getenv("WAYLAND_DISPLAY") && !std::getenv("QT_QPA_PLATFORM")) {
+        std::fprintf(stderr, "voxcast-viewer: no display ($DISPLAY is not set); run it on a desktop, or under "
+                             "scripts/with-xvfb.sh for scripts\n");
+        return 2;
+    }
     // QVTKOpenGLNativeWidget needs its surface format before the QApplication exists.
     QSurfaceFormat::setDefaultFormat(QVTKOpenGLNativeWidget::defaultFormat());
-    QApplication app(argc, argv);  // takes Qt's own options (-platform, …) out of argv
+    std::optional<QApplication> qapp;
+    if (!wantsHelp) qapp.emplace(argc, argv);  // takes Qt's own options (-platform, …) out of argv
     QApplication::setApplicationName("voxcast-viewer");
 
     CLI::App cli{"voxcast-viewer: the Voxcast desktop viewer. Connects to a render server (--server) or "
@@ -83,6 +94,8 @@ int main(int argc, char** argv) {
     } catch (const CLI::ParseError& e) {
         return cli.exit(e);
     }
+    if (!qapp) return 0;  // --help without its exception (a CLI11 quirk): nothing more to do
+    QApplication& app = *qapp;
     const bool local = localOpt->count() > 0;
     if (!local && server.empty()) {
         std::fprintf(stderr, "voxcast-viewer: give --server tcp://HOST:PORT or --local [DATA_DIR]\n");
