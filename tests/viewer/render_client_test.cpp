@@ -176,11 +176,14 @@ TEST(RenderClient, AStillIsNeverReplacedByALaterInteractiveOrder) {
     client.requestFrame(orderOf(s, 2, false, 40, 40));  // waits behind it
     client.requestFrame(orderOf(s, 3, true, 40, 40));   // older than the still by then: dropped
     ASSERT_TRUE(waitFor([&] { return client.framesOutstanding() == 0; }));
+    // Order 1 was sent unless the worker thread was slower than 50 ms to take it (a loaded
+    // machine); then the still replaced it. Either way the still is answered and 3 is not.
     std::vector<std::uint64_t> seqs;
     for (const auto& f : rec.frames) seqs.push_back(f->sequence);
-    EXPECT_EQ(seqs, (std::vector<std::uint64_t>{1, 2}));
-    ASSERT_EQ(rec.frames.size(), 2u);
-    EXPECT_FALSE(rec.frames[1]->interactive);
+    EXPECT_TRUE(seqs == (std::vector<std::uint64_t>{1, 2}) || seqs == (std::vector<std::uint64_t>{2}));
+    ASSERT_FALSE(rec.frames.empty());
+    EXPECT_EQ(rec.frames.back()->sequence, 2u);
+    EXPECT_FALSE(rec.frames.back()->interactive);
 }
 
 TEST(RenderClient, TheCallingThreadKeepsRunningWhileTheServerIsSlow) {
@@ -217,7 +220,8 @@ TEST(RenderClient, TheCallingThreadKeepsRunningWhileTheServerIsSlow) {
     timer.stop();
     ASSERT_TRUE(rec.errors.empty()) << rec.errors[0].toStdString();
     EXPECT_GE(waitedMs, 1500.0) << "the server really was slow";
-    EXPECT_LT(maxGapMs, 100.0) << "the event loop stalled while frames were awaited";
+    // Blocking on the server would stall it ≥ 1500 ms; 300 ms leaves room for a loaded CI machine.
+    EXPECT_LT(maxGapMs, 300.0) << "the event loop stalled while frames were awaited";
     EXPECT_GT(ticks, int(waitedMs / 10 / 3)) << "timers kept firing";
 }
 

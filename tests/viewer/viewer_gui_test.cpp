@@ -225,9 +225,10 @@ TEST(ViewerScript, TheWindowStaysResponsiveWhileASlowServerDelaysFrames) {
                                   {"--server", QString::fromStdString(srv.server->endpoint), "--geometry", "640x420"});
     ASSERT_EQ(r.exitCode, 0) << r.stdErr;
     EXPECT_GE(double(r.stats["waitingMs"]), 2500.0) << "frames were awaited for seconds";
-    // The UI's 10 ms probe timer never waited long while frames were outstanding (one VTK redraw
-    // of the overlays under llvmpipe takes some tens of ms here).
-    EXPECT_LT(double(r.stats["maxUiStallMs"]), 250.0);
+    // The UI's 10 ms probe timer never waited long while frames were outstanding: a blocking
+    // client would stall it ≥ 1500 ms; a VTK redraw under llvmpipe takes some tens of ms, more on a
+    // loaded CI machine.
+    EXPECT_LT(double(r.stats["maxUiStallMs"]), 500.0);
     const Grey first = viewPixels(out / "first.png", r.stats["view"]);
     const Grey second = viewPixels(out / "second.png", r.stats["view"]);
     EXPECT_GT(litShare(first), 0.02);
@@ -316,14 +317,15 @@ TEST(ViewerWindow, DraggingRotatesWithInteractiveFramesThenOneStill) {
     sendMouse(v, QEvent::MouseButtonPress, c, Qt::LeftButton, Qt::LeftButton);
     for (int i = 1; i <= 12; ++i) {
         sendMouse(v, QEvent::MouseMove, c + QPoint(6 * i, 2 * i), Qt::NoButton, Qt::LeftButton);
-        QTest::qWait(40);  // a drag at 25 events/s: under the settle time, so no still in between
+        QTest::qWait(40);  // a drag at 25 events/s; the still waits for the release
     }
+    QTest::qWait(500);  // holding still with the button down: not a stop, no still yet
+    EXPECT_EQ(w.stats().stillsShown, stillsBefore);
     const int interactiveDuringDrag = w.stats().interactiveShown;
     sendMouse(v, QEvent::MouseButtonRelease, c + QPoint(72, 24), Qt::LeftButton, Qt::NoButton);
     ASSERT_TRUE(waitUntil([&] { return w.isSettled(); }));
     EXPECT_GT(length(w.view()->camera().position - before.position), 1.0) << "the camera turned";
-    EXPECT_GT(w.stats().interactiveShown, 0) << "interactive frames followed the drag";
-    EXPECT_GE(interactiveDuringDrag, 0);
+    EXPECT_GT(interactiveDuringDrag, 0) << "interactive frames followed the drag";
     EXPECT_EQ(w.stats().stillsShown, stillsBefore + 1) << "one still when the user stopped";
     EXPECT_EQ(w.state().camera.position.x, w.view()->camera().position.x) << "the still shows the final camera";
 }

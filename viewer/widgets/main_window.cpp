@@ -49,7 +49,11 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
     buildUi();
     mSettleTimer.setSingleShot(true);
     mSettleTimer.setInterval(kSettleMs);
-    connect(&mSettleTimer, &QTimer::timeout, this, &MainWindow::requestStill);
+    connect(&mSettleTimer, &QTimer::timeout, this, [this] {
+        // A pause with the button still down is not a stop: the release brings the still.
+        if (mView->isInteracting() || mTfDragging) return;
+        requestStill();
+    });
     mTicker.setInterval(kTickMs);
     connect(&mTicker, &QTimer::timeout, this, &MainWindow::tick);
     mSinceTick.start();
@@ -399,6 +403,7 @@ void MainWindow::onTfEdited(bool dragging) {
     }
     ++mState.tfVersion;
     mPresetCombo->setCurrentIndex(-1);
+    mTfDragging = dragging;
     onViewChanged(dragging);
 }
 

@@ -102,6 +102,7 @@ private:
     std::uint64_t mLastStillSequence = 0;
     bool mOpening = false;
     bool mWasWaiting = false;
+    bool mTfDragging = false;
     QTimer mSettleTimer;  ///< a still once the user pauses
     QTimer mTicker;       ///< the UI-responsiveness probe
     QElapsedTimer mSinceTick;

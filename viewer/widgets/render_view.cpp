@@ -140,7 +140,12 @@ void RenderView::onPlaneEvent(vtkObject* caller, unsigned long eventId, void* cl
         self->mPlanes[i].origin = {o[0], o[1], o[2]};
         self->mPlanes[i].normal = normalize(Vec3d{n[0], n[1], n[2]});
     }
+    if (eventId == vtkCommand::StartInteractionEvent) {
+        self->mInteracting = true;
+        return;
+    }
     const bool end = eventId == vtkCommand::EndInteractionEvent;
+    if (end) self->mInteracting = false;
     emit self->clipPlanesChanged(!end);
     if (end) emit self->interactionEnded();
 }
@@ -217,6 +222,7 @@ void RenderView::syncPlaneWidgets() {
         auto widget = vtkSmartPointer<vtkImplicitPlaneWidget2>::New();
         widget->SetInteractor(mWindow->GetInteractor());
         widget->SetRepresentation(rep);
+        widget->AddObserver(vtkCommand::StartInteractionEvent, mPlaneObserver);
         widget->AddObserver(vtkCommand::InteractionEvent, mPlaneObserver);
         widget->AddObserver(vtkCommand::EndInteractionEvent, mPlaneObserver);
         mPlaneWidgets.push_back(widget);

@@ -47,6 +47,8 @@ public:
     bool moveClipPlaneUnder(int x, int y, int notches);
     /// Overlays on or off (the outline and marker; the clip widgets follow their planes).
     void setOverlaysVisible(bool visible);
+    /// A mouse drag (camera or clip plane) is in progress.
+    bool isInteracting() const { return mInteracting; }
 
 signals:
     /// The camera moved; `interacting` while a mouse drag is in progress.
