@@ -32,6 +32,8 @@ def main(src, out):
     bottom.plot(n, [100 * r["silver"] for r in runs], "s-", color="grey", label="SILVER (< 100 ms)")
     bottom.axhline(90, color="goldenrod", lw=0.8, ls=":", label="target: 90 % GOLD")
     bottom.set_ylim(0, 102)
+    if len(n) <= 8:
+        bottom.set_xticks(n)
     bottom.set_xlabel("simultaneous clients")
     bottom.set_ylabel("renders (%)")
     bottom.legend(fontsize=8)

@@ -12,9 +12,10 @@ trap 'rm -rf "$stage"' EXIT
 mkdir -p "$stage/vx/bin" "$stage/vx/lib" "$stage/vx/presets" "$root/.device"
 bins=("$build/bin/voxcast" "$build/tests/vx_gpu_test")
 # Optional GPU programs, where built: the stability suite on the GPU, the texture-rate probe, the
-# server's GPU tests and its latency benchmark.
+# server's GPU tests and its latency benchmark, the session recorder and the command log's cost.
 for b in "$build/tests/vx_stress_gpu_test" "$build/tests/vx_stress_random" "$build/bin/vx_gpu_texture_rate" \
-         "$build/tests/vx_server_tests" "$build/bin/vx_server_latency"; do
+         "$build/tests/vx_server_tests" "$build/bin/vx_server_latency" "$build/bin/vx_record_session" \
+         "$build/bin/vx_command_log_bench"; do
   if [ -x "$b" ]; then bins+=("$b"); else echo "bundle: $(basename "$b") not built; left out" >&2; fi
 done
 for b in "${bins[@]}"; do
@@ -33,6 +34,11 @@ strip --strip-unneeded "$stage"/vx/bin/* "$stage"/vx/lib/* 2>/dev/null || true
 cp "$root"/../shared/presets/*.json "$stage/vx/presets/"
 cp "$root"/data/presets/*.json "$stage/vx/presets/"
 cp "$root/scripts/device/run.sh" "$stage/vx/"
+# voxcast replay's recorded sessions, its plot (found beside the binary) and the GPU sweep.
+mkdir -p "$stage/vx/sessions"
+cp "$root"/data/sessions/*.vxlog "$stage/vx/sessions/"
+cp "$root/scripts/plot_replay.py" "$stage/vx/bin/"
+cp "$root/scripts/device/replay_sweep.sh" "$stage/vx/"
 tar -C "$stage" -cJf "$root/.device/bundle.tar.xz" vx
 if [ ! -f "$root/.device/torso.nrrd" ]; then
   "$root/scripts/unpack-test-data.sh" "$root/../shared/data" "$build/testdata"
