@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include <pthread.h>
+#include <sys/resource.h>
 
 #include "commands.h"
 #include "vx/net/curve.h"
@@ -82,6 +83,13 @@ Command addServeCommand(CLI::App& app) {
         sigaddset(&stopSignals, SIGINT);
         sigaddset(&stopSignals, SIGTERM);
         pthread_sigmask(SIG_BLOCK, &stopSignals, nullptr);
+        // Every client is a connection (and with --log-commands a file too): lift the soft limit on
+        // open files (often 1024) to the hard one.
+        rlimit files{};
+        if (::getrlimit(RLIMIT_NOFILE, &files) == 0 && files.rlim_cur < files.rlim_max) {
+            files.rlim_cur = files.rlim_max;
+            ::setrlimit(RLIMIT_NOFILE, &files);
+        }
         server::Server srv(cfg);
         for (const auto& e : srv.endpoints()) std::cout << e << "\n";
         std::cout.flush();

@@ -451,6 +451,17 @@ TEST(ReplayCli, RunsAListOfClientCountsWritesJsonAndRefusesACorruptLog) {
     std::ifstream err(f.tmp.path / "err2");
     const std::string message((std::istreambuf_iterator<char>(err)), {});
     EXPECT_NE(message.find("truncated"), std::string::npos) << message;
+
+    // serve --log-commands with a folder it cannot make refuses to start, saying why.
+    const std::string serve = std::string(VX_VOXCAST_BINARY) + " serve --listen tcp://127.0.0.1:0 --data " +
+                              f.data.string() + " --devices cpu --log-commands /proc/voxcast-logs 2>" +
+                              (f.tmp.path / "err3").string();
+    const int serveStatus = std::system(serve.c_str());
+    EXPECT_TRUE(WIFEXITED(serveStatus) && WEXITSTATUS(serveStatus) == 2);
+    const auto serveErr = slurpBytes(f.tmp.path / "err3");
+    EXPECT_NE(std::string(serveErr.begin(), serveErr.end()).find("--log-commands: cannot use /proc/voxcast-logs"),
+              std::string::npos)
+        << std::string(serveErr.begin(), serveErr.end());
 }
 
 }  // namespace

@@ -7,6 +7,8 @@
 #include <optional>
 #include <set>
 
+#include <sys/resource.h>
+
 #include <zmq.hpp>
 
 #include "vx/core/latency_summary.h"
@@ -219,7 +221,15 @@ ReplayRun replaySessions(const std::vector<RecordedSession>& sessions, const Rep
     // Client i plays session i mod S; its k-th recorded series becomes pool[(i + k) mod T], so that
     // clients spread over the pool. Retargeted bodies are shared by the clients of one mapping.
     std::map<std::pair<std::size_t, std::size_t>, std::vector<std::vector<std::uint8_t>>> bodyCache;
+    // Each client is a socket and a TCP connection (≈ 3 descriptors): lift the soft limit (often
+    // 1024) to the hard one, and ZeroMQ's own socket limit (1023 by default) to what is needed.
+    rlimit files{};
+    if (::getrlimit(RLIMIT_NOFILE, &files) == 0 && files.rlim_cur < files.rlim_max) {
+        files.rlim_cur = files.rlim_max;
+        ::setrlimit(RLIMIT_NOFILE, &files);
+    }
     zmq::context_t ctx(2);
+    ctx.set(zmq::ctxopt::max_sockets, o.clients + 16);
     std::vector<ReplayClient> clients(std::size_t(o.clients));
     for (int i = 0; i < o.clients; ++i) {
         ReplayClient& c = clients[std::size_t(i)];
