@@ -363,6 +363,31 @@ TEST(ViewerWindow, TheWheelOverAClipPlaneMovesItAlongItsNormal) {
     EXPECT_GT(length(w.view()->camera().position - cameraBefore.position), 1e-6);
 }
 
+TEST(ViewerWindow, DraggingAClipPlaneWidgetMovesThePlaneWithFramesThatFollow) {
+    OpenWindow ow;
+    MainWindow& w = ow.window;
+    w.setNamedView(NamedView{30, 20, 1});
+    w.addQuickPlane(QuickPlane::Axial, 0.5);
+    ASSERT_TRUE(waitUntil([&] { return w.isSettled(); }));
+    const ClipPlane before = w.view()->clipPlanes()[0];
+    const int stillsBefore = w.stats().stillsShown, interactiveBefore = w.stats().interactiveShown;
+    RenderView* v = w.view();
+    // Grab the plane a little below its centre handle and push it.
+    const QPoint grab(v->width() / 2, v->height() / 2 + 25);
+    sendMouse(v, QEvent::MouseButtonPress, grab, Qt::LeftButton, Qt::LeftButton);
+    for (int i = 1; i <= 8; ++i) {
+        sendMouse(v, QEvent::MouseMove, grab + QPoint(0, -6 * i), Qt::NoButton, Qt::LeftButton);
+        QTest::qWait(30);
+    }
+    sendMouse(v, QEvent::MouseButtonRelease, grab + QPoint(0, -48), Qt::LeftButton, Qt::NoButton);
+    ASSERT_TRUE(waitUntil([&] { return w.isSettled(); }));
+    const ClipPlane after = w.view()->clipPlanes()[0];
+    EXPECT_FALSE(after == before) << "the drag moved the plane";
+    EXPECT_EQ(w.state().clipPlanes[0], after) << "the still was rendered with the dragged plane";
+    EXPECT_GT(w.stats().interactiveShown, interactiveBefore);
+    EXPECT_EQ(w.stats().stillsShown, stillsBefore + 1);
+}
+
 TEST(ViewerWindow, DraggingATfKeypointSendsFramesThatFollow) {
     OpenWindow ow;
     MainWindow& w = ow.window;

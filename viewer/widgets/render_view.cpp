@@ -215,9 +215,9 @@ void RenderView::syncPlaneWidgets() {
         rep->ScaleEnabledOff();
         rep->OutsideBoundsOff();
         rep->ConstrainToWidgetBoundsOn();
-        // The plane's polygon would veil the server's image: only its edges and normal are drawn
-        // (a grab shows the polygon while the plane is dragged).
-        rep->DrawPlaneOff();
+        // The plane's polygon stays pickable (drag it to push the plane) but barely veils the
+        // server's image; it shows more while it is dragged.
+        rep->GetPlaneProperty()->SetOpacity(0.04);
         rep->GetSelectedPlaneProperty()->SetOpacity(0.15);
         auto widget = vtkSmartPointer<vtkImplicitPlaneWidget2>::New();
         widget->SetInteractor(mWindow->GetInteractor());
