@@ -11,6 +11,7 @@
 #include "voxcast.pb.h"
 #include "vx/net/command_log.h"
 #include "vx/net/replay.h"
+#include "wire.h"
 
 namespace vx::test {
 namespace {
@@ -224,6 +225,35 @@ TEST(Replay, TheServerLogsEveryRequestOfASessionWithItsSeries) {
     EXPECT_EQ(kinds[2], v1::Request::kOpenVolume);
     EXPECT_EQ(std::count(kinds.begin(), kinds.end(), v1::Request::kRender), 13);
     EXPECT_EQ(kinds.back(), v1::Request::kClose);
+}
+
+TEST(Replay, MalformedRequestsAreLoggedWithTheirErrorAndSkippedByTheReplay) {
+    TempDir tmp("replay-bad");
+    writeBallVolume(tmp.path / "ball.nrrd", {16, 16, 16}, 1);
+    TestServer ts(loggingServer(tmp.path, tmp.path / "logs"));
+    net::Client c(ts.clientOptions("bad"));
+    const auto header = wire::headerBytes();
+    // Before any Hello: a body that does not parse, then a wrong header; then a real session.
+    EXPECT_FALSE(c.exchangeRaw({header, {0xff, 0xff, 0xff}}, 5000).empty());
+    EXPECT_FALSE(c.exchangeRaw({{'X', 'X', 'X', 'X', 1, 0}, {0x08, 0x01}}, 5000).empty());
+    c.hello();
+    c.ping();
+    c.close("");
+    ts.server->stop();
+    const net::CommandLog log = net::readCommandLog(onlyLog(tmp.path / "logs"));
+    ASSERT_EQ(log.records.size(), 5u);
+    EXPECT_EQ(log.records[0].status, std::uint8_t(v1::ERROR_BAD_MESSAGE));
+    EXPECT_EQ(log.records[0].payload, (std::vector<std::uint8_t>{0xff, 0xff, 0xff}));  // as received
+    EXPECT_EQ(log.records[0].session, 0u);
+    EXPECT_EQ(log.records[1].status, std::uint8_t(v1::ERROR_BAD_HEADER));
+    EXPECT_EQ(log.records[2].status, 0);
+    EXPECT_NE(log.records[2].session, 0u);
+    const net::RecordedSession s = net::loadRecordedSession(onlyLog(tmp.path / "logs"));
+    EXPECT_EQ(s.skipped, 2u);
+    ASSERT_EQ(s.requests.size(), 3u);  // Hello, Ping, Close
+    EXPECT_TRUE(s.requests.front().hello);
+    EXPECT_DOUBLE_EQ(s.requests.front().timeS, 0.0);
+    EXPECT_TRUE(s.requests.back().endsSession);
 }
 
 TEST(Replay, ALogReplayedIsTheSameRequestsInTheSameOrderAtTheSameTimes) {
