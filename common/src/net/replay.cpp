@@ -261,7 +261,7 @@ ReplayRun replaySessions(const std::vector<RecordedSession>& sessions, const Rep
     const auto t0 = Clock::now();
     auto lastProgress = t0;
     std::optional<double> windowStart, windowEnd;
-    std::size_t okInWindow = 0, goldInWindow = 0, countedSoFar = 0;
+    std::size_t windowRenders = 0, windowGold = 0, progressSeen = 0;  // for the progress line
     const double timeoutS = o.connection.timeoutMs / 1000.0;
 
     auto complete = [&](ReplayClient& c, int index, const wire::DecodedReply* reply, Clock::time_point at) {
@@ -378,18 +378,18 @@ ReplayRun replaySessions(const std::vector<RecordedSession>& sessions, const Rep
             lastProgress = Clock::now();
             int started = 0;
             for (const auto& c : clients) started += c.firstTimedS >= 0;
-            for (; countedSoFar < run.renders.size(); ++countedSoFar) {
-                const RenderSample& s = run.renders[countedSoFar];
+            for (; progressSeen < run.renders.size(); ++progressSeen) {
+                const RenderSample& s = run.renders[progressSeen];
                 if (!windowStart || s.sentS < *windowStart) continue;
-                ++okInWindow;
-                goldInWindow += s.ok && s.latencyMs < kGoldMs;
+                ++windowRenders;
+                windowGold += s.ok && s.latencyMs < kGoldMs;
             }
             double longest = 0;
             for (const auto& c : clients) longest = std::max(longest, c.schedule.empty() ? 0.0 : c.schedule.back().dueS);
             o.progress("replay, " + std::to_string(o.clients) + " clients: " + std::to_string(int(secondsSince(t0, lastProgress))) +
                        " s of ≈" + std::to_string(int(longest)) + ", " + std::to_string(started) + " active, " +
                        std::to_string(run.renders.size()) + " renders" +
-                       (windowStart ? ", GOLD so far " + percent(okInWindow ? double(goldInWindow) / double(okInWindow) : 0)
+                       (windowStart ? ", GOLD so far " + percent(windowRenders ? double(windowGold) / double(windowRenders) : 0)
                                     : std::string(", warming up")) +
                        (run.errors + run.timeouts ? ", " + std::to_string(run.errors) + " errors, " +
                                                         std::to_string(run.timeouts) + " timeouts"
@@ -457,12 +457,7 @@ nlohmann::json summarizeRun(const ReplayRun& run) {
                      {"failed_renders", failed},
                      {"renders_per_second", run.windowEndS > run.windowStartS
                                                 ? double(renders) / (run.windowEndS - run.windowStartS) : 0.0},
-                     {"limits_ms_p50", {{"queue", latencySummary(queue)["p50"]}, {"render", latencySummary(render)["p50"]},
-                                        {"encode", latencySummary(encode)["p50"]}, {"server", latencySummary(server)["p50"]},
-                                        {"transport", latencySummary(transport)["p50"]}}},
-                     {"limits_ms_p99", {{"queue", latencySummary(queue)["p99"]}, {"render", latencySummary(render)["p99"]},
-                                        {"encode", latencySummary(encode)["p99"]}, {"server", latencySummary(server)["p99"]},
-                                        {"transport", latencySummary(transport)["p99"]}}},
+
                      {"window", {{"start_s", run.windowStartS}, {"end_s", run.windowEndS},
                                  {"seconds", run.windowEndS - run.windowStartS}, {"truncated", run.truncated}}},
                      {"requests", run.requests},
@@ -472,6 +467,14 @@ nlohmann::json summarizeRun(const ReplayRun& run) {
                      {"late_sends", run.lateSends},
                      {"max_late_ms", run.maxLateMs}};
     if (!run.firstError.empty()) j["first_error"] = run.firstError;
+    // The replies' own times, split as the server measured them: what limits the latency.
+    const std::pair<const char*, const std::vector<double>*> parts[] = {
+        {"queue", &queue}, {"render", &render}, {"encode", &encode}, {"server", &server}, {"transport", &transport}};
+    for (const auto& [name, values] : parts) {
+        const nlohmann::json summary = latencySummary(*values);
+        j["limits_ms_p50"][name] = summary["p50"];
+        j["limits_ms_p99"][name] = summary["p99"];
+    }
     std::set<std::string> series(run.targets.begin(), run.targets.end());
     j["series"] = series;
     // The server's own figures over the window, per device: what limits it.
