@@ -136,7 +136,6 @@ void RenderClient::handle(net::Client& client, const Task& task) {
             case Task::Kind::Histogram:
                 mHistogram = HistogramJob{planHistogram(task.volume), 0, {}};
                 break;
-            case Task::Kind::Stop: break;
         }
     } catch (const std::exception& e) {
         emit failed(QString::fromStdString(e.what()));

@@ -74,7 +74,7 @@ signals:
 
 private:
     struct Task {
-        enum class Kind { ConnectAndList, Open, Histogram, Stop } kind;
+        enum class Kind { ConnectAndList, Open, Histogram } kind;
         std::string seriesId;
         VolumeGeometry volume;
     };

@@ -173,6 +173,10 @@ void MainWindow::buildUi() {
     rl->addRow(mShadeCheck);
     rl->addRow(mPreintCheck);
     rl->addRow("Still quality", mQualityCombo);
+    auto* overlaysCheck = new QCheckBox("Outline and orientation marker");
+    overlaysCheck->setChecked(true);
+    rl->addRow(overlaysCheck);
+    connect(overlaysCheck, &QCheckBox::toggled, mView, &RenderView::setOverlaysVisible);
     pl->addWidget(renderBox);
     connect(mModeCombo, qOverload<int>(&QComboBox::activated), this,
             [this](int) { setMode(net::Mode(mModeCombo->currentData().toInt())); });
@@ -407,11 +411,10 @@ void MainWindow::onTfEdited(bool dragging) {
     onViewChanged(dragging);
 }
 
-void MainWindow::onViewChanged(bool interacting) {
+void MainWindow::onViewChanged(bool /*interacting: the settle timer asks the view itself*/) {
     if (!mState.volume.valid()) return;
     requestFrame(true);
     mSettleTimer.start();  // restarts: the still comes once the user pauses
-    (void)interacting;
 }
 
 void MainWindow::requestStill() {

@@ -125,7 +125,6 @@ void RenderView::onStyleEvent(vtkObject*, unsigned long eventId, void* clientDat
         self->mInteracting = false;
         // A wheel notch is a whole interaction (start, dolly, end): the camera changed too.
         emit self->cameraChanged(false);
-        emit self->interactionEnded();
     }
 }
 
@@ -147,7 +146,6 @@ void RenderView::onPlaneEvent(vtkObject* caller, unsigned long eventId, void* cl
     const bool end = eventId == vtkCommand::EndInteractionEvent;
     if (end) self->mInteracting = false;
     emit self->clipPlanesChanged(!end);
-    if (end) emit self->interactionEnded();
 }
 
 void RenderView::setVolume(const VolumeGeometry& volume) {

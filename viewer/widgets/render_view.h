@@ -54,7 +54,6 @@ signals:
     /// The camera moved; `interacting` while a mouse drag is in progress.
     void cameraChanged(bool interacting);
     void clipPlanesChanged(bool interacting);
-    void interactionEnded();
 
 protected:
     void resizeEvent(QResizeEvent* event) override;
