@@ -256,6 +256,40 @@ TEST(Replay, MalformedRequestsAreLoggedWithTheirErrorAndSkippedByTheReplay) {
     EXPECT_TRUE(s.requests.back().endsSession);
 }
 
+TEST(Replay, AConnectionKeepsItsFileAcrossAHelloAndANewSessionAfterCloseStartsAnother) {
+    TempDir tmp("replay-files");
+    writeBallVolume(tmp.path / "ball.nrrd", {16, 16, 16}, 1);
+    TestServer ts(loggingServer(tmp.path, tmp.path / "logs"));
+    {
+        net::Client c(ts.clientOptions("files"));
+        c.hello();
+        c.hello();  // restarts the session on the same connection: same file
+        c.ping();
+        c.close("");  // ends the session: the file is complete
+        c.ping();     // the client says Hello again on the same connection: a new file
+        c.close("");  // answered before the server stops (the destructor's Close is not waited for)
+    }
+    ts.server->stop();
+    std::vector<fs::path> files;
+    for (const auto& e : fs::directory_iterator(tmp.path / "logs")) files.push_back(e.path());
+    std::sort(files.begin(), files.end());
+    ASSERT_EQ(files.size(), 2u);
+    auto kinds = [](const fs::path& f) {
+        std::vector<v1::Request::BodyCase> out;
+        for (const auto& r : net::readCommandLog(f).records) {
+            v1::Request q;
+            EXPECT_TRUE(q.ParseFromArray(r.payload.data(), int(r.payload.size())));
+            out.push_back(q.body_case());
+        }
+        return out;
+    };
+    using B = v1::Request::BodyCase;
+    EXPECT_EQ(kinds(files[0]), (std::vector<B>{B::kHello, B::kHello, B::kPing, B::kClose}));
+    EXPECT_EQ(kinds(files[1]), (std::vector<B>{B::kHello, B::kPing, B::kClose}));
+    EXPECT_EQ(net::readCommandLog(files[0]).meta["connection"], 1);
+    EXPECT_EQ(net::readCommandLog(files[1]).meta["connection"], 2);
+}
+
 TEST(Replay, ALogReplayedIsTheSameRequestsInTheSameOrderAtTheSameTimes) {
     RecordedFixture f;
     const net::RecordedSession session = net::loadRecordedSession(f.session);
