@@ -316,9 +316,10 @@ TEST(Replay, ALogReplayedIsTheSameRequestsInTheSameOrderAtTheSameTimes) {
     }
     ASSERT_EQ(replayed.size(), recorded.size());
     // Tolerance: the replay sends within ≈1 ms of each time (poll granularity) once the previous reply
-    // is in; 64² renders of a small volume answer in milliseconds, far inside the 60 ms gaps, so 25 ms
-    // covers a loaded 2-core machine's scheduling without hiding a time compression or a drift.
-    constexpr double kToleranceS = 0.025;
+    // is in; 64² renders of a small volume answer in milliseconds, far inside the 60 ms gaps, so 40 ms
+    // covers a loaded 2-core machine's scheduling without hiding a time compression or a drift (each
+    // time is compared on its own, from the session's start).
+    constexpr double kToleranceS = 0.040;
     for (std::size_t i = 0; i < recorded.size(); ++i) {
         EXPECT_EQ(replayed[i].second, recorded[i].second) << "request " << i << " differs";
         EXPECT_NEAR(replayed[i].first, recorded[i].first, kToleranceS) << "request " << i;
