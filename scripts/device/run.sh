@@ -5,6 +5,7 @@
 # the card's texture rate), and the server's end-to-end latency on the CUDA device. Everything goes to $OUT (log.txt and JSON). From the repository root:
 #   run(command="bash scripts/device/run.sh", carry=[".device"])
 #   run(command="PHASES=bench bash scripts/device/run.sh", carry=[".device"])
+# QUICK=1 leaves the long test runs out (breadth-first stability, random scenes, memcheck).
 # The torso is taken from .device/torso.nrrd, or from /tmp/vxstash/torso.nrrd where an earlier call on
 # the same warm machine left it (scripts/device/vtk_peer.sh's two-call recipe).
 set -uo pipefail
@@ -30,33 +31,50 @@ has() { [[ " $PHASES " == *" $1 "* ]]; }
 
 if has tests; then
   echo "== GPU tests"
-  "$vx/bin/vx_gpu_test" --gtest_color=no 2>&1 | grep -vE '^\[ +(RUN|OK|SKIPPED) |: Skipped$|filters in float32 only|serves shaded float32' | tail -150
+  timeout 240 "$vx/bin/vx_gpu_test" --gtest_color=no 2>&1 | grep -vE '^\[ +(RUN|OK|SKIPPED) |: Skipped$|filters in float32 only|serves shaded float32' | tail -150
   if [ -x "$vx/bin/vx_server_tests" ]; then
     echo "== the server's CUDA device"
     "$vx/bin/vx_server_tests" --gtest_color=no --gtest_filter='ServerGpu*' 2>&1 | tail -12
   fi
   if [ -x "$vx/bin/vx_stress_gpu_test" ]; then
     echo "== the stability suite on the GPU"
-    "$vx/bin/vx_stress_gpu_test" --gtest_color=no 2>&1 | grep -vE '^\[ +(RUN|OK) ' | tail -40
+    timeout 120 "$vx/bin/vx_stress_gpu_test" --gtest_color=no 2>&1 | grep -vE '^\[ +(RUN|OK) ' | tail -40
+    [ -n "${QUICK:-}" ] && echo "(QUICK: breadth-first stability run, random scenes and memcheck left out)"
+  fi
+  if [ -x "$vx/bin/vx_stress_gpu_test" ] && [ -z "${QUICK:-}" ]; then
     echo "== the stability suite on the GPU, breadth-first skipping"
     VOXCAST_STRESS_SKIP_SCHEME=breadth-first "$vx/bin/vx_stress_gpu_test" --gtest_color=no --gtest_brief=1 2>&1 | tail -15
-    echo "== the stability suite on the GPU, batched samples (fused and breadth-first)"
-    VOXCAST_STRESS_SAMPLE_BATCHING=batched "$vx/bin/vx_stress_gpu_test" --gtest_color=no --gtest_brief=1 2>&1 | tail -6
+    echo "== the stability suite on the GPU, batched samples, breadth-first"
     VOXCAST_STRESS_SAMPLE_BATCHING=batched VOXCAST_STRESS_SKIP_SCHEME=breadth-first "$vx/bin/vx_stress_gpu_test" --gtest_color=no --gtest_brief=1 2>&1 | tail -6
   fi
-  if [ -x "$vx/bin/vx_stress_random" ]; then
+  if [ -x "$vx/bin/vx_stress_gpu_test" ]; then
+    echo "== the stability suite on the GPU, batched samples, fused"
+    timeout 120 env VOXCAST_STRESS_SAMPLE_BATCHING=batched "$vx/bin/vx_stress_gpu_test" --gtest_color=no --gtest_brief=1 2>&1 | tail -6
+  fi
+  if [ -n "${QUICK:-}" ]; then :
+  elif [ -x "$vx/bin/vx_stress_random" ]; then
     echo "== random scenes on the GPU"
     timeout 90 "$vx/bin/vx_stress_random" --backend cuda --cases 1000 --seed 1 2>&1 | tail -15
     echo "random scenes exit status: ${PIPESTATUS[0]}"
   fi
   echo "== compute-sanitizer memcheck (a subset)"
-  if command -v compute-sanitizer >/dev/null; then
-    compute-sanitizer --tool memcheck --error-exitcode 9 "$vx/bin/vx_gpu_test" --gtest_color=no \
+  if [ -n "${QUICK:-}" ]; then :
+  elif command -v compute-sanitizer >/dev/null; then
+    timeout 180 compute-sanitizer --tool memcheck --error-exitcode 9 "$vx/bin/vx_gpu_test" --gtest_color=no \
       --gtest_filter='CudaRenderer.Batch*:Modes/CudaParity.SoftwareSampler*/shadedPreintegratedSkip:Modes/CudaParity.HardwareSampler*/mipSkip:Modes/CudaParity.BreadthFirst*/shadedPreintegratedSkip:Modes/CudaParity.GradientVolume*/shadedSkip:GpuPrepare*' \
       2>&1 | tail -8
     echo "memcheck exit status: ${PIPESTATUS[0]}"
   else
     echo "compute-sanitizer not found"
+  fi
+fi
+
+if has latency; then
+  if [ -x "$vx/bin/vx_server_latency" ]; then
+    echo "== server latency on the CUDA device (loopback, one client, 512² interactive JPEG)"
+    mkdir -p "$work/data" && ln -sf "$torso" "$work/data/torso.nrrd"
+    timeout 120 "$vx/bin/vx_server_latency" --data "$work/data" --devices cuda:0 --size 512 --frames 500 \
+      --out "$OUT/server_latency_cuda.json" 2>&1 | tail -12
   fi
 fi
 
@@ -77,6 +95,19 @@ if has bench; then
     --gradient volume --sample-batching single batched --batch 1 8 --json "$OUT/cuda_1024_hardware.json" 2>&1 | tail -1
   "$vx/bin/voxcast" bench "$work/torso512.nrrd" --backend cuda --sampler software --size 512x512 --views 24 \
     --mode mip --tf "$vx/presets/bones.json" --batch 1 8 --json "$OUT/cuda_512_mip.json" 2>&1 | tail -1
+fi
+# A short A/B of the kernel variants (hardware sampler, the four presets, 512², batches 1 and 8) for a
+# call with little device time left: no sweep, no 1024², no MIP, no texture rate.
+if has ab; then
+  echo "== CUDA A/B: torso resampled along z to 512 slices (trilinear), stand-in presets"
+  [ -f "$work/torso512.nrrd" ] || "$vx/bin/voxcast" convert "$torso" "$work/torso512.nrrd" --resample 512 512 512 2>&1 | tail -1
+  timeout 240 "$vx/bin/voxcast" bench "$work/torso512.nrrd" --backend cuda --views 24 --shade --preintegrate --step 0.5 \
+    --sampler hardware --size 512x512 --tf "$vx/presets/internal.json" --tf "$vx/presets/muscle.json" \
+    --tf "$vx/presets/bones.json" --tf "$vx/presets/native.json" --gpu-skip fused breadth-first --gradient volume \
+    --sample-batching single batched --batch 1 8 --json "$OUT/cuda_ab_512_hardware.json" 2>&1 | tail -1
+fi
+
+if has bench || has ab; then
   /usr/bin/env python3 - "$OUT" <<'PY'
 import json, glob, os, sys
 for f in sorted(glob.glob(os.path.join(sys.argv[1], "cuda_*.json"))):
@@ -91,13 +122,4 @@ for f in sorted(glob.glob(os.path.join(sys.argv[1], "cuda_*.json"))):
               + f" | tfEdit {e['tfEditMs']:.3f}ms")
 PY
 fi
-if has latency; then
-  if [ -x "$vx/bin/vx_server_latency" ]; then
-    echo "== server latency on the CUDA device (loopback, one client, 512² interactive JPEG)"
-    mkdir -p "$work/data" && ln -sf "$torso" "$work/data/torso.nrrd"
-    timeout 120 "$vx/bin/vx_server_latency" --data "$work/data" --devices cuda:0 --size 512 --frames 500 \
-      --out "$OUT/server_latency_cuda.json" 2>&1 | tail -12
-  fi
-fi
-
 echo "== done $(date -u +%FT%TZ)"

@@ -195,6 +195,11 @@ private:
     std::uint64_t mNextSession = 1;
     std::map<std::string, std::vector<ReplyTo>> mOpenWaiters;  // series → OpenVolume waiting for a load
     std::map<std::string, std::shared_ptr<const TransferFunction>> mDefaultTfs;
+    /// Every stored TF by content (points and unit distance, not the name): sessions that store
+    /// the same TF share one object, so their frames are batchable into one launch (a device
+    /// batches frames of one TF) and a device's tables follow one TF instead of flipping between copies.
+    std::map<std::string, std::weak_ptr<const TransferFunction>> mSharedTfs;
+    std::size_t mSharedTfsPruned = 0;  ///< live entries at the last pruning
     std::uint64_t mRequests = 0, mErrors = 0, mSuperseded = 0;
     const Clock::time_point mStarted = Clock::now();
     std::optional<CommandLogger> mCommandLog;      // --log-commands
@@ -482,6 +487,23 @@ private:
             replyVolumeInfo(to, *e);
     }
 
+    /// The one object of the TF with these points and unit distance (mSharedTfs).
+    std::shared_ptr<const TransferFunction> sharedTf(TransferFunction tf) {
+        std::string key(reinterpret_cast<const char*>(tf.points().data()), tf.points().size() * sizeof(TfPoint));
+        const double unit = tf.unitDistance();
+        key.append(reinterpret_cast<const char*>(&unit), sizeof unit);
+        auto& slot = mSharedTfs[key];
+        if (auto live = slot.lock()) return live;
+        auto made = std::make_shared<const TransferFunction>(std::move(tf));
+        slot = made;
+        // Forget TFs no session holds any more, now and then (the map only grows here).
+        if (mSharedTfs.size() > 2 * mSharedTfsPruned + 256) {
+            std::erase_if(mSharedTfs, [](const auto& kv) { return kv.second.expired(); });
+            mSharedTfsPruned = mSharedTfs.size();
+        }
+        return made;
+    }
+
     void setTf(const ReplyTo& to, Session& s, const v1::SetTransferFunction& t) {
         auto tf = toTransferFunction(t);
         if (auto* bad = std::get_if<Invalid>(&tf)) {
@@ -493,7 +515,7 @@ private:
                                                std::to_string(net::kMaxTfsPerSession) + " transfer functions.");
             return;
         }
-        s.tfs[t.tf_id()] = std::make_shared<const TransferFunction>(std::move(std::get<TransferFunction>(tf)));
+        s.tfs[t.tf_id()] = sharedTf(std::move(std::get<TransferFunction>(tf)));
         v1::Reply r;
         r.set_request_id(to.requestId);
         r.mutable_tf_stored()->set_tf_id(t.tf_id());
@@ -601,11 +623,21 @@ private:
             std::vector<RenderJob> batch;
             batch.push_back(std::move(std::get<RenderJob>(dev.queue.front())));
             dev.queue.pop_front();
-            while (int(batch.size()) < dev.maxBatch && !dev.queue.empty()) {
-                auto* next = std::get_if<RenderJob>(&dev.queue.front());
-                if (!next || !batchable(batch.front(), *next)) break;
-                batch.push_back(std::move(*next));
-                dev.queue.pop_front();
+            // The frames further back that can share the launch (same series, TF and kernel
+            // configuration), up to the next load; a session's frames keep their order (none is
+            // taken past one of its own left waiting), and what stays keeps its place.
+            std::set<std::pair<std::uint64_t, std::string>> passedOver;  // (session, routing id)
+            for (auto it = dev.queue.begin(); int(batch.size()) < dev.maxBatch && it != dev.queue.end();) {
+                auto* next = std::get_if<RenderJob>(&*it);
+                if (!next) break;
+                const auto who = std::make_pair(next->to.session, next->to.routingId);
+                if (!passedOver.count(who) && batchable(batch.front(), *next)) {
+                    batch.push_back(std::move(*next));
+                    it = dev.queue.erase(it);
+                } else {
+                    passedOver.insert(who);
+                    ++it;
+                }
             }
             if (batch.size() > 1) {
                 ++dev.batches;

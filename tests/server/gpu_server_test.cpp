@@ -55,9 +55,10 @@ TEST(ServerGpu, FramesFromCuda0MatchTheCpuRenderer) {
     ASSERT_EQ(png.rgba8.size(), expected.size());
 }
 
-TEST(ServerGpu, SessionsQueuedTogetherAreServedFromBatches) {
-    VX_REQUIRE_GPU();
-    TempDir dir("srv-gpu-batch");
+/// Six sessions' frames queued together behind a slow first batch; `storedTf` (when given) is
+/// stored by every session under its own id and used for its frames. Returns the server's Stats.
+nlohmann::json renderQueuedTogether(const std::string& dirName, const TransferFunction* storedTf) {
+    TempDir dir(dirName);
     writeBallVolume(dir.path / "ball.nrrd", {64, 64, 64}, 4);
     server::ServerConfig cfg;
     cfg.dataDir = dir.path;
@@ -73,16 +74,37 @@ TEST(ServerGpu, SessionsQueuedTogetherAreServedFromBatches) {
         clients.push_back(std::make_unique<net::Client>(ts.clientOptions("c" + std::to_string(i))));
         if (id.empty()) id = clients.back()->listSeries().at(0).id;
         meta = clients.back()->openVolume(id);
+        if (storedTf) clients.back()->setTransferFunction(std::uint32_t(10 + i), *storedTf);
     }
     for (int round = 0; round < 3; ++round) {
-        for (auto& c : clients) c->sendRender(viewRequest(meta, 128, 128));
+        for (std::size_t i = 0; i < clients.size(); ++i) {
+            net::RenderRequest q = viewRequest(meta, 128, 128);
+            if (storedTf) q.tfId = std::uint32_t(10 + i);
+            clients[i]->sendRender(q);
+        }
         for (auto& c : clients) {
             const auto r = c->receiveRender(120000);
-            ASSERT_FALSE(r.superseded);
+            EXPECT_FALSE(r.superseded);
             EXPECT_EQ(r.rgba8.size(), 128u * 128u * 4u);
         }
     }
-    const auto st = clients[0]->stats();
+    return clients[0]->stats();
+}
+
+TEST(ServerGpu, SessionsWithTheSameStoredTfShareBatches) {
+    VX_REQUIRE_GPU();
+    // Each session stores its own copy (its own id, its own name); the server keeps one object
+    // per content, so the frames still share launches.
+    const TransferFunction tf({{-1000, 0, 0, 0, 0}, {0, 0.02, 0.02, 0.015, 0.01}, {800, 0.4, 0.4, 0.38, 0.35}}, 1.0,
+                              "copy");
+    const auto st = renderQueuedTogether("srv-gpu-batch-tf", &tf);
+    EXPECT_EQ(st["devices"][0]["renders"], 18);
+    EXPECT_GE(st["devices"][0]["batches"].get<int>(), 1) << "one TF stored by several sessions is one TF";
+}
+
+TEST(ServerGpu, SessionsQueuedTogetherAreServedFromBatches) {
+    VX_REQUIRE_GPU();
+    const auto st = renderQueuedTogether("srv-gpu-batch", nullptr);
     EXPECT_EQ(st["devices"][0]["renders"], 18);
     EXPECT_GE(st["devices"][0]["batches"].get<int>(), 1) << "frames queued together go in one launch";
 }
