@@ -9,6 +9,7 @@
 #include <dcmtk/dcmdata/dcfilefo.h>
 #include <dcmtk/oflog/oflog.h>
 
+#include "vx/io/volume_info.h"
 #include "vx/io/volume_io.h"
 
 namespace fs = std::filesystem;
@@ -73,6 +74,7 @@ void fillFromVolume(CatalogEntry& e, const Volume& v) {
     e.spacing = v.spacing;
     e.indexToPatient = v.indexToPatient;
     e.valueRange = v.valueRange();
+    e.histogram = valueHistogram(v, e.valueRange[0], e.valueRange[1]);
     e.scalarType = v.type();
     e.voxelBytes = v.sizeBytes();
     if (e.modality.empty()) e.modality = v.modality;
@@ -207,8 +209,8 @@ const CatalogEntry* Catalog::find(const std::string& id) const {
     return it == mIndex.end() ? nullptr : &mEntries[it->second];
 }
 
-Volume Catalog::load(const CatalogEntry& e) {
-    return e.dicom ? loadDicomSeries(e.dicomEntry) : loadVolume(e.file);
+Volume Catalog::load(const CatalogEntry& e, const LoadCallbacks& callbacks) {
+    return e.dicom ? loadDicomSeries(e.dicomEntry, callbacks) : loadVolume(e.file, "", callbacks);
 }
 
 }  // namespace vx::server

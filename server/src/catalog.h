@@ -22,6 +22,9 @@ struct CatalogEntry {
     Vec3d spacing{1, 1, 1};
     Mat4d indexToPatient = Mat4d::identity();
     std::array<double, 2> valueRange{0, 0};
+    /// The exact histogram of the voxel values over valueRange (vx::valueHistogram), computed once
+    /// at the scan and sent in every VolumeInfo.
+    std::vector<std::uint64_t> histogram;
     ScalarType scalarType = ScalarType::Int16;
     std::uint64_t voxelBytes = 0;  ///< the scalar grid's size in memory
     // Where it comes from (never sent to clients).
@@ -45,8 +48,9 @@ public:
     const CatalogEntry* find(const std::string& id) const;
     const std::vector<CatalogEntry>& entries() const { return mEntries; }
 
-    /// Loads the volume of an entry (a device thread calls this). Throws LoadError.
-    static Volume load(const CatalogEntry& entry);
+    /// Loads the volume of an entry (a device thread calls this), reporting its progress to
+    /// `callbacks`. Throws LoadError.
+    static Volume load(const CatalogEntry& entry, const LoadCallbacks& callbacks = {});
 
 private:
     std::vector<CatalogEntry> mEntries;

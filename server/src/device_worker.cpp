@@ -113,9 +113,21 @@ void deviceLoop(zmq::context_t& ctx, DeviceWorkerConfig& cfg) {
                 for (const auto& id : load->evict)
                     if (cache.erase(id)) done.evicted.push_back(id);
                 const auto t0 = Clock::now();
+                ProgressThrottle throttle;
+                auto progress = [&](double fraction, const std::string& stage) {
+                    fraction = std::clamp(fraction, 0.0, 1.0);
+                    if (throttle.pass(fraction, Clock::now()))
+                        sendEvent(LoadProgressed{cfg.index, done.seriesId, fraction, stage});
+                };
                 try {
                     auto r = std::make_unique<Resident>();
-                    r->volume = Catalog::load(*load->entry);
+                    LoadCallbacks callbacks;
+                    // The loader's 1 is not the end: the device's copy is still to be made.
+                    callbacks.progress = [&](double fraction, const std::string& stage) {
+                        progress(std::min(fraction, 1.0) * kReadShareOfLoad, stage);
+                    };
+                    r->volume = Catalog::load(*load->entry, callbacks);
+                    progress(kReadShareOfLoad, "preparing " + cfg.name);
                     if (cfg.spec.kind == DeviceKind::Cuda) {
                         r->cuda = std::make_unique<CudaRenderer>(r->volume, cfg.spec.index);
                         r->bytes = r->cuda->deviceBytes();
@@ -125,6 +137,7 @@ void deviceLoop(zmq::context_t& ctx, DeviceWorkerConfig& cfg) {
                     }
                     done.bytes = r->bytes;
                     done.ok = true;
+                    progress(1.0, "loaded on " + cfg.name);
                     cache[done.seriesId] = std::move(r);
                     cfg.log(cfg.name + ": loaded " + done.seriesId + " (" +
                             std::to_string(done.bytes >> 20) + " MiB) in " +

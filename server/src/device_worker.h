@@ -3,6 +3,7 @@
 // device's volume cache (the volumes and their renderers), takes work from the frontend when it says
 // Ready, and hands rendered frames to the encoder pool.
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <string>
 #include <thread>
@@ -24,6 +25,37 @@ struct DeviceWorkerConfig {
     int testRenderDelayMs = 0;
     std::function<void(const std::string&)> log;
 };
+
+/// Which of a load's progress reports go to the frontend: the first, the last (fraction 1), and
+/// between them at most one every `minInterval`, each at least `minGain` past the one before, so a
+/// 2000-slice series sends tens of messages, not thousands.
+class ProgressThrottle {
+public:
+    using Clock = std::chrono::steady_clock;
+    explicit ProgressThrottle(Clock::duration minInterval = std::chrono::milliseconds(50), double minGain = 0.01)
+        : mMinInterval(minInterval), mMinGain(minGain) {}
+    /// True when the report of `fraction` at `now` is to be sent (and is then the last one sent).
+    bool pass(double fraction, Clock::time_point now) {
+        const bool pass = !mSent || fraction >= 1.0 ||
+                          (now - mLastTime >= mMinInterval && fraction >= mLastFraction + mMinGain);
+        if (pass) {
+            mSent = true;
+            mLastTime = now;
+            mLastFraction = fraction;
+        }
+        return pass;
+    }
+
+private:
+    Clock::duration mMinInterval;
+    double mMinGain;
+    bool mSent = false;
+    Clock::time_point mLastTime{};
+    double mLastFraction = 0;
+};
+
+/// The share of a load's progress that reading the files takes; preparing the device the rest.
+inline constexpr double kReadShareOfLoad = 0.9;
 
 /// Runs the device loop until the context terminates. `ready` is set once its sockets are connected.
 void runDeviceWorker(zmq::context_t& ctx, DeviceWorkerConfig config);

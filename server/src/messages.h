@@ -81,6 +81,12 @@ struct LoadDone {
     std::string error;
     std::vector<std::string> evicted;
 };
+struct LoadProgressed {  ///< a load in progress (throttled by the device: ProgressThrottle)
+    int device = 0;
+    std::string seriesId;
+    double fraction = 0;  ///< of the whole load, 0 … 1
+    std::string stage;
+};
 struct Outgoing {  ///< a reply to send (serialized by the frontend)
     ReplyTo to;
     voxcast::v1::Reply reply;
@@ -88,7 +94,7 @@ struct Outgoing {  ///< a reply to send (serialized by the frontend)
     int renderedOn = -1;  ///< device index when this is a rendered frame
 };
 struct Event {
-    std::variant<Ready, LoadDone, Outgoing> body;
+    std::variant<Ready, LoadDone, LoadProgressed, Outgoing> body;
 };
 
 template <class T> zmq::message_t packObject(T&& obj) {

@@ -193,7 +193,15 @@ private:
     std::vector<zmq::socket_t> mWork;
     std::map<std::string, Session> mSessions;  // by routing id
     std::uint64_t mNextSession = 1;
-    std::map<std::string, std::vector<ReplyTo>> mOpenWaiters;  // series → OpenVolume waiting for a load
+    /// An OpenVolume waiting for its series to load.
+    struct OpenWaiter {
+        ReplyTo to;
+        bool wantProgress = false;
+    };
+    std::map<std::string, std::vector<OpenWaiter>> mOpenWaiters;  // by series
+    /// The latest progress of each load being waited for: what a waiter that joins it hears first,
+    /// and the floor that keeps every waiter's fractions from going back.
+    std::map<std::string, LoadProgressed> mLoadProgress;
     std::map<std::string, std::shared_ptr<const TransferFunction>> mDefaultTfs;
     /// Every stored TF by content (points and unit distance, not the name): sessions that store
     /// the same TF share one object, so their frames are batchable into one launch (a device
@@ -418,6 +426,9 @@ private:
         for (int i = 0; i < 16; ++i) v.add_index_to_patient(e.indexToPatient.m[i / 4][i % 4]);
         v.set_value_min(e.valueRange[0]);
         v.set_value_max(e.valueRange[1]);
+        v.set_histogram_min(e.valueRange[0]);
+        v.set_histogram_max(e.valueRange[1]);
+        for (const std::uint64_t count : e.histogram) v.add_histogram(count);
         for (const auto& [label, name] : e.segments) {
             v1::Segment* s = v.add_segments();
             s->set_label(label);
@@ -455,8 +466,22 @@ private:
         return dec->device;
     }
 
+    void sendLoadProgress(const ReplyTo& to, const LoadProgressed& p) {
+        v1::Reply r;
+        r.set_request_id(to.requestId);
+        r.mutable_load_progress()->set_fraction(p.fraction);
+        r.mutable_load_progress()->set_stage(p.stage);
+        send(to, r);
+    }
+
     void openVolume(const ReplyTo& to, Session& s, const v1::OpenVolume& o) {
-        const CatalogEntry* e = plausibleId(o.series_id()) ? mCatalog.find(o.series_id()) : nullptr;
+        auto order = toOpenOrder(o);
+        if (auto* bad = std::get_if<Invalid>(&order)) {
+            sendError(to, bad->code, bad->message);
+            return;
+        }
+        const bool wantProgress = std::get<OpenOrder>(order).wantProgress;
+        const CatalogEntry* e = mCatalog.find(o.series_id());
         if (!e) {
             sendError(to, v1::ERROR_UNKNOWN_SERIES, "No series with id '" + o.series_id().substr(0, 80) +
                                                         "' in the catalog (ListSeries lists them).");
@@ -481,10 +506,17 @@ private:
             mLog(sessionName(to) + " opened " + e->id + " on " + mDevices[std::size_t(d)].name + " (" +
                  std::to_string(mPlacement.sessionsOf(e->id)) + " session(s) share it)");
         }
-        if (loading)
-            mOpenWaiters[e->id].push_back(to);
-        else
+        if (!loading) {
             replyVolumeInfo(to, *e);
+            return;
+        }
+        mOpenWaiters[e->id].push_back(OpenWaiter{to, wantProgress});
+        if (wantProgress) {
+            // At once, so the client sees the load begin even behind a long queue.
+            auto [it, first] = mLoadProgress.try_emplace(e->id);
+            if (first) it->second = LoadProgressed{d, e->id, 0.0, "waiting for " + mDevices[std::size_t(d)].name};
+            sendLoadProgress(to, it->second);
+        }
     }
 
     /// The one object of the TF with these points and unit distance (mSharedTfs).
@@ -752,16 +784,17 @@ private:
             const CatalogEntry* e = mCatalog.find(done->seriesId);
             auto waiters = std::move(mOpenWaiters[done->seriesId]);
             mOpenWaiters.erase(done->seriesId);
+            mLoadProgress.erase(done->seriesId);
             if (done->ok) {
                 ++dev.loads;
                 mPlacement.loaded(done->seriesId, done->bytes);
-                for (const auto& w : waiters) replyVolumeInfo(w, *e);
+                for (const auto& w : waiters) replyVolumeInfo(w.to, *e);
             } else {
                 mLog(dev.name + ": cannot load " + done->seriesId + ": " + done->error);
                 mPlacement.forget(done->seriesId);
                 for (const auto& w : waiters) {
-                    sendError(w, v1::ERROR_LOAD, "The series could not be loaded: " + done->error);
-                    auto it = mSessions.find(w.routingId);
+                    sendError(w.to, v1::ERROR_LOAD, "The series could not be loaded: " + done->error);
+                    auto it = mSessions.find(w.to.routingId);
                     if (it != mSessions.end() && it->second.opened.erase(done->seriesId))
                         mPlacement.addSessions(done->seriesId, -1);
                 }
@@ -773,6 +806,14 @@ private:
                     return true;
                 });
             }
+        } else if (auto* progress = std::get_if<LoadProgressed>(&ev.body)) {
+            const auto waiters = mOpenWaiters.find(progress->seriesId);
+            if (waiters == mOpenWaiters.end()) return;  // a load for a Render: no one asked
+            LoadProgressed& latest = mLoadProgress[progress->seriesId];
+            latest.fraction = std::max(latest.fraction, progress->fraction);
+            latest.stage = std::move(progress->stage);
+            for (const auto& w : waiters->second)
+                if (w.wantProgress) sendLoadProgress(w.to, latest);
         } else {
             Outgoing& o = std::get<Outgoing>(ev.body);
             if (o.renderedOn >= 0) {

@@ -19,6 +19,13 @@ bool plausibleId(const std::string& id) {
     return true;
 }
 
+std::variant<OpenOrder, Invalid> toOpenOrder(const v1::OpenVolume& o) {
+    if (!plausibleId(o.series_id()))
+        return Invalid{v1::ERROR_UNKNOWN_SERIES, "No series with id '" + o.series_id().substr(0, 80) +
+                                                     "' in the catalog (ListSeries lists them)."};
+    return OpenOrder{o.series_id(), o.want_progress()};
+}
+
 std::variant<RenderOptions, Invalid> toRenderOptions(const v1::Render& r, const RenderLimits& limits) {
     RenderOptions o;
     if (r.projection_size() != 16)

@@ -29,6 +29,15 @@ std::variant<RenderOptions, Invalid> toRenderOptions(const voxcast::v1::Render& 
 /// pre-multiplied), or the problem.
 std::variant<TransferFunction, Invalid> toTransferFunction(const voxcast::v1::SetTransferFunction& s);
 
+/// What an OpenVolume asks for.
+struct OpenOrder {
+    std::string seriesId;
+    bool wantProgress = false;  ///< LoadProgress replies while it loads
+};
+
+/// The order of an OpenVolume, or ERROR_UNKNOWN_SERIES for an id no catalog can hold (plausibleId).
+std::variant<OpenOrder, Invalid> toOpenOrder(const voxcast::v1::OpenVolume& o);
+
 /// A series id as a client may send it: 1 … kMaxIdBytes printable ASCII characters.
 bool plausibleId(const std::string& id);
 

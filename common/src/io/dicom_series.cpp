@@ -423,8 +423,14 @@ std::vector<DicomSeriesEntry> scanDicomFolder(const fs::path& folder, const Load
 Volume loadDicomSeries(const DicomSeriesEntry& entry, const LoadCallbacks& cb) {
     registerDecoders();
     std::vector<SliceHeader> slices;
-    for (const auto& f : entry.files)
-        if (auto h = readHeader(f)) slices.push_back(std::move(*h));
+    const std::size_t n = entry.files.size();
+    for (std::size_t i = 0; i < n; ++i) {
+        // The headers take the first tenth of the load, as in scanHeaders.
+        if (i % 16 == 0)
+            cb.report(0.1 * static_cast<double>(i) / static_cast<double>(n),
+                      "reading headers " + std::to_string(i + 1) + "/" + std::to_string(n));
+        if (auto h = readHeader(entry.files[i])) slices.push_back(std::move(*h));
+    }
     if (slices.empty()) throw LoadError("series " + entry.seriesInstanceUid + ": no images");
     return buildVolume(std::move(slices), entry.seriesInstanceUid, cb);
 }

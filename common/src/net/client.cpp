@@ -176,18 +176,26 @@ struct Client::Impl {
     }
 
     /// Sends `req` and waits for the reply with its id; replies to pending sendRender()s are kept.
-    /// Reconnects and restores the session on a timeout or when the server forgot the session.
-    std::pair<wire::DecodedReply, std::vector<zmq::message_t>> call(v1::Request req, bool needSession = true) {
+    /// Interim LoadProgress replies of that id go to `progress` (when given) and restart the
+    /// timeout: a long load that reports is alive. Reconnects and restores the session on a
+    /// timeout or when the server forgot the session.
+    std::pair<wire::DecodedReply, std::vector<zmq::message_t>> call(v1::Request req, bool needSession = true,
+                                                                     const LoadProgressFn& progress = {}) {
         for (int attempt = 0;; ++attempt) {
             if (needSession && !helloDone) establish();
             const std::uint64_t id = send(req);
-            const auto deadline = Clock::now() + std::chrono::milliseconds(opts.timeoutMs);
+            auto deadline = Clock::now() + std::chrono::milliseconds(opts.timeoutMs);
             bool timedOut = false;
             while (true) {
                 const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
                 auto got = receive(int(std::max<std::int64_t>(0, left.count())));
                 if (!got) { timedOut = true; break; }
                 const v1::Reply& r = got->first.reply;
+                if (r.request_id() == id && r.has_load_progress()) {
+                    deadline = Clock::now() + std::chrono::milliseconds(opts.timeoutMs);
+                    if (progress) progress(std::clamp(r.load_progress().fraction(), 0.0, 1.0), r.load_progress().stage());
+                    continue;
+                }
                 if (r.request_id() == id) {
                     if (needSession && r.has_error() && r.error().code() == v1::ERROR_NO_SESSION &&
                         attempt < opts.reconnectAttempts) {
@@ -360,10 +368,11 @@ std::vector<SeriesSummary> Client::listSeries() {
     return out;
 }
 
-VolumeMeta Client::openVolume(const std::string& seriesId) {
+VolumeMeta Client::openVolume(const std::string& seriesId, const LoadProgressFn& progress) {
     v1::Request req;
     req.mutable_open_volume()->set_series_id(seriesId);
-    auto got = mImpl->call(req);
+    req.mutable_open_volume()->set_want_progress(static_cast<bool>(progress));
+    auto got = mImpl->call(req, true, progress);
     const v1::Reply& r = got.first.reply;
     if (r.has_error()) throwServerError(r.error());
     const v1::VolumeInfo& v = r.volume_info();
@@ -375,6 +384,9 @@ VolumeMeta Client::openVolume(const std::string& seriesId) {
     out.valueMax = v.value_max();
     for (const auto& s : v.segments()) out.segments.emplace_back(s.label(), s.name());
     out.device = v.device();
+    out.histogram.assign(v.histogram().begin(), v.histogram().end());
+    out.histogramMin = v.histogram_min();
+    out.histogramMax = v.histogram_max();
     auto& opened = mImpl->opened;
     if (std::find(opened.begin(), opened.end(), seriesId) == opened.end()) opened.push_back(seriesId);
     return out;

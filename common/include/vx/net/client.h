@@ -8,6 +8,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -81,7 +82,14 @@ struct VolumeMeta {
     double valueMin = 0, valueMax = 0;
     std::vector<std::pair<unsigned, std::string>> segments;  ///< label, name
     std::string device;
+    /// The exact histogram of the voxel values (VolumeInfo.histogram in voxcast.proto): equal bins
+    /// over [histogramMin, histogramMax], the last one closed. Empty from a server older than 1.1.
+    std::vector<std::uint64_t> histogram;
+    double histogramMin = 0, histogramMax = 0;
 };
+
+/// Progress of a load: the fraction done (0 … 1) and what the server is doing.
+using LoadProgressFn = std::function<void(double fraction, const std::string& stage)>;
 
 /// One frame to render: the fields of the local renderer's options, plus where and how to send it.
 struct RenderRequest {
@@ -132,7 +140,10 @@ public:
 
     HelloInfo hello();
     std::vector<SeriesSummary> listSeries();
-    VolumeMeta openVolume(const std::string& seriesId);
+    /// Opens a series (OpenVolume). With `progress`, the server reports the load (LoadProgress)
+    /// and `progress` hears each report, on the calling thread, before this returns: fractions
+    /// 0 … 1 that never decrease and a stage for a person. None when the series is resident.
+    VolumeMeta openVolume(const std::string& seriesId, const LoadProgressFn& progress = {});
     void setTransferFunction(std::uint32_t tfId, const TransferFunction& tf);
     /// Sends one frame and waits for its image (or its 'superseded' answer). Throws ServerError
     /// for an Error reply, TimeoutError when the server stays silent.

@@ -12,7 +12,7 @@ namespace vx::net {
 /// Frame 0 of every message: the magic, then the major and minor version, one byte each.
 inline constexpr char kMagic[4] = {'V', 'X', 'C', 'P'};
 inline constexpr std::uint8_t kProtocolMajor = 1;
-inline constexpr std::uint8_t kProtocolMinor = 0;
+inline constexpr std::uint8_t kProtocolMinor = 1;  ///< 1.1: VolumeInfo.histogram, LoadProgress
 inline constexpr std::size_t kHeaderBytes = 6;
 
 /// Frames of a message as the peer's socket sees them (a DEALER: no routing identity).
