@@ -1,5 +1,5 @@
-// RenderClient against a real server in process on loopback (no display): the catalog, opening,
-// frames identical to the client library's own, stale orders replaced, stills kept, and the calling
+// RenderClient against a real server in process on loopback (no display): the catalog, opening
+// (with its load progress and the server's histogram), frames identical to the client library's own, stale orders replaced, stills kept, and the calling
 // (UI) thread never blocked by a slow server.
 #include <algorithm>
 #include <chrono>
@@ -10,6 +10,7 @@
 #include <QTimer>
 #include <gtest/gtest.h>
 
+#include "logic/histogram.h"
 #include "logic/render_client.h"
 #include "server/server_test_util.h"
 #include "state/view_state.h"
@@ -225,36 +226,64 @@ TEST(RenderClient, TheCallingThreadKeepsRunningWhileTheServerIsSlow) {
     EXPECT_GT(ticks, int(waitedMs / 10 / 3)) << "timers kept firing";
 }
 
-TEST(RenderClient, MeasuresTheValueHistogramThroughRenders) {
+TEST(RenderClient, TheHistogramComesFromTheServerExactly) {
     BallServer srv;  // values −1000 outside a ball of radius √0.5 · 16 voxels, 1000 inside
     RenderClient client(srv.server->clientOptions());
     Recorder rec(client);
-    const ViewState s = openBall(client, rec, 32, 32);
+    openBall(client, rec, 32, 32);
     ASSERT_TRUE(rec.meta);
-    std::vector<double> edges, counts;
-    QObject::connect(&client, &RenderClient::histogramReady, [&](std::vector<double> e, std::vector<double> c) {
-        edges = std::move(e);
-        counts = std::move(c);
+    const ValueHistogram h = histogramOf(*rec.meta);
+    ASSERT_EQ(h.counts.size(), 256u) << "the VolumeInfo carries the server's histogram";
+    ASSERT_EQ(h.edges.size(), h.counts.size() + 1);
+    EXPECT_EQ(h.edges.front(), -1000);
+    EXPECT_EQ(h.edges.back(), 1000);
+    for (std::size_t k = 1; k < h.edges.size(); ++k) EXPECT_GT(h.edges[k], h.edges[k - 1]);
+    // Exact voxel counts: the two values of the file, in the first and the last bin, nothing between.
+    const Volume ball = loadVolume(srv.dir.path / "ball.nrrd");
+    const auto& vox = ball.voxels<std::int16_t>();
+    const double inside = double(std::count(vox.begin(), vox.end(), std::int16_t(1000)));
+    EXPECT_EQ(h.counts.back(), inside);
+    EXPECT_EQ(h.counts.front(), double(vox.size()) - inside);
+    EXPECT_GT(inside, 0);
+    for (std::size_t k = 1; k + 1 < h.counts.size(); ++k) EXPECT_EQ(h.counts[k], 0) << "bin " << k;
+    // An older server sends none: no histogram rather than a wrong one.
+    net::VolumeMeta old = *rec.meta;
+    old.histogram.clear();
+    EXPECT_TRUE(histogramOf(old).empty());
+}
+
+TEST(RenderClient, OpeningReportsTheLoadProgressBeforeTheVolume) {
+    BallServer srv;
+    RenderClient client(srv.server->clientOptions());
+    Recorder rec(client);
+    struct Report {
+        double fraction;
+        QString stage;
+        bool afterOpened;
+    };
+    std::vector<Report> reports;
+    QObject::connect(&client, &RenderClient::loadProgress, [&](double f, QString stage) {
+        reports.push_back({f, stage, rec.meta.has_value()});
     });
-    client.measureHistogram(s.volume);
-    client.requestFrame(orderOf(s, 1, false, 32, 32));  // frames go first, the histogram between them
-    ASSERT_TRUE(waitFor([&] { return !counts.empty() || !rec.errors.empty(); }));
-    ASSERT_TRUE(rec.errors.empty()) << rec.errors[0].toStdString();
-    ASSERT_EQ(rec.frames.size(), 1u);
-    ASSERT_EQ(edges.size(), counts.size() + 1);
-    EXPECT_LE(edges.front(), -1000);
-    EXPECT_GE(edges.back(), 1000);
-    // The two values hold nearly everything; trilinear samples between them are few.
-    const double air = counts.front(), ball = counts.back();
-    double between = 0;
-    for (std::size_t k = 1; k + 1 < counts.size(); ++k) between += counts[k];
-    EXPECT_GT(air, 5 * between);
-    EXPECT_GT(ball, 0);
-    // Volume fractions: the ball is 4/3·π·r³ with r = √0.5·16 voxels of the 40 × 36 × 32 grid
-    // (about 13 %), the samples of the sampled box [0, w−1] × … being the measure.
-    const double r = std::sqrt(0.5) * 16;
-    const double ballShare = 4.0 / 3.0 * 3.14159265358979 * r * r * r / (39.0 * 35.0 * 31.0);
-    EXPECT_NEAR(ball / (air + ball + between), ballShare, 0.3 * ballShare);
+    openBall(client, rec, 32, 32);
+    ASSERT_TRUE(rec.meta) << (rec.errors.empty() ? "" : rec.errors[0].toStdString());
+    ASSERT_GE(reports.size(), 2u) << "the first report and the last at least";
+    for (std::size_t i = 0; i < reports.size(); ++i) {
+        EXPECT_FALSE(reports[i].afterOpened) << "progress comes before volumeOpened()";
+        EXPECT_GE(reports[i].fraction, 0.0);
+        EXPECT_LE(reports[i].fraction, 1.0);
+        EXPECT_FALSE(reports[i].stage.isEmpty());
+        if (i > 0) {
+            EXPECT_GE(reports[i].fraction, reports[i - 1].fraction);
+        }
+    }
+    EXPECT_EQ(reports.back().fraction, 1.0);
+    // Opened again, the series is resident: no load, no progress.
+    const std::size_t before = reports.size();
+    rec.meta.reset();
+    client.openSeries(rec.catalog[0].id);
+    ASSERT_TRUE(waitFor([&] { return rec.meta.has_value(); }));
+    EXPECT_EQ(reports.size(), before);
 }
 
 TEST(RenderClient, ReportsAnUnknownSeries) {

@@ -11,6 +11,7 @@
 #include <QComboBox>
 #include <QElapsedTimer>
 #include <QProcess>
+#include <QProgressBar>
 #include <QSurfaceFormat>
 #include <QTest>
 #include <QVTKOpenGLNativeWidget.h>
@@ -306,6 +307,17 @@ void sendMouse(QWidget* w, QEvent::Type type, QPoint pos, Qt::MouseButton button
     QApplication::sendEvent(w, &e);
 }
 
+TEST(ViewerWindow, TheSeriesBrowserShowsTheLoadProgressThenHidesIt) {
+    OpenWindow ow;
+    const QProgressBar* bar = ow.window.openProgressBar();
+    ASSERT_NE(bar, nullptr);
+    EXPECT_FALSE(bar->isVisible()) << "hidden once the series is open";
+    // The server's last report (fraction 1) left the bar determinate and full, not a busy bar.
+    EXPECT_GT(bar->maximum(), 0);
+    EXPECT_EQ(bar->value(), bar->maximum());
+    EXPECT_TRUE(ow.window.tfEditor()->hasHistogram());
+}
+
 TEST(ViewerWindow, DraggingRotatesWithInteractiveFramesThenOneStill) {
     OpenWindow ow;
     MainWindow& w = ow.window;
@@ -394,7 +406,7 @@ TEST(ViewerWindow, DraggingATfKeypointSendsFramesThatFollow) {
     w.applyPreset("ct-bone");
     ASSERT_TRUE(waitUntil([&] { return w.isSettled(); }));
     TfEditor* tf = w.tfEditor();
-    EXPECT_TRUE(waitUntil([&] { return tf->hasHistogram(); }, 60000)) << "the histogram is measured after opening";
+    EXPECT_TRUE(tf->hasHistogram()) << "the histogram came with the VolumeInfo";
     const std::uint64_t versionBefore = w.state().tfVersion;
     const auto pointsBefore = w.state().tf.points();
     // Find a keypoint on screen: the editor draws them where toScreen puts them; grab the third.

@@ -10,15 +10,12 @@ namespace {
 constexpr int kPollMs = 5;
 /// The one TF id the viewer's frames use: every edit re-stores it before the next frame.
 constexpr std::uint32_t kTfId = 1;
-/// The id of the histogram's measuring functions.
-constexpr std::uint32_t kHistogramTfId = 2;
 
 void registerTypes() {
     static const bool once = [] {
         qRegisterMetaType<std::vector<vx::net::SeriesSummary>>("std::vector<vx::net::SeriesSummary>");
         qRegisterMetaType<vx::net::VolumeMeta>("vx::net::VolumeMeta");
         qRegisterMetaType<std::shared_ptr<const vx::viewer::Frame>>("std::shared_ptr<const vx::viewer::Frame>");
-        qRegisterMetaType<std::vector<double>>("std::vector<double>");
         return true;
     }();
     (void)once;
@@ -43,7 +40,7 @@ RenderClient::~RenderClient() {
 void RenderClient::connectAndList() {
     {
         std::lock_guard<std::mutex> lock(mMutex);
-        mTasks.push_back({Task::Kind::ConnectAndList, {}, {}});
+        mTasks.push_back({Task::Kind::ConnectAndList, {}});
     }
     mWake.notify_all();
 }
@@ -51,16 +48,7 @@ void RenderClient::connectAndList() {
 void RenderClient::openSeries(const std::string& seriesId) {
     {
         std::lock_guard<std::mutex> lock(mMutex);
-        mTasks.push_back({Task::Kind::Open, seriesId, {}});
-    }
-    mWake.notify_all();
-}
-
-void RenderClient::measureHistogram(const VolumeGeometry& volume) {
-    {
-        std::lock_guard<std::mutex> lock(mMutex);
-        Task t{Task::Kind::Histogram, {}, volume};
-        mTasks.push_back(std::move(t));
+        mTasks.push_back({Task::Kind::Open, seriesId});
     }
     mWake.notify_all();
 }
@@ -98,7 +86,7 @@ void RenderClient::run() {
         {
             std::unique_lock<std::mutex> lock(mMutex);
             if (!mInFlight)
-                mWake.wait(lock, [this] { return mStop || !mTasks.empty() || mPending.has_value() || mHistogram.has_value(); });
+                mWake.wait(lock, [this] { return mStop || !mTasks.empty() || mPending.has_value(); });
             if (mStop) break;
             if (!mTasks.empty()) {
                 task = mTasks.front();
@@ -109,12 +97,10 @@ void RenderClient::run() {
             handle(*client, *task);
             continue;
         }
-        // Frames first; the histogram's renders go between them.
-        if (mInFlight) {
+        if (mInFlight)
             poll(*client);
-        } else if (!sendNext(*client) && mHistogram) {
-            stepHistogram(*client);
-        }
+        else
+            sendNext(*client);
     }
 }
 
@@ -130,34 +116,13 @@ void RenderClient::handle(net::Client& client, const Task& task) {
                 break;
             }
             case Task::Kind::Open:
-                mHistogram.reset();  // of the series before
-                emit volumeOpened(client.openVolume(task.seriesId));
-                break;
-            case Task::Kind::Histogram:
-                mHistogram = HistogramJob{planHistogram(task.volume), 0, {}};
+                emit volumeOpened(client.openVolume(task.seriesId, [this](double fraction, const std::string& stage) {
+                    emit loadProgress(fraction, QString::fromStdString(stage));
+                }));
                 break;
         }
     } catch (const std::exception& e) {
         emit failed(QString::fromStdString(e.what()));
-    }
-}
-
-void RenderClient::stepHistogram(net::Client& client) {
-    HistogramJob& job = *mHistogram;
-    try {
-        client.setTransferFunction(kHistogramTfId, job.plan.tfs[job.next]);
-        net::RenderRequest q = job.plan.request;
-        q.tfId = kHistogramTfId;
-        const net::RenderResult r = client.render(q);
-        accumulateHistogram(job.plan, job.next, r.rgba, job.counts);
-    } catch (const std::exception& e) {
-        mHistogram.reset();
-        emit failed(QString::fromStdString(std::string("histogram: ") + e.what()));
-        return;
-    }
-    if (++job.next == job.plan.tfs.size()) {
-        emit histogramReady(job.plan.edges, job.counts);
-        mHistogram.reset();
     }
 }
 

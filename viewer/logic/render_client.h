@@ -4,6 +4,7 @@
 // (queued across threads), so no request ever blocks the UI. One frame is in flight at a time:
 // while it renders, newer orders wait in a one-deep slot (an interactive order replaces an unsent
 // interactive one; a still replaces anything unsent), so the server always gets the latest camera.
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
@@ -17,7 +18,6 @@
 #include <QObject>
 #include <QString>
 
-#include "logic/histogram.h"
 #include "vx/net/client.h"
 #include "vx/tf/transfer_function.h"
 
@@ -53,35 +53,31 @@ public:
 
     /// Hello, then the catalog: connected() then catalogReady().
     void connectAndList();
-    /// volumeOpened() once the series is resident on the server, or failed().
+    /// loadProgress() while the server loads it (none when it is resident), then volumeOpened()
+    /// once the series is resident on the server (its meta carries the value histogram), or failed().
     void openSeries(const std::string& seriesId);
     void requestFrame(FrameOrder order);
-    /// Measures the series' value histogram (histogram.h) between frames, which go first:
-    /// histogramReady() when done.
-    void measureHistogram(const VolumeGeometry& volume);
     /// Frames ordered but not yet answered (sent or waiting), for tests and the status bar.
     int framesOutstanding() const;
 
 signals:
     void connected(QString serverDescription);
     void catalogReady(std::vector<vx::net::SeriesSummary> series);
+    /// The load of the series being opened: `fraction` 0 … 1 (never decreasing), `stage` for a person.
+    void loadProgress(double fraction, QString stage);
     void volumeOpened(vx::net::VolumeMeta meta);
     void frameReady(std::shared_ptr<const vx::viewer::Frame> frame);
-    /// Bin edges (counts.size() + 1 values) and the relative volume of each bin's values.
-    void histogramReady(std::vector<double> edges, std::vector<double> counts);
     /// A request failed; `what` is a sentence for the status bar or the script's error.
     void failed(QString what);
 
 private:
     struct Task {
-        enum class Kind { ConnectAndList, Open, Histogram } kind;
+        enum class Kind { ConnectAndList, Open } kind;
         std::string seriesId;
-        VolumeGeometry volume;
     };
     void run();
     void handle(net::Client& client, const Task& task);
     bool sendNext(net::Client& client);
-    void stepHistogram(net::Client& client);
     void poll(net::Client& client);
 
     net::ClientOptions mOptions;
@@ -98,12 +94,6 @@ private:
         std::chrono::steady_clock::time_point sentAt;
     };
     std::optional<InFlight> mInFlight;
-    struct HistogramJob {
-        HistogramPlan plan;
-        std::size_t next = 0;
-        std::vector<double> counts;
-    };
-    std::optional<HistogramJob> mHistogram;
     std::uint64_t mStoredTfVersion = 0;
     bool mTfStored = false;
     std::thread mThread;  ///< last: starts after every member above exists

@@ -22,6 +22,7 @@
 #include <QTreeWidget>
 #include <QVBoxLayout>
 
+#include "logic/histogram.h"
 #include "render_view.h"
 #include "tf_editor.h"
 #include "vx/io/presets.h"
@@ -260,9 +261,7 @@ void MainWindow::connectTo(const net::ClientOptions& options) {
     connect(mClient.get(), &RenderClient::catalogReady, this, &MainWindow::onCatalog);
     connect(mClient.get(), &RenderClient::volumeOpened, this, &MainWindow::onVolumeOpened);
     connect(mClient.get(), &RenderClient::frameReady, this, &MainWindow::onFrame);
-    connect(mClient.get(), &RenderClient::histogramReady, this, [this](std::vector<double> edges, std::vector<double> counts) {
-        mTfEditor->setHistogram(std::move(edges), std::move(counts));
-    });
+    connect(mClient.get(), &RenderClient::loadProgress, this, &MainWindow::onLoadProgress);
     connect(mClient.get(), &RenderClient::failed, this, &MainWindow::onFailed);
     mConnectionLabel->setText("Connecting to " + QString::fromStdString(options.address) + "…");
     mClient->connectAndList();
@@ -296,7 +295,7 @@ bool MainWindow::openSeries(const std::string& idOrUid) {
     if (!found) return false;
     mOpening = true;
     mOpenClock.start();
-    mOpenProgress->setRange(0, 0);  // the protocol reports no load progress: a busy bar
+    mOpenProgress->setRange(0, 0);  // busy until the server's first LoadProgress
     mOpenProgress->setFormat("loading…");
     mOpenProgress->setVisible(true);
     mOpenButton->setEnabled(false);
@@ -313,8 +312,8 @@ void MainWindow::onVolumeOpened(net::VolumeMeta meta) {
                                  .arg(QString::fromStdString(meta.device)), 5000);
     mState.volume = VolumeGeometry::fromMeta(meta);
     mTfEditor->setValueRange(mState.volume.valueMin, mState.volume.valueMax);
-    mTfEditor->setHistogram({}, {});
-    mClient->measureHistogram(mState.volume);  // between frames, which go first
+    ValueHistogram histogram = histogramOf(meta);
+    mTfEditor->setHistogram(std::move(histogram.edges), std::move(histogram.counts));
     mView->setVolume(mState.volume);
     const QSize size = mView->frameSize();
     mView->setCamera(namedViewCamera(NamedView{}, mState.volume, std::max(1, size.width()), std::max(1, size.height())));
@@ -327,6 +326,15 @@ void MainWindow::onVolumeOpened(net::VolumeMeta meta) {
     }
     mPanelDock->raise();
     emit volumeOpened();
+}
+
+void MainWindow::onLoadProgress(double fraction, QString stage) {
+    if (!mOpening) return;
+    constexpr int kSteps = 1000;
+    mOpenProgress->setRange(0, kSteps);
+    mOpenProgress->setValue(int(std::lround(std::clamp(fraction, 0.0, 1.0) * kSteps)));
+    mOpenProgress->setFormat(stage + " (%p %)");
+    mOpenProgress->setToolTip(stage);
 }
 
 void MainWindow::onFailed(QString what) {

@@ -70,6 +70,8 @@ public:
     TfEditor* tfEditor() const { return mTfEditor; }
     const SessionStats& stats() const { return mStats; }
     const FrameStats& frameStats() const { return mFrameStats; }
+    /// The series browser's load bar, for tests.
+    const QProgressBar* openProgressBar() const { return mOpenProgress; }
 
 signals:
     void catalogReady();
@@ -82,6 +84,7 @@ private:
     void buildUi();
     void onCatalog(std::vector<net::SeriesSummary> series);
     void onVolumeOpened(net::VolumeMeta meta);
+    void onLoadProgress(double fraction, QString stage);
     void onFrame(std::shared_ptr<const Frame> frame);
     void onFailed(QString what);
     void onViewChanged(bool interacting);
@@ -113,7 +116,7 @@ private:
     TfEditor* mTfEditor = nullptr;
     QTreeWidget* mSeriesTree = nullptr;
     QPushButton* mOpenButton = nullptr;
-    QProgressBar* mOpenProgress = nullptr;
+    QProgressBar* mOpenProgress = nullptr;  ///< busy, then the server's LoadProgress
     QLabel* mConnectionLabel = nullptr;
     QComboBox* mPresetCombo = nullptr;
     QComboBox* mModeCombo = nullptr;

@@ -1,6 +1,6 @@
 #pragma once
 // The transfer-function editor: keypoints (value, opacity) drawn over the volume's histogram (log
-// scale; measured through the protocol, logic/histogram.h), each with its own colour. Drag a point
+// scale; the exact counts the server sends, logic/histogram.h), each with its own colour. Drag a point
 // to move it (frames follow the drag), double-click to add one, right-click to remove one, Colour…
 // to recolour the selected point.
 #include <vector>
