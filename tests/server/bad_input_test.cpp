@@ -107,6 +107,7 @@ TEST_F(BadInput, TruncatedHeader) {
 TEST_F(BadInput, AnotherMajorVersion) {
     auto h = wire::headerBytes();
     h[4] = 2;
+    h[5] = 0;  // version 2.0, whatever this build's minor
     const v1::Reply r = send({h, {}});
     expectError(r, v1::ERROR_VERSION);
     EXPECT_NE(r.error().message().find("2.0"), std::string::npos);
