@@ -483,8 +483,8 @@ private:
         const bool wantProgress = std::get<OpenOrder>(order).wantProgress;
         const CatalogEntry* e = mCatalog.find(o.series_id());
         if (!e) {
-            sendError(to, v1::ERROR_UNKNOWN_SERIES, "No series with id '" + o.series_id().substr(0, 80) +
-                                                        "' in the catalog (ListSeries lists them).");
+            const Invalid unknown = unknownSeries(o.series_id());
+            sendError(to, unknown.code, unknown.message);
             return;
         }
         const bool fresh = !s.opened.count(e->id);

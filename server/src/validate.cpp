@@ -19,10 +19,13 @@ bool plausibleId(const std::string& id) {
     return true;
 }
 
+Invalid unknownSeries(const std::string& id) {
+    return Invalid{v1::ERROR_UNKNOWN_SERIES,
+                   "No series with id '" + id.substr(0, 80) + "' in the catalog (ListSeries lists them)."};
+}
+
 std::variant<OpenOrder, Invalid> toOpenOrder(const v1::OpenVolume& o) {
-    if (!plausibleId(o.series_id()))
-        return Invalid{v1::ERROR_UNKNOWN_SERIES, "No series with id '" + o.series_id().substr(0, 80) +
-                                                     "' in the catalog (ListSeries lists them)."};
+    if (!plausibleId(o.series_id())) return unknownSeries(o.series_id());
     return OpenOrder{o.series_id(), o.want_progress()};
 }
 

@@ -38,6 +38,9 @@ struct OpenOrder {
 /// The order of an OpenVolume, or ERROR_UNKNOWN_SERIES for an id no catalog can hold (plausibleId).
 std::variant<OpenOrder, Invalid> toOpenOrder(const voxcast::v1::OpenVolume& o);
 
+/// ERROR_UNKNOWN_SERIES for `id`, whether no catalog could hold it or this one does not.
+Invalid unknownSeries(const std::string& id);
+
 /// A series id as a client may send it: 1 … kMaxIdBytes printable ASCII characters.
 bool plausibleId(const std::string& id);
 
