@@ -4,7 +4,8 @@
 // not a test: its figures go to docs/BENCHMARKS.md with the machine and the command.
 //
 //   vx_server_latency --data DIR [--series ID] [--devices cpu|cuda:0] [--size 512] [--frames 200]
-//                     [--codec jpeg|png|raw] [--quality 90] [--no-shade] [--no-preintegrate]
+//                     [--codec jpeg|png|raw] [--quality 90] [--sampler hardware|software]
+//                     [--no-shade] [--no-preintegrate]
 //                     [--server ADDR (an external server instead of an in-process one)] [--out F.json]
 #include <algorithm>
 #include <chrono>
@@ -25,8 +26,8 @@ using vx::latencySummary;
 
 int main(int argc, char** argv) {
     CLI::App app{"End-to-end latency of interactive frames from a voxcast server on loopback, as JSON."};
-    std::string data, series, devices = "cpu", server, codec = "jpeg", out;
-    int size = 512, frames = 200, warmup = 10, quality = 90;
+    std::string data, series, devices = "cpu", server, codec = "jpeg", sampler = "hardware", out;
+    int size = 512, frames = 200, warmup = 10, quality = 85;
     bool shade = true, preintegrate = true;
     app.add_option("--data", data, "Data root for the in-process server");
     app.add_option("--series", series, "Series id [default: the catalog's first]");
@@ -36,7 +37,10 @@ int main(int argc, char** argv) {
     app.add_option("--frames", frames, "Timed frames")->capture_default_str();
     app.add_option("--warmup", warmup, "Untimed frames first")->capture_default_str();
     app.add_option("--codec", codec, "jpeg | png | raw")->capture_default_str();
-    app.add_option("--quality", quality, "JPEG quality")->capture_default_str();
+    app.add_option("--quality", quality, "JPEG quality (below 90: 4:2:0 chroma)")->capture_default_str();
+    app.add_option("--sampler", sampler, "CUDA sampler: hardware (the viewer's interactive frames) or software")
+        ->check(CLI::IsMember({"hardware", "software"}))
+        ->capture_default_str();
     app.add_flag("--shade,!--no-shade", shade, "Gradient shading [default: on]");
     app.add_flag("--preintegrate,!--no-preintegrate", preintegrate, "Pre-integration [default: on]");
     app.add_option("--out", out, "Write the JSON here as well as to stdout");
@@ -66,6 +70,7 @@ int main(int argc, char** argv) {
         q.shade = shade;
         q.preintegrate = preintegrate;
         q.interactive = true;
+        q.hardwareSampler = sampler == "hardware";
         q.codec = codec == "png" ? vx::net::Codec::Png : codec == "raw" ? vx::net::Codec::RawFloat : vx::net::Codec::Jpeg;
         q.quality = codec == "jpeg" ? quality : 0;
         std::vector<double> queue, render, encode, serverMs, transport, decode, total;
@@ -102,6 +107,7 @@ int main(int argc, char** argv) {
                          {"quality", q.quality},
                          {"shade", shade},
                          {"preintegrate", preintegrate},
+                         {"sampler", sampler},
                          {"frames", frames},
                          {"meanEncodedBytes", frames ? double(bytes) / frames : 0.0},
                          {"ms",

@@ -151,6 +151,9 @@ net::RenderRequest toRenderRequest(const ViewState& state, const FrameShape& sha
         if (p.enabled) q.clipPlanes.push_back(planeInVolumeSpace(p, state.volume.indexToPatient));
     q.tfId = tfId;
     q.interactive = shape.interactive;
+    // Interactive frames take the GPU's texture filter (8-bit weights, ≈ 1/100 at worst: below
+    // what their JPEG loses), stills the exact software sampler; a CPU device ignores the choice.
+    q.hardwareSampler = shape.interactive;
     q.codec = shape.interactive ? net::Codec::Jpeg : net::Codec::Png;
     q.quality = shape.interactive ? state.quality.jpegQuality : 0;
     return q;

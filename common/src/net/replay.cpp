@@ -370,8 +370,10 @@ ReplayRun replaySessions(const std::vector<RecordedSession>& sessions, const Rep
                 for (auto& f : frames) spans.emplace_back(static_cast<const std::uint8_t*>(f.data()), f.size());
                 const wire::DecodedReply d = wire::decodeReply(spans);
                 if (!d.ok) throw std::runtime_error("replay: unreadable reply from " + o.connection.address + ": " + d.message);
-                // A reply to an abandoned (timed-out) request is dropped.
-                if (c.waiting && d.reply.request_id() == c.awaitedId) complete(c, int(i), &d, at);
+                // A reply to an abandoned (timed-out) request is dropped; an open's progress
+                // reports (LoadProgress, when the logged client asked) precede its answer.
+                if (c.waiting && d.reply.request_id() == c.awaitedId && !d.reply.has_load_progress())
+                    complete(c, int(i), &d, at);
             }
         }
         if (o.progress && Clock::now() - lastProgress > std::chrono::seconds(2)) {
