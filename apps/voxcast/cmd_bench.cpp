@@ -14,6 +14,7 @@
 
 #include "commands.h"
 #include "vx/codec/png.h"
+#include "vx/core/utc_time.h"
 #include "vx/geometry/camera.h"
 #include "vx/io/presets.h"
 #include "vx/io/volume_io.h"
@@ -85,12 +86,6 @@ std::string cpuModel() {
     return "unknown CPU";
 }
 
-std::string nowIso() {
-    const std::time_t t = std::time(nullptr);
-    char buf[32];
-    std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
-    return buf;
-}
 
 struct Scene {
     std::string tfName;
@@ -376,7 +371,7 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
     const GpuSampler sampler = a.sampler == "hardware" ? GpuSampler::Hardware : GpuSampler::Software;
     CudaRenderer renderer(volume, a.device);
     json out;
-    out["date"] = nowIso();
+    out["date"] = utcTimestamp();
     const GpuDevice& gpu = gpus.devices.at(std::size_t(a.device));
     out["machine"] = {{"gpu", gpu.name}, {"multiprocessors", gpu.multiprocessors}, {"cpu", cpuModel()}};
     out["backend"] = "cuda";
@@ -594,7 +589,7 @@ Command addBenchCommand(CLI::App& app) {
         }
         CpuRenderer renderer(volume, a->threads);
         json out;
-        out["date"] = nowIso();
+        out["date"] = utcTimestamp();
         out["machine"] = {{"cpu", cpuModel()}, {"threads", renderer.threadCount()},
                           {"hardwareThreads", std::thread::hardware_concurrency()}};
         out["backend"] = "cpu";

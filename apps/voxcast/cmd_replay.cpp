@@ -14,6 +14,7 @@
 
 #include "commands.h"
 #include "server_options.h"
+#include "vx/core/utc_time.h"
 #include "vx/net/command_log.h"
 #include "vx/net/replay.h"
 
@@ -88,14 +89,6 @@ fs::path plotScript() {
     return fs::path(VOXCAST_SOURCE_DIR) / "scripts" / "plot_replay.py";
 }
 
-std::string utcNow() {
-    char buf[32];
-    const std::time_t t = std::time(nullptr);
-    std::tm tm{};
-    gmtime_r(&t, &tm);
-    std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
-    return buf;
-}
 
 }  // namespace
 
@@ -186,7 +179,7 @@ Command addReplayCommand(CLI::App& app) {
         const bool tr = a->repeat >= 2;
         nlohmann::json out{
             {"benchmark", "voxcast replay (TR §6.3)"},
-            {"date", utcNow()},
+            {"date", utcTimestamp()},
             {"machine", std::string(u.nodename) + " " + u.machine},
             {"server", a->server.server},
             {"server_devices", devices},

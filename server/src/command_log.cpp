@@ -4,6 +4,8 @@
 #include <stdexcept>
 #include <system_error>
 
+#include "vx/core/utc_time.h"
+
 namespace vx::server {
 
 CommandLogger::CommandLogger(std::filesystem::path dir, std::function<void(const std::string&)> log)
@@ -13,12 +15,7 @@ CommandLogger::CommandLogger(std::filesystem::path dir, std::function<void(const
     if (ec || !std::filesystem::is_directory(mDir))
         throw std::invalid_argument("--log-commands: cannot use " + mDir.string() + " as a folder" +
                                     (ec ? ": " + ec.message() : std::string()));
-    char buf[32];
-    const std::time_t t = std::time(nullptr);
-    std::tm tm{};
-    gmtime_r(&t, &tm);
-    std::strftime(buf, sizeof buf, "%Y%m%dT%H%M%SZ", &tm);
-    mRunStamp = buf;
+    mRunStamp = utcTimestamp(std::time(nullptr), true);
 }
 
 CommandLogger::Open* CommandLogger::fileFor(const std::string& routingId, std::chrono::steady_clock::time_point at,

@@ -18,6 +18,7 @@
 #include "messages.h"
 #include "placement.h"
 #include "validate.h"
+#include "vx/core/utc_time.h"
 #include "vx/io/presets.h"
 #include "vx/kernels/gpu_devices.h"
 #include "vx/net/protocol.h"
@@ -55,14 +56,6 @@ std::vector<DeviceSpec> parseDeviceList(const std::string& text) {
 
 namespace {
 
-std::string timestamp() {
-    char buf[32];
-    const std::time_t t = std::time(nullptr);
-    std::tm tm{};
-    gmtime_r(&t, &tm);
-    std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
-    return buf;
-}
 
 /// tcp://HOST:0 → tcp://HOST:* (ZeroMQ's spelling of "any free port").
 std::string bindSpelling(const std::string& ep) {
@@ -895,7 +888,7 @@ struct Server::Impl {
         if (cfg.log)
             cfg.log(line);
         else
-            std::fprintf(stderr, "%s voxcast serve: %s\n", timestamp().c_str(), line.c_str());
+            std::fprintf(stderr, "%s voxcast serve: %s\n", utcTimestamp().c_str(), line.c_str());
     }
 
     void stop() {

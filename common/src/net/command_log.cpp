@@ -9,6 +9,8 @@
 #include <fstream>
 #include <iterator>
 
+#include "vx/core/utc_time.h"
+
 namespace vx::net {
 
 namespace {
@@ -46,13 +48,6 @@ bool writeAll(int fd, const std::uint8_t* p, std::size_t n) {
     return true;
 }
 
-std::string isoTime(std::time_t t) {
-    char buf[32];
-    std::tm tm{};
-    gmtime_r(&t, &tm);
-    std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
-    return buf;
-}
 
 }  // namespace
 
@@ -62,7 +57,7 @@ CommandLogWriter::CommandLogWriter(const std::filesystem::path& file, nlohmann::
     const auto unixUs = std::chrono::duration_cast<std::chrono::microseconds>(wall.time_since_epoch()).count();
     meta["format"] = "voxcast.cmdlog/1";
     meta["startedUnixUs"] = unixUs;
-    meta["started"] = isoTime(std::chrono::system_clock::to_time_t(wall));
+    meta["started"] = utcTimestamp(std::chrono::system_clock::to_time_t(wall));
     const std::string text = meta.dump();
     if (text.size() > kMaxCommandLogMetaBytes) throw CommandLogError(file.string() + ": log metadata too large");
     mFd = ::open(file.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_APPEND | O_CLOEXEC, 0644);
