@@ -33,7 +33,6 @@ done
 strip --strip-unneeded "$stage"/vx/bin/* "$stage"/vx/lib/* 2>/dev/null || true
 cp "$root"/../shared/presets/*.json "$stage/vx/presets/"
 cp "$root"/data/presets/*.json "$stage/vx/presets/"
-cp "$root/scripts/device/run.sh" "$stage/vx/"
 # voxcast replay's recorded sessions, its plot (found beside the binary) and the GPU sweep.
 mkdir -p "$stage/vx/sessions"
 cp "$root"/data/sessions/*.vxlog "$stage/vx/sessions/"

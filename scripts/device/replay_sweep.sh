@@ -24,15 +24,8 @@ DEVICES=${DEVICES:-cuda:0}
 SIZES=${SIZES:-512x512x512 512x512x480 480x480x512 496x496x496}
 mkdir -p "$OUT"
 exec > >(tee -a "$OUT/replay_log.txt") 2>&1
-root=$(pwd)
-work=/tmp/vxrun
-rm -rf "$work" && mkdir -p "$work"
-tar -C "$work" -xJf "$root/.device/bundle.tar.xz"
-vx="$work/vx"
-torso="$root/.device/torso.nrrd"
-[ -f "$torso" ] || torso=/tmp/vxstash/torso.nrrd
-export LD_LIBRARY_PATH="$vx/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
-export VOXCAST_PRESETS_DIR="$vx/presets"
+# shellcheck source=unpack_bundle.sh
+source "$(dirname "$0")/unpack_bundle.sh"
 sessions_dir="$vx/sessions"
 [ -d "$sessions_dir" ] || sessions_dir="$root/data/sessions"
 # shellcheck disable=SC2206

@@ -14,17 +14,9 @@ PHASES=${PHASES:-tests bench latency}
 mkdir -p "$OUT"
 log="$OUT/log.txt"
 exec > >(tee -a "$log") 2>&1
-root=$(pwd)
-work=/tmp/vxrun
-rm -rf "$work" && mkdir -p "$work"
-tar -C "$work" -xJf "$root/.device/bundle.tar.xz"
-vx="$work/vx"
-torso="$root/.device/torso.nrrd"
-[ -f "$torso" ] || torso=/tmp/vxstash/torso.nrrd
-export LD_LIBRARY_PATH="$vx/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
+# shellcheck source=unpack_bundle.sh
+source "$(dirname "$0")/unpack_bundle.sh"
 export VOXCAST_GPU_TEST_VOLUME="$torso"
-export VOXCAST_STANDIN_PRESETS_DIR="$vx/presets"
-export VOXCAST_PRESETS_DIR="$vx/presets"
 echo "== $(date -u +%FT%TZ) on $(hostname): phases $PHASES"
 nvidia-smi --query-gpu=name,driver_version,memory.total,clocks.sm,clocks.mem --format=csv
 has() { [[ " $PHASES " == *" $1 "* ]]; }
