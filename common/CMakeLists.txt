@@ -3,6 +3,7 @@ add_library(vx_common STATIC
   src/volume/volume.cpp
   src/volume/phantom.cpp
   src/volume/resample.cpp
+  src/volume/segment_stats.cpp
   src/io/dicom_series.cpp
   src/io/nrrd_io.cpp
   src/io/nifti_io.cpp
