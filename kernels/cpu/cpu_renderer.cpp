@@ -130,6 +130,27 @@ struct CpuRenderer::Impl {
     float classTheta = -1.0f;
     double classWiden = -1.0;
 
+    // Segments: the label volume, the segments per brick of each pyramid level (for the brick
+    // sizes `masksFor`), the tables, and the levels' classification for (tables, visibility,
+    // theta, widen).
+    std::optional<SegmentLabels> labels;
+    std::vector<std::vector<LabelMask>> masks;
+    std::vector<int> masksFor;
+    SegmentTables segTables;
+    struct SegmentClassKey {
+        std::uint64_t tables = 0;
+        std::array<std::int16_t, kMaxSegments> table{};
+        float theta = -1.0f;
+        double widen = -1.0;
+        std::vector<int> brickSizes;
+        bool operator==(const SegmentClassKey&) const = default;
+    };
+    std::optional<SegmentClassKey> segClassKey;
+    std::vector<std::vector<std::uint8_t>> segOccupancy;  ///< per level, fine to coarse
+    std::vector<std::vector<float>> segMinOpacity;
+
+    void prepareSegments(const RenderOptions& o, const TransferFunction& tf, FrameParams& fp);
+
     Impl(const Volume& v, int threads) : volume(&v), pool(threads) {}
 };
 
@@ -152,6 +173,27 @@ CpuRenderer::CpuRenderer(const Volume& volume, int threads)
 CpuRenderer::~CpuRenderer() = default;
 
 int CpuRenderer::threadCount() const { return mImpl->pool.size(); }
+
+void CpuRenderer::setLabels(const Volume& labelMap) {
+    Impl& s = *mImpl;
+    if (labelMap.dims != s.volume->dims) {
+        throw std::invalid_argument("The label map's dims differ from the volume's.");
+    }
+    s.labels.emplace(labelMap);
+    s.masks.clear();
+    s.masksFor.clear();
+    s.segClassKey.reset();
+}
+
+void CpuRenderer::clearLabels() {
+    Impl& s = *mImpl;
+    s.labels.reset();
+    s.masks.clear();
+    s.masksFor.clear();
+    s.segClassKey.reset();
+}
+
+bool CpuRenderer::hasLabels() const { return mImpl->labels.has_value(); }
 
 FrameParams prepareFrameGeometry(const Volume& vol, const RenderOptions& o) {
     validateRenderOptions(o);
@@ -187,6 +229,44 @@ FrameParams prepareFrameGeometry(const Volume& vol, const RenderOptions& o) {
         fp.jitterSize = kJitterSize;
     }
     return fp;
+}
+
+/// The segments of a frame (composite only): tables, visibility, and with skipping the levels'
+/// classification by the segments present in each brick, recomputed only when one of those
+/// changed (a toggle reclassifies; the pyramid and the masks stay).
+void CpuRenderer::Impl::prepareSegments(const RenderOptions& o, const TransferFunction& tf, FrameParams& fp) {
+    Impl& s = *this;
+    s.segTables.update(*s.labels, tf, o, s.volume->valueRange());  // validates the labels named
+    if (fp.mode != IntegrationMode::Composite) return;
+    const std::array<std::int16_t, kMaxSegments> table = s.segTables.segmentTables(*s.labels, o);
+    fp.segments.index = s.labels->indices().data();
+    std::copy(table.begin(), table.end(), fp.segments.table);
+    fp.segments.tf1d = s.segTables.view1D(s.segTables.entries1D().data());
+    if (fp.preintegrate) fp.segments.tf2d = s.segTables.view2D(s.segTables.entries2D().data());
+    if (!o.skip) return;
+    const SkipPyramid& pyr = *s.pyramid;
+    const int levels = pyr.levelCount();
+    if (s.masksFor != pyr.brickSizes()) {
+        s.masks.clear();
+        for (int l = 0; l < levels; ++l)
+            s.masks.push_back(s.labels->brickMasks(pyr.level(l).brickSize, pyr.level(l).bricks));
+        s.masksFor = pyr.brickSizes();
+    }
+    SegmentClassKey key{s.segTables.version(), table, o.theta,
+                                           s.segTables.widen(fp.preintegrate), pyr.brickSizes()};
+    if (!s.segClassKey || !(*s.segClassKey == key)) {
+        s.segOccupancy.resize(std::size_t(levels));
+        s.segMinOpacity.resize(std::size_t(levels));
+        for (int l = 0; l < levels; ++l) {
+            s.segTables.classify(pyr.level(l).minMax.data(), s.masks[std::size_t(l)], table, o.theta, key.widen,
+                                 s.segOccupancy[std::size_t(l)], s.segMinOpacity[std::size_t(l)]);
+        }
+        s.segClassKey = std::move(key);
+    }
+    for (int l = 0; l < levels; ++l) {  // fp's levels run coarse to fine
+        fp.skipLevels[l].occupancy = s.segOccupancy[std::size_t(levels - 1 - l)].data();
+        fp.skipLevels[l].minOpacity = s.segMinOpacity[std::size_t(levels - 1 - l)].data();
+    }
 }
 
 FrameParams CpuRenderer::prepareFrame(const RenderOptions& o, const TransferFunction& tf) {
@@ -234,6 +314,11 @@ FrameParams CpuRenderer::prepareFrame(const RenderOptions& o, const TransferFunc
         const int levels = s.pyramid->levelCount();
         fp.numSkipLevels = levels;
         for (int l = 0; l < levels; ++l) fp.skipLevels[l] = s.pyramid->view(levels - 1 - l);
+    }
+    if (s.labels) {
+        s.prepareSegments(o, tf, fp);
+    } else if (!o.hiddenLabels.empty() || !o.segmentTfs.empty()) {
+        throw std::invalid_argument("Hidden labels and segment TFs need a label volume.");
     }
     return fp;
 }

@@ -16,6 +16,8 @@ void CudaRenderer::render(const RenderOptions&, const TransferFunction&, std::ve
 void CudaRenderer::renderBatch(const std::vector<RenderOptions>&, const TransferFunction&,
                                std::vector<std::vector<std::uint8_t>>&, GpuSampler, GpuFrameTimes*) {}
 std::uint64_t CudaRenderer::deviceBytes() const { return 0; }
+void CudaRenderer::setLabels(const Volume&) {}
+void CudaRenderer::clearLabels() {}
 void CudaRenderer::setPoisonOutput(bool) {}
 void CudaRenderer::setSkipScheme(GpuSkipScheme) {}
 void CudaRenderer::setGradient(GpuGradient) {}

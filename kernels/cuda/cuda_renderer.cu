@@ -181,6 +181,27 @@ struct CudaRenderer::Impl {
     std::uint64_t tablesVersion = 0, texturesVersion = ~std::uint64_t(0);
     const Vec4f* tex1dFor = nullptr;
     const Vec4f* tex2dFor = nullptr;
+    // Segments (setLabels): the device copy of the segment indices; the host's tables (segments.h)
+    // and their device copies; per pyramid level the segments per brick and the level's min/max
+    // (host copies, for the host classification) and the device copies of its classes.
+    std::optional<SegmentLabels> labels;
+    DeviceBuffer labelIndex;
+    SegmentTables segTables;
+    std::uint64_t segTablesOnDevice = ~std::uint64_t(0);
+    DeviceBuffer segLut1d, segLut2d;
+    std::vector<std::vector<LabelMask>> masks;
+    std::vector<std::vector<float>> hostMinMax;
+    std::uint64_t masksGeneration = ~std::uint64_t(0);
+    struct SegmentClassKey {
+        std::uint64_t tables = 0;
+        std::array<std::int16_t, kMaxSegments> table{};
+        float theta = -1.0f;
+        double widen = -1.0;
+        std::uint64_t pyramidGeneration = 0;
+        bool operator==(const SegmentClassKey&) const = default;
+    };
+    std::optional<SegmentClassKey> segClassKey;
+    std::vector<DeviceBuffer> segOccupancy, segMinOpacity;  ///< per level, fine to coarse
 
     Impl(const Volume& v, int dev) : volume(&v), device(dev) {}
     ~Impl() {
@@ -227,8 +248,64 @@ struct CudaRenderer::Impl {
             fp.numSkipLevels = levels;
             for (int l = 0; l < levels; ++l) fp.skipLevels[l] = pyramid.view(levels - 1 - l);
         }
+        if (labels) {
+            prepareSegments(o, tf, fp);
+        } else if (!o.hiddenLabels.empty() || !o.segmentTfs.empty()) {
+            throw std::invalid_argument("Hidden labels and segment TFs need a label volume.");
+        }
         prepareMs += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
         return fp;
+    }
+
+    /// The segments of a frame, as CpuRenderer's prepareFrame: the host builds the tables and the
+    /// classification (segments.h) exactly when the CPU backend would, and copies them here.
+    void prepareSegments(const RenderOptions& o, const TransferFunction& tf, FrameParams& fp) {
+        segTables.update(*labels, tf, o, valueRange);  // validates the labels named
+        if (fp.mode != IntegrationMode::Composite) return;
+        if (segTablesOnDevice != segTables.version()) {
+            segLut1d.upload(segTables.entries1D().data(), segTables.entries1D().size());
+            if (!segTables.entries2D().empty())
+                segLut2d.upload(segTables.entries2D().data(), segTables.entries2D().size());
+            segTablesOnDevice = segTables.version();
+        }
+        const std::array<std::int16_t, kMaxSegments> table = segTables.segmentTables(*labels, o);
+        fp.segments.index = labelIndex.get<std::uint8_t>();
+        std::copy(table.begin(), table.end(), fp.segments.table);
+        fp.segments.tf1d = segTables.view1D(segLut1d.get<Vec4f>());
+        if (fp.preintegrate) fp.segments.tf2d = segTables.view2D(segLut2d.get<Vec4f>());
+        if (!o.skip) return;
+        const int levels = pyramid.levelCount();
+        if (masksGeneration != pyramid.generation()) {  // once per pyramid build
+            masks.clear();
+            hostMinMax.clear();
+            for (int l = 0; l < levels; ++l) {
+                const GpuPyramid::Level& lv = pyramid.level(l);
+                masks.push_back(labels->brickMasks(lv.brickSize, lv.bricks));
+                hostMinMax.emplace_back(2 * lv.count());
+                VX_CUDA_CHECK(cudaMemcpy(hostMinMax.back().data(), lv.minMax.get<void>(),
+                                         hostMinMax.back().size() * sizeof(float), cudaMemcpyDeviceToHost));
+            }
+            masksGeneration = pyramid.generation();
+        }
+        SegmentClassKey key{segTables.version(), table, o.theta, segTables.widen(fp.preintegrate),
+                            pyramid.generation()};
+        if (!segClassKey || !(*segClassKey == key)) {
+            segOccupancy.resize(std::size_t(levels));
+            segMinOpacity.resize(std::size_t(levels));
+            std::vector<std::uint8_t> occupancy;
+            std::vector<float> minOpacity;
+            for (int l = 0; l < levels; ++l) {
+                segTables.classify(hostMinMax[std::size_t(l)].data(), masks[std::size_t(l)], table, o.theta, key.widen,
+                                   occupancy, minOpacity);
+                segOccupancy[std::size_t(l)].upload(occupancy.data(), occupancy.size());
+                segMinOpacity[std::size_t(l)].upload(minOpacity.data(), minOpacity.size());
+            }
+            segClassKey = key;
+        }
+        for (int l = 0; l < levels; ++l) {  // fp's levels run coarse to fine
+            fp.skipLevels[l].occupancy = segOccupancy[std::size_t(levels - 1 - l)].get<std::uint8_t>();
+            fp.skipLevels[l].minOpacity = segMinOpacity[std::size_t(levels - 1 - l)].get<float>();
+        }
     }
 
     /// With the hardware sampler the TF tables are read through filtered textures (tf_lut.h);
@@ -426,7 +503,29 @@ std::uint64_t CudaRenderer::deviceBytes() const {
     std::uint64_t b = m.voxels.bytes() + m.volume->sizeBytes() + m.jitter.bytes() + m.frames.bytes() + m.output.bytes();
     b += m.pyramid.bytes() + m.tables.bytes();
     b += m.intervals.bytes() + m.gradient.bytes() + m.tex1d.bytes() + m.tex2d.bytes();
+    b += m.labelIndex.bytes() + m.segLut1d.bytes() + m.segLut2d.bytes();
+    for (const DeviceBuffer& d : m.segOccupancy) b += d.bytes();
+    for (const DeviceBuffer& d : m.segMinOpacity) b += d.bytes();
     return b;
+}
+
+void CudaRenderer::setLabels(const Volume& labelMap) {
+    Impl& m = *mImpl;
+    if (labelMap.dims != m.volume->dims) throw std::invalid_argument("The label map's dims differ from the volume's.");
+    VX_CUDA_CHECK(cudaSetDevice(m.device));
+    m.labels.emplace(labelMap);
+    m.labelIndex.upload(m.labels->indices().data(), m.labels->indices().size());
+    m.masksGeneration = ~std::uint64_t(0);
+    m.segClassKey.reset();
+}
+
+void CudaRenderer::clearLabels() {
+    Impl& m = *mImpl;
+    m.labels.reset();
+    m.masks.clear();
+    m.hostMinMax.clear();
+    m.masksGeneration = ~std::uint64_t(0);
+    m.segClassKey.reset();
 }
 
 void CudaRenderer::setPoisonOutput(bool on) { mImpl->poison = on; }
@@ -494,6 +593,9 @@ void CudaRenderer::renderBatch(const std::vector<RenderOptions>& frames, const T
             b.shade != a.shade || o.float64 != frames.front().float64 || o.skip != frames.front().skip)
             throw std::invalid_argument("The frames of a batch must share size, mode, shading, pre-integration, "
                                         "skipping and precision.");
+        // One copy of the segment tables and brick classes serves the whole launch.
+        if (o.hiddenLabels != frames.front().hiddenLabels || o.segmentTfs != frames.front().segmentTfs)
+            throw std::invalid_argument("The frames of a batch must share their hidden labels and segment TFs.");
     }
     for (FrameParams& fp : fps) m.ready(fp, sampler);
     m.frames.upload(fps.data(), fps.size());

@@ -4,7 +4,7 @@
 if(NOT VOXCAST_WITH_CUDA)
   return()
 endif()
-add_executable(vx_gpu_test cuda_renderer_test.cpp gpu_prepare_test.cpp)
+add_executable(vx_gpu_test cuda_renderer_test.cpp gpu_prepare_test.cpp segments_gpu_test.cpp)
 target_include_directories(vx_gpu_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/kernels)
 target_compile_definitions(vx_gpu_test PRIVATE VOXCAST_SHARED_DIR="${VOXCAST_SHARED_DIR}")
 target_link_libraries(vx_gpu_test PRIVATE vx_test_support vx_backends)

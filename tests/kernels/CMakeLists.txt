@@ -19,3 +19,9 @@ target_compile_definitions(vx_kernels_test PRIVATE VOXCAST_SHARED_DIR="${VOXCAST
 target_link_libraries(vx_kernels_test PRIVATE vx_kernels GTest::gtest_main vx_warnings)
 set_target_properties(vx_kernels_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 gtest_discover_tests(vx_kernels_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 LABELS kernels)
+
+# Segments: synthetic label volumes and the real abdomen CT with its label map (which needs the
+# unpacked DICOM series: the test_data fixture of vx_add_gtest).
+vx_add_gtest(vx_segments_test SOURCES segments_test.cpp LIBS vx_kernels)
+target_include_directories(vx_segments_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(vx_segments_test PRIVATE VOXCAST_SHARED_DIR="${VOXCAST_SHARED_DIR}")

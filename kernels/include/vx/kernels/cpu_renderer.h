@@ -10,6 +10,7 @@
 #include "vx/core/math.h"
 #include "vx/geometry/clip.h"
 #include "vx/kernels/frame_params.h"
+#include "vx/kernels/segments.h"
 #include "vx/tf/transfer_function.h"
 #include "vx/volume/volume.h"
 
@@ -35,6 +36,12 @@ struct RenderOptions {
     float theta = 0.002f;
     int lut1DSize = 4096;  ///< entries of the 1D table over the TF ∪ volume value range
     int lut2DSize = 512;   ///< entries per axis of the pre-integrated table
+    /// Segments (composite only, with a label volume set on the renderer; docs/SEGMENTS.md): the
+    /// label values hidden (they count as empty, for skipping too), and TFs of their own for some
+    /// labels; every other label, label 0 (the background) included, takes the frame's TF. Each
+    /// must name a label the label volume holds.
+    std::vector<int> hiddenLabels;
+    std::vector<SegmentTf> segmentTfs;
 };
 
 /// Largest accepted image side and pixel count (a 16k² float RGBA frame is already 4 GiB).
@@ -74,6 +81,16 @@ public:
     FrameParams prepareFrame(const RenderOptions& options, const TransferFunction& tf);
 
     int threadCount() const;
+
+    /// Sets the label volume (uint8 or uint16 on the volume's grid: the same dims; loadLabelMap
+    /// checks the geometry) that composite frames are classified by from now on (TfSegmented,
+    /// RenderOptions::hiddenLabels and segmentTfs). The segments present per brick are found once
+    /// here; hiding a segment later only reclassifies bricks. Throws std::invalid_argument for
+    /// other dims, another voxel type or more than kMaxSegments − 1 labels.
+    void setLabels(const Volume& labelMap);
+    /// Back to frames without segments.
+    void clearLabels();
+    bool hasLabels() const;
 
 private:
     struct Impl;

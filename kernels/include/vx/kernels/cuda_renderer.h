@@ -93,6 +93,15 @@ public:
     /// Chooses how rays evaluate their composite samples for later frames (default Single).
     void setSampleBatching(GpuSampleBatching batching);
 
+    /// Sets the label volume for later composite frames, as CpuRenderer::setLabels: its segment
+    /// indices go to the device as a linear copy (read nearest, 8 labels per sample, TfSegmented),
+    /// the segments present per brick are found on the host once per pyramid; per frame the
+    /// segment tables are built on the host (segments.h, the CPU backend's own) and copied over,
+    /// and a toggle reclassifies the bricks on the host and copies their classes. Frames of one
+    /// batch must share their segment settings.
+    void setLabels(const Volume& labelMap);
+    void clearLabels();
+
     /// Device memory this renderer holds, bytes.
     std::uint64_t deviceBytes() const;
 

@@ -4,18 +4,21 @@
 ///
 /// Instantiated combinations, per sampler (one per volume ScalarType):
 ///
-/// | mode             | TF kind               | shading                  | Real          | n |
-/// |------------------|-----------------------|--------------------------|---------------|---|
-/// | Composite        | Tf1D, TfPreintegrated | NoShading, BlinnPhongHL  | float, double | 8 |
-/// | MaximumIntensity | Tf1D                  | NoShading                | float, double | 2 |
-/// | MinimumIntensity | Tf1D                  | NoShading                | float, double | 2 |
-/// | AverageIntensity | Tf1D                  | NoShading                | float, double | 2 |
+/// | mode             | TF kind                                   | shading                 | Real          | n  |
+/// |------------------|-------------------------------------------|-------------------------|---------------|----|
+/// | Composite        | Tf1D, TfPreintegrated,                    | NoShading, BlinnPhongHL | float, double | 16 |
+/// |                  | TfSegmented<Tf1D>, TfSegmented<TfPreint.> |                         |               |    |
+/// | MaximumIntensity | Tf1D                                      | NoShading               | float, double | 2  |
+/// | MinimumIntensity | Tf1D                                      | NoShading               | float, double | 2  |
+/// | AverageIntensity | Tf1D                                      | NoShading               | float, double | 2  |
 ///
 /// (BlinnPhongHL = BlinnPhongHeadlight.) The sampler is TrilinearSampler<T, Real> for each volume
-/// ScalarType T (uint8, int16, uint16, float): 4 × 14 = 56 instantiations per backend.
+/// ScalarType T (uint8, int16, uint16, float): 4 × 22 = 88 instantiations per backend.
 ///
-/// 14 kernels per sampler. The scalar modes ignore `preintegrate` and `shade`: their integrated
-/// value goes through the 1D table once and is never shaded (DESIGN.md §3).
+/// 22 kernels per sampler. The segmented kinds are chosen when the frame carries a label volume
+/// (fp.segments.index); a frame without one takes exactly the kernels it took before. The scalar
+/// modes ignore `preintegrate`, `shade` and segments: their integrated value goes through the 1D
+/// table once and is never shaded (DESIGN.md §3).
 
 #include "vx/kernels/frame_params.h"
 #include "vx/kernels/integrators.h"
@@ -39,21 +42,31 @@ inline void dispatchKernel(const FrameParams& fp, bool float64, F&& f) {
     auto withReal = [&](auto realTag) {
         using Real = decltype(realTag);
         switch (fp.mode) {
-            case IntegrationMode::Composite:
-                if (fp.preintegrate) {
+            case IntegrationMode::Composite: {
+                auto withTf = [&](auto tfTag) {
+                    using Tf = decltype(tfTag);
                     if (fp.shade) {
-                        f(KernelConfig<TfPreintegrated, Composite, BlinnPhongHeadlight, Real>{});
+                        f(KernelConfig<Tf, Composite, BlinnPhongHeadlight, Real>{});
                     } else {
-                        f(KernelConfig<TfPreintegrated, Composite, NoShading, Real>{});
+                        f(KernelConfig<Tf, Composite, NoShading, Real>{});
+                    }
+                };
+                const bool segmented = fp.segments.index != nullptr;
+                if (fp.preintegrate) {
+                    if (segmented) {
+                        withTf(TfSegmented<TfPreintegrated>{});
+                    } else {
+                        withTf(TfPreintegrated{});
                     }
                 } else {
-                    if (fp.shade) {
-                        f(KernelConfig<Tf1D, Composite, BlinnPhongHeadlight, Real>{});
+                    if (segmented) {
+                        withTf(TfSegmented<Tf1D>{});
                     } else {
-                        f(KernelConfig<Tf1D, Composite, NoShading, Real>{});
+                        withTf(Tf1D{});
                     }
                 }
                 break;
+            }
             case IntegrationMode::MaximumIntensity:
                 f(KernelConfig<Tf1D, MaximumIntensity, NoShading, Real>{});
                 break;

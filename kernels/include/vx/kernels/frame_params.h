@@ -44,6 +44,32 @@ struct SkipLevelView {
     VX_HOSTDEV int index(int bx, int by, int bz) const { return (bz * nby + by) * nbx + bx; }
 };
 
+/// The most segments (distinct labels, the background included) a label volume may hold: the
+/// kernels read each voxel's segment as a uint8 index (segments.h maps label values to indices).
+inline constexpr int kMaxSegments = 256;
+
+/// Segments (TR §7, DESIGN.md §3 "Segments"): the label volume on the volume's grid, as a dense
+/// segment index per voxel, and per segment the TF table it is classified with, or hidden.
+/// Composite only; the scalar modes ignore segments. `index` null: no segments (the plain TF kinds).
+/// @warning Tables k = 0, 1, … share n, lo, scale and unitDistance: table k's entries start at
+/// tf1d.rgba + k·tf1d.n (and tf2d.rgba + k·tf2d.n², when pre-integrating).
+struct SegmentsView {
+    const std::uint8_t* index = nullptr;  ///< per voxel its segment index, x fastest
+    std::int16_t table[kMaxSegments] = {};  ///< per segment index its table, −1: hidden
+    TfLut1DView tf1d;                       ///< table 0
+    TfLut2DView tf2d;                       ///< table 0 (pre-integration)
+    VX_HOSTDEV VX_ALWAYS_INLINE TfLut1DView lut1D(int k) const {
+        TfLut1DView v = tf1d;
+        v.rgba += static_cast<long long>(k) * v.n;
+        return v;
+    }
+    VX_HOSTDEV VX_ALWAYS_INLINE TfLut2DView lut2D(int k) const {
+        TfLut2DView v = tf2d;
+        v.rgba += static_cast<long long>(k) * v.n * v.n;
+        return v;
+    }
+};
+
 struct FrameParams {
     Mat4d invP;               ///< image → volume (P⁻¹)
     Mat4d indexToPatient;     ///< M: volume index → patient LPS mm
@@ -72,9 +98,14 @@ struct FrameParams {
 
     int numSkipLevels = 0;                     ///< 0 = skipping off
     SkipLevelView skipLevels[kMaxSkipLevels];  ///< coarse to fine
+
+    /// Segments (label volume and per-segment tables); segments.index null: none. With segments
+    /// the skip levels' classification is the segments' (hidden segments count as empty).
+    SegmentsView segments;
 };
 
 static_assert(std::is_trivially_copyable_v<FrameParams>);
 static_assert(std::is_trivially_copyable_v<SkipLevelView>);
+static_assert(std::is_trivially_copyable_v<SegmentsView>);
 
 }  // namespace vx

@@ -116,9 +116,16 @@ VX_HOSTDEV VX_ALWAYS_INLINE inline Vec4<Real> correctOpacity(const Vec4<Real>& c
 /// Classifies each sample through the 1D table.
 struct Tf1D {
     static constexpr bool kPreintegrated = false;
+    static constexpr bool kSegmented = false;
     template <class Real>
-    VX_HOSTDEV VX_ALWAYS_INLINE static Vec4<Real> classify(const FrameParams& fp, Real /*prev*/, Real cur) {
-        return fp.tf1d.lookup(cur);
+    VX_HOSTDEV VX_ALWAYS_INLINE static Vec4<Real> classify(const FrameParams& fp, Real prev, Real cur) {
+        return classifyWith(fp.tf1d, fp.tf2d, prev, cur);
+    }
+    /// classify() with the given tables (TfSegmented passes a segment's).
+    template <class Real>
+    VX_HOSTDEV VX_ALWAYS_INLINE static Vec4<Real> classifyWith(const TfLut1DView& tf1d, const TfLut2DView&,
+                                                               Real /*prev*/, Real cur) {
+        return tf1d.lookup(cur);
     }
     template <class Real>
     VX_HOSTDEV VX_ALWAYS_INLINE static Vec4<Real> correct(const Vec4<Real>& c, Real exponent) {
@@ -132,6 +139,7 @@ struct Tf1D {
 /// segment up to self-attenuation inside it (second order in the step).
 struct TfPreintegrated {
     static constexpr bool kPreintegrated = true;
+    static constexpr bool kSegmented = false;
     /// Below this |b − a| (table entries) a bilinear T2D lookup blurs the TF near the diagonal
     /// over one entry (8 HU at 512² over a CT range): a step in the TF is smeared over the whole
     /// cell, and a fine-step render (the converged reference included) would converge to that
@@ -143,10 +151,16 @@ struct TfPreintegrated {
 
     template <class Real>
     VX_HOSTDEV VX_ALWAYS_INLINE static Vec4<Real> classify(const FrameParams& fp, Real prev, Real cur) {
-        if (vxAbs(cur - prev) * Real(fp.tf2d.scale) >= Real(kShortSegmentEntries)) {
-            return fp.tf2d.lookup(prev, cur);
+        return classifyWith(fp.tf1d, fp.tf2d, prev, cur);
+    }
+    /// classify() with the given tables (TfSegmented passes a segment's).
+    template <class Real>
+    VX_HOSTDEV VX_ALWAYS_INLINE static Vec4<Real> classifyWith(const TfLut1DView& tf1d, const TfLut2DView& tf2d,
+                                                               Real prev, Real cur) {
+        if (vxAbs(cur - prev) * Real(tf2d.scale) >= Real(kShortSegmentEntries)) {
+            return tf2d.lookup(prev, cur);
         }
-        const Vec4<Real> c = fp.tf1d.lookup(Real(0.5) * (prev + cur));
+        const Vec4<Real> c = tf1d.lookup(Real(0.5) * (prev + cur));
         if (!(c.w > Real(0))) return Vec4<Real>{};
         // Below 1, float's α is at most 1 − 2⁻²⁴ (σ ≤ 16.6); α = 1 takes the table's cap.
         const Real sigma = c.w < Real(1)
@@ -163,6 +177,90 @@ struct TfPreintegrated {
         return Vec4<Real>(c.x * s, c.y * s, c.z * s, a);
     }
 };
+
+/// Segments (TR §7): classifies through the tables of the segments around the sample, with the
+/// kind `BaseT` (Tf1D or TfPreintegrated) per segment. Boundaries are smoothed by the trilinear
+/// weights of the label indicators: with w_k the trilinear weight of corner voxel k of the sample's
+/// cell and s_k its segment, the entry is Σ_s W_s·T_s(prev, cur), W_s = Σ_{k: s_k = s} w_k, T_s
+/// the segment's table entry (zero when it is hidden). The mix is linear in what the tables hold:
+/// pre-multiplied RGBA per unit distance (Tf1D) or the extinction form {σ·ĉ, σ} (TfPreintegrated),
+/// a mixture of media in the cell. A segment thus reaches at most one voxel past its own voxels,
+/// and W_s ≤ 1 keeps every brick bound of skipping valid (the mix lies between its parts).
+/// @warning Positions are clamped to the box as TrilinearSampler clamps them, so the weights are
+/// that sampler's: a sample and its segment mix come from the same cell.
+template <class BaseT>
+struct TfSegmented {
+    static constexpr bool kPreintegrated = BaseT::kPreintegrated;
+    static constexpr bool kSegmented = true;
+
+    template <class Real>
+    VX_HOSTDEV VX_ALWAYS_INLINE static Vec4<Real> classify(const FrameParams& fp, Real prev, Real cur,
+                                                           const Vec3<Real>& p) {
+        const SegmentsView& sv = fp.segments;
+        const int n[3] = {fp.nx, fp.ny, fp.nz};
+        int i0[3];
+        Real f[3];
+        std::int64_t stride[3];
+        for (int a = 0; a < 3; ++a) {
+            const Real c = vxClamp(p[a], Real(0), Real(n[a] - 1));
+            int i = int(c);  // c ≥ 0: truncation is floor
+            const int last = n[a] > 1 ? n[a] - 2 : 0;
+            if (i > last) i = last;
+            i0[a] = i;
+            f[a] = c - Real(i);
+        }
+        stride[0] = fp.nx > 1 ? 1 : 0;
+        stride[1] = fp.ny > 1 ? std::int64_t(fp.nx) : 0;
+        stride[2] = fp.nz > 1 ? std::int64_t(fp.nx) * fp.ny : 0;
+        const std::uint8_t* b = sv.index + (std::int64_t(i0[2]) * fp.ny + i0[1]) * fp.nx + i0[0];
+        int seg[8];
+        Real w[8];
+        bool uniform = true;
+        for (int k = 0; k < 8; ++k) {
+            const int dx = k & 1, dy = (k >> 1) & 1, dz = k >> 2;
+            seg[k] = b[dx * stride[0] + dy * stride[1] + dz * stride[2]];
+            w[k] = (dx ? f[0] : Real(1) - f[0]) * (dy ? f[1] : Real(1) - f[1]) *
+                   (dz ? f[2] : Real(1) - f[2]);
+            uniform = uniform && seg[k] == seg[0];
+        }
+        if (uniform) {  // inside a segment (most samples): one table, weight 1
+            const int t = sv.table[seg[0]];
+            if (t < 0) return Vec4<Real>{};
+            return BaseT::classifyWith(sv.lut1D(t), sv.lut2D(t), prev, cur);
+        }
+        Vec4<Real> acc{};
+        for (int k = 0; k < 8; ++k) {
+            bool first = true;  // each segment once, at its first corner
+            for (int j = 0; j < k; ++j) first = first && seg[j] != seg[k];
+            if (!first) continue;
+            Real weight = Real(0);
+            for (int j = k; j < 8; ++j) weight += seg[j] == seg[k] ? w[j] : Real(0);
+            const int t = sv.table[seg[k]];
+            if (t < 0 || !(weight > Real(0))) continue;
+            const Vec4<Real> c = BaseT::classifyWith(sv.lut1D(t), sv.lut2D(t), prev, cur);
+            acc = Vec4<Real>(acc.x + weight * c.x, acc.y + weight * c.y, acc.z + weight * c.z,
+                             acc.w + weight * c.w);
+        }
+        return acc;
+    }
+    template <class Real>
+    VX_HOSTDEV VX_ALWAYS_INLINE static Vec4<Real> correct(const Vec4<Real>& c, Real exponent) {
+        return BaseT::correct(c, exponent);
+    }
+};
+
+/// The table entry of a sample at p (value cur, previous value prev): the one call site of
+/// classification, so that only segmented kinds see the position.
+template <class Tf, class Real>
+VX_HOSTDEV VX_ALWAYS_INLINE inline Vec4<Real> classifySample(const FrameParams& fp, Real prev, Real cur,
+                                                             const Vec3<Real>& p) {
+    if constexpr (Tf::kSegmented) {
+        return Tf::classify(fp, prev, cur, p);
+    } else {
+        (void)p;
+        return Tf::classify(fp, prev, cur);
+    }
+}
 
 // ---- integration modes -----------------------------------------------------------------------
 

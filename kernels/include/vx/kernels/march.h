@@ -97,7 +97,7 @@ struct CompositeMarcher {
             prevJ = j;
             prevV = v;
         }
-        Vec4<Real> src = Tf::classify(*fp, prev, v);
+        Vec4<Real> src = classifySample<Tf>(*fp, prev, v, p);
         if (!(src.w > Real(0))) return false;
         // Correcting before shading is the same product (shading scales the colour and adds a
         // specular term ∝ α, both linear in the correction's factor α'/α).
@@ -123,7 +123,7 @@ struct CompositeMarcher {
     /// Source colour of a sample (previous value `prev` for pre-integration): zero where the
     /// table says transparent, else corrected and shaded. Blending a zero source changes nothing.
     VX_HOSTDEV VX_ALWAYS_INLINE Vec4<Real> source(Real prev, Real v, const Vec3<Real>& p) const {
-        Vec4<Real> src = Tf::classify(*fp, prev, v);
+        Vec4<Real> src = classifySample<Tf>(*fp, prev, v, p);
         if (!(src.w > Real(0))) return Vec4<Real>{};
         src = Tf::correct(src, exponent);
         return Shade::apply(src, *sample, p, shade);
