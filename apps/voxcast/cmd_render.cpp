@@ -1,6 +1,8 @@
-// voxcast render PATH --out FILE.png: one frame of a volume, headless.
+// voxcast render PATH --out FILE.png: one frame of a volume, headless (with --labels, segments).
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
+#include <optional>
 #include <iostream>
 
 #include <nlohmann/json.hpp>
@@ -14,6 +16,7 @@
 #include "vx/kernels/cpu_renderer.h"
 #include "vx/kernels/cuda_renderer.h"
 #include "vx/kernels/gpu_devices.h"
+#include "vx/kernels/segments.h"
 #include "vx/net/image_codec.h"
 
 namespace vx::cli {
@@ -24,6 +27,8 @@ struct RenderArgs {
     std::string backend = "cpu", sampler = "software";
     int device = 0;
     std::vector<std::string> clips;
+    std::string labels, hide, showOnly;
+    std::vector<std::string> segmentTfs;
     float step = 0.5f, ert = 0.99f;
     bool skip = true, shade = true, preintegrate = true, jitter = false, float64 = false;
     int threads = 0;
@@ -48,6 +53,35 @@ Vec4d parsePlane(const std::string& s) {
     if (n != 4 || s.find(',', pos) != std::string::npos)
         throw std::invalid_argument("--clip takes a,b,c,d (four numbers; got '" + s + "')");
     return p;
+}
+
+/// "ID,ID,…" as label values (0 … 65535), for `option`.
+std::vector<int> parseLabelList(const std::string& s, const std::string& option) {
+    std::vector<int> ids;
+    std::size_t pos = 0;
+    while (true) {
+        const std::size_t comma = s.find(',', pos);
+        const std::string part = s.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
+        std::size_t used = 0;
+        long v = -1;
+        try { v = std::stol(part, &used); } catch (...) { used = 0; }
+        if (part.empty() || used != part.size() || v < 0 || v > 65535)
+            throw std::invalid_argument(option + " takes label ids 0…65535 separated by commas (got '" + s + "')");
+        ids.push_back(int(v));
+        if (comma == std::string::npos) break;
+        pos = comma + 1;
+    }
+    return ids;
+}
+
+/// "ID=FILE": a label's own transfer function (a voxcast.tf/1 file or a preset name).
+SegmentTf parseSegmentTf(const std::string& s) {
+    const std::size_t eq = s.find('=');
+    if (eq == std::string::npos || eq + 1 >= s.size())
+        throw std::invalid_argument("--segment-tf takes ID=FILE (a label id and a TF file or preset; got '" + s + "')");
+    const std::vector<int> id = parseLabelList(s.substr(0, eq), "--segment-tf");
+    if (id.size() != 1) throw std::invalid_argument("--segment-tf takes one label id before '=' (got '" + s + "')");
+    return SegmentTf{id[0], loadTransferFunction(s.substr(eq + 1))};
 }
 
 Mat4d loadProjection(const std::string& file) {
@@ -166,6 +200,18 @@ Command addRenderCommand(CLI::App& app) {
     cmd->add_option("--device", a->device, "CUDA device index")->capture_default_str();
     cmd->add_option("--threads", a->threads, "CPU threads (0: all cores)")->capture_default_str();
     cmd->add_flag("--float64", a->float64, "Render in double precision (the reference path; slower)");
+    cmd->add_option(
+        "--labels", a->labels,
+        "Label map (uint8/uint16 NRRD or NIfTI on the volume's grid): segments, each with its own TF and "
+        "visibility (composite only; docs/SEGMENTS.md) [default: none]");
+    // The segment options' dependencies are checked in the callback, so a misuse exits 2 with a sentence.
+    cmd->add_option("--hide", a->hide, "Hide these labels: ID,ID,… (needs --labels) [default: none]");
+    cmd->add_option("--show-only", a->showOnly,
+                    "Hide every label but these: ID,ID,… (so 0, the background, too unless listed; needs --labels; "
+                    "not with --hide) [default: all shown]");
+    cmd->add_option("--segment-tf", a->segmentTfs,
+                    "A label's own TF: ID=FILE (a voxcast.tf/1 file or preset name; repeatable; needs --labels) "
+                    "[default: every label takes the frame's TF]");
     return {cmd, [a, srv]() {
         if (a->path.empty() && srv->server.empty()) throw std::invalid_argument("render: give PATH (or --server ADDR)");
         if (!srv->server.empty() && a->series.empty())
@@ -188,6 +234,17 @@ Command addRenderCommand(CLI::App& app) {
         o.jitter = a->jitter;
         o.float64 = a->float64;
         for (const auto& c : a->clips) o.clipPlanes.push_back(parsePlane(c));
+        if (a->labels.empty() && (!a->hide.empty() || !a->showOnly.empty() || !a->segmentTfs.empty()))
+            throw std::invalid_argument("--hide, --show-only and --segment-tf need --labels FILE");
+        if (!a->hide.empty() && !a->showOnly.empty())
+            throw std::invalid_argument("--hide and --show-only exclude each other");
+        if (!a->labels.empty() && !srv->server.empty())
+            throw std::invalid_argument("--labels renders locally: the protocol carries no segments yet");
+        if (!a->hide.empty()) o.hiddenLabels = parseLabelList(a->hide, "--hide");
+        for (const auto& s : a->segmentTfs) o.segmentTfs.push_back(parseSegmentTf(s));
+        const std::vector<int> showOnly = a->showOnly.empty() ? std::vector<int>{} : parseLabelList(a->showOnly, "--show-only");
+        if (!a->labels.empty() && mode != IntegrationMode::Composite)
+            throw std::invalid_argument("--labels: segments apply to --mode composite only");
         // Check everything that does not need the volume before loading it.
         TransferFunction tf;
         const bool haveTf = !a->tf.empty() || !a->preset.empty();
@@ -202,12 +259,25 @@ Command addRenderCommand(CLI::App& app) {
         o.projection = a->projection.empty() ? projectionForNamedView(named, volume.dims, volume.indexToPatient, w, h)
                                              : projection;
         if (!haveTf) tf = defaultTransferFunction(volume, mode);
+        std::optional<Volume> labelMap;
+        if (!a->labels.empty()) {
+            labelMap = loadLabelMap(a->labels, volume, cb);
+            if (!showOnly.empty()) {
+                const SegmentLabels present(*labelMap);
+                for (int id : showOnly)
+                    if (present.indexOf(id) < 0)
+                        throw std::invalid_argument("--show-only: label " + std::to_string(id) + " is not in " + a->labels);
+                for (int label : present.labels())
+                    if (std::find(showOnly.begin(), showOnly.end(), label) == showOnly.end()) o.hiddenLabels.push_back(label);
+            }
+        }
         std::vector<float> rgba;
         RenderStats stats;
         if (a->backend == "cuda") {
             const GpuInventory gpus = listGpuDevices();
             if (gpus.devices.empty()) throw std::runtime_error("--backend cuda: " + gpus.note);
             CudaRenderer renderer(volume, a->device);
+            if (labelMap) renderer.setLabels(*labelMap);
             GpuFrameTimes t;
             renderer.render(o, tf, rgba, a->sampler == "hardware" ? GpuSampler::Hardware : GpuSampler::Software, &t,
                             &stats);
@@ -217,6 +287,7 @@ Command addRenderCommand(CLI::App& app) {
                          static_cast<unsigned long long>(stats.samplesSkipped));
         } else {
             CpuRenderer renderer(volume, a->threads);
+            if (labelMap) renderer.setLabels(*labelMap);
             renderer.render(o, tf, rgba, &stats);
             std::fprintf(stderr, "rendered %dx%d in %.1f ms on %d CPU threads: %llu samples taken, %llu skipped\n", w,
                          h, stats.milliseconds, renderer.threadCount(),

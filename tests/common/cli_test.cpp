@@ -211,3 +211,64 @@ TEST(CliBench, BadCudaVariantsAreRefusedBeforeAnythingLoads) {
 
 }  // namespace
 }  // namespace vx
+
+namespace vx {
+namespace {
+
+TEST(CliRender, SegmentsFromALabelMapHideAndRecolourOrgans) {
+    VX_REQUIRE_SHARED_DATA();
+    const fs::path dicom = test::unpackedDataDir() / "ct_abdomen_organs_dicom_seg" / "dicom";
+    const fs::path labels = test::sharedDataDir() / "ct_abdomen_organs_dicom_seg" / "labels.nrrd";
+    if (!fs::is_directory(dicom)) GTEST_SKIP() << "the abdomen CT is not unpacked under " << dicom;
+    test::TempDir tmp("cli-seg");
+    const fs::path liverTf = tmp.path / "liver.json";
+    std::ofstream(liverTf) << R"({"schema": "voxcast.tf/1", "unitDistance": 1.0, "points": [
+        {"x": -1000, "a": 0.2, "r": 0.2, "g": 0.0, "b": 0.0}, {"x": 2000, "a": 0.2, "r": 0.2, "g": 0.0, "b": 0.0}]})";
+    const std::string base = "render " + dicom.string() + " --size 64x64 --view 0,80 --labels " + labels.string();
+    auto render = [&](const std::string& name, const std::string& extra) {
+        const fs::path png = tmp.path / (name + ".png");
+        const RunResult r = runVoxcast(base + " --out " + png.string() + " " + extra);
+        EXPECT_EQ(r.exitCode, 0) << extra << ": " << r.err;
+        return r.exitCode == 0 ? readPng(png.string()) : Image8{};
+    };
+    const Image8 red = render("red", "--segment-tf 5=" + liverTf.string());
+    const Image8 hidden = render("hidden", "--segment-tf 5=" + liverTf.string() + " --hide 5");
+    const Image8 only = render("only", "--segment-tf 5=" + liverTf.string() + " --show-only 5");
+    ASSERT_EQ(red.pixels.size(), 64u * 64u * 3u);
+    ASSERT_EQ(hidden.pixels.size(), red.pixels.size());
+    ASSERT_EQ(only.pixels.size(), red.pixels.size());
+    int redder = 0, onlyLit = 0, onlyGreen = 0;
+    for (std::size_t i = 0; i < red.pixels.size(); i += 3) {
+        redder += red.pixels[i] > hidden.pixels[i] + 8;
+        onlyLit += only.pixels[i] > 8;
+        onlyGreen += only.pixels[i + 1] > 8;  // the liver's TF has no green: the rest is hidden
+    }
+    EXPECT_GT(redder, 100) << "the red liver shows from above, and hiding it removes it";
+    EXPECT_GT(onlyLit, 100);
+    EXPECT_EQ(onlyGreen, 0);
+
+    const std::string out = " --out " + (tmp.path / "x.png").string();
+    const std::string vol = "render " + dicom.string() + " --size 16x16" + out;
+    struct Case {
+        std::string args, expect;
+    };
+    for (const Case& c : std::vector<Case>{
+             {vol + " --hide 5", "need --labels"},
+             {vol + " --labels " + labels.string() + " --hide 5,x", "--hide"},
+             {vol + " --labels " + labels.string() + " --hide 200", "200"},
+             {vol + " --labels " + labels.string() + " --hide 5 --show-only 1", "exclude"},
+             {vol + " --labels " + labels.string() + " --show-only 200", "200"},
+             {vol + " --labels " + labels.string() + " --segment-tf 5", "ID=FILE"},
+             {vol + " --labels " + labels.string() + " --segment-tf 5=/nonexistent.json", "nonexistent"},
+             {vol + " --labels " + labels.string() + " --mode mip", "composite"},
+             {vol + " --labels /nonexistent.nrrd", "nonexistent"},
+         }) {
+        const RunResult r = runVoxcast(c.args);
+        EXPECT_GE(r.exitCode, 1) << c.args;
+        EXPECT_LE(r.exitCode, 2) << c.args << ": " << r.err;
+        EXPECT_NE(r.err.find(c.expect), std::string::npos) << c.args << ": " << r.err;
+    }
+}
+
+}  // namespace
+}  // namespace vx
