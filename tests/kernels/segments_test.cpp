@@ -117,6 +117,8 @@ TEST(Segments, BoundariesAreSmoothNotBlocky) {
     std::vector<float> img;
     r.render(o, test::constantTf(0.0), img);
     const int row = 2;
+    const float full = img[4 * std::size_t(row * o.width + o.width - 1) + 3];
+    EXPECT_GT(full, 0.9f);
     int partial = 0;
     float prev = 0.0f;
     for (int px = 0; px < o.width; ++px) {
@@ -125,12 +127,13 @@ TEST(Segments, BoundariesAreSmoothNotBlocky) {
         if (x <= 7.0) {
             EXPECT_EQ(a, 0.0f) << "x " << x << " lies a voxel or more from label 1";
         }
+        if (x >= 8.0) {
+            EXPECT_NEAR(a, full, 1e-5f) << "x " << x << " lies inside label 1";
+        }
         EXPECT_GE(a, prev - 1e-6f) << "α grows toward the segment";
         prev = a;
-        if (a > 0.05f * prev + 1e-4f && x > 7.0 && x < 8.0) ++partial;
+        if (a > 0.05f * full && a < 0.95f * full) ++partial;  // strictly between: the ramp
     }
-    const float full = img[4 * std::size_t(row * o.width + o.width - 1) + 3];
-    EXPECT_GT(full, 0.9f);
     EXPECT_GE(partial, 6) << "α ramps up over the voxel between x = 7 and x = 8";
 }
 
