@@ -68,6 +68,7 @@ public:
         q.tfId = tfId;
         q.clipPlanes = planes;
         q.interactive = !still;
+        q.hardwareSampler = !still;  // as the viewer asks: interactive frames by the texture filter
         q.codec = still ? vx::net::Codec::Png : vx::net::Codec::Jpeg;
         mClient.sendRender(q);
         ++mInFlight;
