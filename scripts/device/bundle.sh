@@ -3,10 +3,12 @@
 # beyond glibc and the CUDA driver, the stand-in presets, and the torso CT as NRRD (../shared does
 # not travel). Writes .device/bundle.tar.xz and .device/torso.nrrd (git-ignored); name both in the
 # device call's `carry`. Run scripts/build.sh first.
-# Usage: scripts/device/bundle.sh
+# Usage: [VX_BUNDLE_BUILD=DIR] scripts/device/bundle.sh
 set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
-build="$root/build"
+# VX_BUNDLE_BUILD: another build folder to bundle (e.g. one configured with
+# -DCMAKE_CUDA_ARCHITECTURES=90-real: Hopper machine code only, no PTX, a smaller fatbin).
+build="${VX_BUNDLE_BUILD:-$root/build}"
 stage=$(mktemp -d)
 trap 'rm -rf "$stage"' EXIT
 mkdir -p "$stage/vx/bin" "$stage/vx/lib" "$stage/vx/presets" "$root/.device"
