@@ -14,6 +14,7 @@
 
 #include "commands.h"
 #include "vx/codec/png.h"
+#include "vx/core/latency_summary.h"
 #include "vx/core/utc_time.h"
 #include "vx/geometry/camera.h"
 #include "vx/io/presets.h"
@@ -46,14 +47,6 @@ struct BenchArgs {
     float step = 0.5f, ert = 0.99f;
     bool skip = true, shade = true, preintegrate = true, sweep = false, bothShading = false;
 };
-
-double percentile(std::vector<double> v, double q) {
-    std::sort(v.begin(), v.end());
-    const double pos = q * double(v.size() - 1);
-    const std::size_t i = static_cast<std::size_t>(pos);
-    const double f = pos - double(i);
-    return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
-}
 
 // The CUDA variants' names on the command line (checked before anything loads).
 const std::vector<std::string> kSkipSchemeNames{"fused", "breadth-first"};
@@ -203,7 +196,7 @@ json sweepCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
                                  {"sampler", var.sampler == GpuSampler::Hardware ? "hardware" : "software"},
                                  {"gradient", var.gradient == GpuGradient::Volume ? "volume" : "on-the-fly"},
                                  {"step", var.step}, {"ert", o.ertThreshold}, {"preintegrate", o.preintegrate},
-                                 {"skip", o.skip}, {"medianMs", percentile(ms, 0.5)}, {"rmse", rmse(frame, ref)},
+                                 {"skip", o.skip}, {"medianMs", quantile(ms, 0.5)}, {"rmse", rmse(frame, ref)},
                                  {"size", {sw, sh}}});
             }
         }
@@ -345,8 +338,8 @@ json peerCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene>
                                         &montage.pixels[(std::size_t(oy + y) * std::size_t(cols * w) + std::size_t(ox)) * 3]);
                     }
                 }
-                variants.push_back({{"step", st}, {"preintegrate", pre}, {"totalMedianMs", percentile(total, 0.5)},
-                                    {"totalP95Ms", percentile(total, 0.95)}, {"kernelMedianMs", percentile(kernel, 0.5)},
+                variants.push_back({{"step", st}, {"preintegrate", pre}, {"totalMedianMs", quantile(total, 0.5)},
+                                    {"totalP95Ms", quantile(total, 0.95)}, {"kernelMedianMs", quantile(kernel, 0.5)},
                                     {"rmse8", std::sqrt(sq / n)}});
             }
         }
@@ -422,9 +415,9 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
                 taken += double(st.samplesTaken);
                 skipped += double(st.samplesSkipped);
             }
-            return json{{"kernelMedianMs", percentile(kernel, 0.5)}, {"kernelP95Ms", percentile(kernel, 0.95)},
-                        {"totalMedianMs", percentile(total, 0.5)}, {"totalP95Ms", percentile(total, 0.95)},
-                        {"skipPassMedianMs", percentile(skipPass, 0.5)},
+            return json{{"kernelMedianMs", quantile(kernel, 0.5)}, {"kernelP95Ms", quantile(kernel, 0.95)},
+                        {"totalMedianMs", quantile(total, 0.5)}, {"totalP95Ms", quantile(total, 0.95)},
+                        {"skipPassMedianMs", quantile(skipPass, 0.5)},
                         {"samplesTakenPerFrame", taken / a.views}, {"samplesSkippedPerFrame", skipped / a.views}};
         };
         json entry{{"tf", s.tfName}, {"shade", s.shade}, {"mode", a.mode}, {"size", {w, h}}, {"step", a.step},
@@ -449,8 +442,8 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
                 perFrame.push_back(t.kernelMs / B);
                 fps.push_back(1000.0 * B / t.totalMs);
             }
-            batches.push_back({{"frames", B}, {"kernelPerFrameMedianMs", percentile(perFrame, 0.5)},
-                               {"framesPerSecond", percentile(fps, 0.5)}});
+            batches.push_back({{"frames", B}, {"kernelPerFrameMedianMs", quantile(perFrame, 0.5)},
+                               {"framesPerSecond", quantile(fps, 0.5)}});
         }
         entry["batches"] = batches;
         // A TF edit: the next frame's host preparation and uploads, beyond an unchanged frame's.
@@ -478,8 +471,8 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
             }
             // The edit's cost before the next frame: what an edited frame spends outside its kernel
             // beyond an unchanged one (tables, classification, texture copies, uploads).
-            entry["tfEditMs"] = percentile(edit, 0.5) - percentile(same, 0.5);
-            entry["tfEditPrepareMs"] = percentile(prepare, 0.5);
+            entry["tfEditMs"] = quantile(edit, 0.5) - quantile(same, 0.5);
+            entry["tfEditPrepareMs"] = quantile(prepare, 0.5);
         }
         out["orbit"].push_back(entry);
         progressToStderr(double(si + 1) / double(scenes.size() * variants.size()),
@@ -630,8 +623,8 @@ Command addBenchCommand(CLI::App& app) {
                                     {"skip", a->skip},
                                     {"preintegrate", a->preintegrate},
                                     {"views", a->views},
-                                    {"medianMs", percentile(ms, 0.5)},
-                                    {"p95Ms", percentile(ms, 0.95)},
+                                    {"medianMs", quantile(ms, 0.5)},
+                                    {"p95Ms", quantile(ms, 0.95)},
                                     {"meanMs", std::accumulate(ms.begin(), ms.end(), 0.0) / double(ms.size())},
                                     {"samplesTakenPerFrame", taken / a->views},
                                     {"samplesSkippedPerFrame", skipped / a->views}});
@@ -677,7 +670,7 @@ Command addBenchCommand(CLI::App& app) {
                         }
                         sweep.push_back({{"tf", s.tfName}, {"shade", s.shade}, {"view", v}, {"variant", var.name},
                                          {"step", var.step}, {"ert", var.ert}, {"preintegrate", o.preintegrate},
-                                         {"skip", var.skip}, {"medianMs", percentile(ms, 0.5)},
+                                         {"skip", var.skip}, {"medianMs", quantile(ms, 0.5)},
                                          {"rmse", rmse(frame, ref)}, {"size", {sw, sh}}});
                     }
                 }

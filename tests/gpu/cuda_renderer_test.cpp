@@ -270,7 +270,6 @@ TEST(CudaRenderer, SampleBatchingDoesNotChangeTheImage) {
             }
         }
     }
-    gpu.setSampleBatching(GpuSampleBatching::Single);
 }
 
 TEST(CudaRenderer, BatchEqualsSingleFramesAndWritesEveryPixel) {

@@ -19,6 +19,12 @@ inline double quantileOfSorted(const std::vector<double>& sorted, double q) {
     return sorted[lo] + (sorted[hi] - sorted[lo]) * (idx - double(lo));
 }
 
+/// The q-quantile of `v` (in any order), interpolated as quantileOfSorted().
+inline double quantile(std::vector<double> v, double q) {
+    std::sort(v.begin(), v.end());
+    return quantileOfSorted(v, q);
+}
+
 /// {p50, p90, p99, mean, min, max} of `v`, in its units; all 0 for an empty sample.
 inline nlohmann::json latencySummary(std::vector<double> v) {
     std::sort(v.begin(), v.end());
