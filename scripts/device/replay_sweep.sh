@@ -11,7 +11,7 @@
 # scripts/device/bundle.sh:
 #   run(command="bash scripts/device/replay_sweep.sh", carry=[".device"], timeout_s=600)
 # Knobs (environment): CLIENTS (default 1,8,32,64,128,200,256), MAX_RUN (50), STAGGER (5),
-# SESSIONS (the bundle's tr-60s-*.vxlog), SIZES (the resampled grids), ENCODERS (8: 256 clients at
+# SESSIONS (data/sessions/tr-60s-*.vxlog), SIZES (the resampled grids), ENCODERS (8: 256 clients at
 # 15 fps ask for ≈3800 JPEGs/s at ≈0.75 ms each on one core, more than the default pool of 2 can
 # encode), DEVICES (cuda:0; cpu for a dry run of this script on a machine without a GPU).
 set -uo pipefail
@@ -26,8 +26,6 @@ mkdir -p "$OUT"
 exec > >(tee -a "$OUT/replay_log.txt") 2>&1
 # shellcheck source=unpack_bundle.sh
 source "$(dirname "$0")/unpack_bundle.sh"
-sessions_dir="$vx/sessions"
-[ -d "$sessions_dir" ] || sessions_dir="$root/data/sessions"
 # shellcheck disable=SC2206
 sessions=(${SESSIONS:-$sessions_dir/tr-60s-a.vxlog $sessions_dir/tr-60s-b.vxlog $sessions_dir/tr-60s-c.vxlog})
 echo "== $(date -u +%FT%TZ) on $(hostname): replay sweep, N = $CLIENTS"

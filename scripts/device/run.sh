@@ -6,7 +6,7 @@
 #   run(command="bash scripts/device/run.sh", carry=[".device"])
 #   run(command="PHASES=bench bash scripts/device/run.sh", carry=[".device"])
 # QUICK=1 leaves the long test runs out (breadth-first stability, random scenes, memcheck).
-# The torso is taken from .device/torso.nrrd, or from /tmp/vxstash/torso.nrrd where an earlier call on
+# The torso is inflated from .device/torso.nrrd.xz, or taken from /tmp/vxstash/torso.nrrd where an earlier call on
 # the same warm machine left it (scripts/device/vtk_peer.sh's two-call recipe).
 set -uo pipefail
 OUT=${OUT:-/tmp/out}

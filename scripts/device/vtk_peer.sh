@@ -9,17 +9,16 @@
 # Needs, in this call: VTK unpacked (.vtkpack/part2/unpack_on_device.sh .vtkpack has said READY),
 # the bundle (unpacked by scripts/device/run.sh in /tmp/vxrun/vx, or .device/bundle.tar.xz carried)
 # and the torso (run.sh's /tmp/vxrun/torso512.nrrd, or a source NRRD: $VX_TORSO, /tmp/vxstash/torso.nrrd
-# as the first call stashes it, or .device/torso.nrrd). Two calls on one warm machine, the second
+# as the first call stashes it, or /tmp/vxrun/torso.nrrd as run.sh inflates it). Two calls on one warm machine, the second
 # within ~30 s of the first's end (part 1 and the torso wait in that machine's /tmp):
-#   call 1: mkdir -p /tmp/vxstash && cp .device/torso.nrrd /tmp/vxstash/ && bash .vtkpack/part1/unpack_on_device.sh .vtkpack
-#           carry [.vtkpack/part1, .vtkpack/gl, .device/torso.nrrd]
+#   call 1: mkdir -p /tmp/vxstash && xz -dc .device/torso.nrrd.xz > /tmp/vxstash/torso.nrrd && bash .vtkpack/part1/unpack_on_device.sh .vtkpack
+#           carry [.vtkpack/part1, .vtkpack/gl, .device/torso.nrrd.xz]
 #   call 2: export VX_PEER_DEADLINE=$(($(date +%s)+570)); bash .vtkpack/part2/unpack_on_device.sh .vtkpack;
-#           [ -f .device/torso.nrrd ] || ln -s /tmp/vxstash/torso.nrrd .device/torso.nrrd;
 #           bash scripts/device/run.sh; bash scripts/device/vtk_peer.sh
 #           carry [.vtkpack/part2, .device/bundle.tar.xz]
 # Or, for a whole 10 minutes each: call 1 = `bash .vtkpack/part1/unpack_on_device.sh .vtkpack; bash
-# scripts/device/run.sh` carrying [.vtkpack/part1, .vtkpack/gl, .device/bundle.tar.xz, .device/torso.nrrd]
-# (≈ 61 MiB with the checkout), call 2 = `export VX_PEER_BUDGET_S=560; bash .vtkpack/part2/unpack_on_device.sh
+# scripts/device/run.sh` carrying [.vtkpack/part1, .vtkpack/gl, .device/bundle.tar.xz, .device/torso.nrrd.xz]
+# (check the total against 64 MiB), call 2 = `export VX_PEER_BUDGET_S=560; bash .vtkpack/part2/unpack_on_device.sh
 # .vtkpack && bash scripts/device/vtk_peer.sh` carrying [.vtkpack/part2] (run.sh's /tmp/vxrun is reused).
 # Our side is `voxcast bench TORSO512 --backend cuda --sampler S --camera-json VTK.json --peer-png P --json J`
 # (per scene: our converged render and our variants' totalMedianMs and rmse8); scripts/peer_gpu.py
@@ -116,8 +115,8 @@ export LD_LIBRARY_PATH="$VX/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
 t512=${VX_TORSO512:-/tmp/vxrun/torso512.nrrd}
 if [ ! -f "$t512" ]; then
   src=${VX_TORSO:-}
-  for c in /tmp/vxstash/torso.nrrd "$root/.device/torso.nrrd"; do [ -n "$src" ] || { [ -f "$c" ] && src=$c; }; done
-  [ -n "$src" ] || { say "ERROR: no torso NRRD (VX_TORSO512, /tmp/vxrun/torso512.nrrd, VX_TORSO, /tmp/vxstash/torso.nrrd)"; finish; exit 1; }
+  for c in /tmp/vxstash/torso.nrrd /tmp/vxrun/torso.nrrd; do [ -n "$src" ] || { [ -f "$c" ] && src=$c; }; done
+  [ -n "$src" ] || { say "ERROR: no torso NRRD (VX_TORSO512, /tmp/vxrun/torso512.nrrd, VX_TORSO, /tmp/vxstash/torso.nrrd, /tmp/vxrun/torso.nrrd)"; finish; exit 1; }
   say "resampling $src to 512³"
   t512=$work/torso512.nrrd
   "$VX/bin/voxcast" convert "$src" "$t512" --resample 512 512 512 2>&1 | tail -1
