@@ -12,7 +12,8 @@ add_library(vx_common STATIC
   src/io/presets.cpp
   src/codec/png.cpp
   src/tf/transfer_function.cpp
-  src/geometry/camera.cpp)
+  src/geometry/camera.cpp
+  src/geometry/navigate.cpp)
 target_include_directories(vx_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(vx_common
   PUBLIC nlohmann_json::nlohmann_json

@@ -25,3 +25,8 @@ gtest_discover_tests(vx_kernels_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300
 vx_add_gtest(vx_segments_test SOURCES segments_test.cpp LIBS vx_kernels)
 target_include_directories(vx_segments_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(vx_segments_test PRIVATE VOXCAST_SHARED_DIR="${VOXCAST_SHARED_DIR}")
+
+# One-click navigation: a synthetic box behind a slab, and organs of the real abdomen CT.
+vx_add_gtest(vx_navigate_test SOURCES navigate_test.cpp LIBS vx_kernels)
+target_include_directories(vx_navigate_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(vx_navigate_test PRIVATE VOXCAST_SHARED_DIR="${VOXCAST_SHARED_DIR}")

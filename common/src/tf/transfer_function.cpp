@@ -296,6 +296,19 @@ double TransferFunction::minOpacity(double lo, double hi) const {
     return m;
 }
 
+TransferFunction withOpacityScaled(const TransferFunction& tf, double factor) {
+    if (!(factor >= 0.0 && factor <= 1.0))
+        throw std::invalid_argument("An opacity scale must lie in [0, 1] (got " + std::to_string(factor) + ").");
+    std::vector<TfPoint> points = tf.points();
+    for (TfPoint& p : points) {
+        p.a *= factor;
+        p.r *= factor;
+        p.g *= factor;
+        p.b *= factor;
+    }
+    return TransferFunction(std::move(points), tf.unitDistance(), tf.name());
+}
+
 TfLut1DView TfLut1D::view() const {
     TfLut1DView v;
     v.rgba = rgba.data();

@@ -90,6 +90,11 @@ private:
     std::string mName;
 };
 
+/// `tf` with every point's opacity and (pre-multiplied) colour times `factor` ∈ [0, 1]: the same
+/// colours, fainter; unitDistance kept, so it can serve as a segment TF beside `tf` (a faded
+/// segment in one-click navigation, navigate.h). Throws std::invalid_argument for another factor.
+TransferFunction withOpacityScaled(const TransferFunction& tf, double factor);
+
 /// Host owner of a 1D table (see TfLut1DView).
 struct TfLut1D {
     std::vector<Vec4f> rgba;
