@@ -11,6 +11,7 @@
 #include "server_options.h"
 #include "vx/codec/png.h"
 #include "vx/geometry/camera.h"
+#include "vx/geometry/navigate.h"
 #include "vx/io/presets.h"
 #include "vx/io/volume_io.h"
 #include "vx/kernels/cpu_renderer.h"
@@ -18,6 +19,7 @@
 #include "vx/kernels/gpu_devices.h"
 #include "vx/kernels/segments.h"
 #include "vx/net/image_codec.h"
+#include "vx/volume/segment_stats.h"
 
 namespace vx::cli {
 namespace {
@@ -27,7 +29,7 @@ struct RenderArgs {
     std::string backend = "cpu", sampler = "software";
     int device = 0;
     std::vector<std::string> clips;
-    std::string labels, hide, showOnly;
+    std::string labels, hide, showOnly, navigate;
     std::vector<std::string> segmentTfs;
     float step = 0.5f, ert = 0.99f;
     bool skip = true, shade = true, preintegrate = true, jitter = false, float64 = false;
@@ -161,6 +163,32 @@ int renderOnServer(const RenderArgs& a, const ServerClientArgs& srv, const Rende
     return 0;
 }
 
+/// `--navigate ID`: the camera, a clip plane in front of the segment and the emphasis (every
+/// other label faded), applied to `o` in place of --view.
+void navigateTo(int label, const Volume& labelMap, const Volume& volume, const TransferFunction& tf,
+                const std::string& labelsFile, RenderOptions& o) {
+    const std::vector<SegmentStats> stats = segmentStatistics(labelMap);
+    const auto target = std::find_if(stats.begin(), stats.end(), [&](const SegmentStats& s) { return s.label == label; });
+    if (target == stats.end())
+        throw std::invalid_argument("--navigate: label " + std::to_string(label) + " is not in " + labelsFile);
+    if (std::find(o.hiddenLabels.begin(), o.hiddenLabels.end(), label) != o.hiddenLabels.end())
+        throw std::invalid_argument("--navigate: label " + std::to_string(label) + " is hidden (--hide or --show-only)");
+    NavigationOptions no;
+    no.width = o.width;
+    no.height = o.height;
+    const Navigation n = navigateToSegment(labelMap, *target, no, &volume);
+    o.projection = n.projection;
+    o.clipPlanes.insert(o.clipPlanes.end(), n.clipPlanes.begin(), n.clipPlanes.end());
+    std::vector<LabelTf> own;
+    for (const SegmentTf& s : o.segmentTfs) own.push_back({s.label, s.tf});
+    o.segmentTfs.clear();
+    for (const LabelTf& l : emphasiseSegment(label, SegmentLabels(labelMap).labels(), tf, own, 0.15, o.hiddenLabels))
+        o.segmentTfs.push_back({l.label, l.tf});
+    const Vec4d& p = n.clipPlanes.front();
+    std::fprintf(stderr, "navigate: label %d seen from az %.0f el %.0f (occlusion %.1f mm), clip plane %.4f,%.4f,%.4f,%.2f\n",
+                 label, n.azimuthDeg, n.elevationDeg, n.chosen.occlusion, p.x, p.y, p.z, p.w);
+}
+
 }  // namespace
 
 Command addRenderCommand(CLI::App& app) {
@@ -181,6 +209,12 @@ Command addRenderCommand(CLI::App& app) {
     cmd->add_option("--projection", a->projection, "Camera as a JSON file {\"matrix\": [16 numbers, row-major]}: "
                                                    "volume index space -> image space (DESIGN.md §3)")
         ->excludes(view);
+    // --navigate's conflicts are checked in the callback, so a misuse exits 2 with a sentence.
+    cmd->add_option("--navigate", a->navigate,
+                    "One-click navigation to label ID (TR §7; needs --labels; not with --view or --projection): "
+                    "a camera framing the segment from the least occluded of 62 directions (anterior and "
+                    "lateral preferred), a clip plane cutting away what lies in front of it, and every other "
+                    "label faded to 15 % opacity (docs/SEGMENTS.md)");
     cmd->add_option("--mode", a->mode, "composite | mip | minip | average")->capture_default_str();
     auto* tfOption = cmd->add_option("--tf", a->tf, "Transfer function file (voxcast.tf/1 JSON)");
     cmd->add_option("--preset", a->preset,
@@ -236,6 +270,9 @@ Command addRenderCommand(CLI::App& app) {
         for (const auto& c : a->clips) o.clipPlanes.push_back(parsePlane(c));
         if (a->labels.empty() && (!a->hide.empty() || !a->showOnly.empty() || !a->segmentTfs.empty()))
             throw std::invalid_argument("--hide, --show-only and --segment-tf need --labels FILE");
+        if (!a->navigate.empty() && a->labels.empty()) throw std::invalid_argument("--navigate needs --labels FILE");
+        if (!a->navigate.empty() && (!a->view.empty() || !a->projection.empty()))
+            throw std::invalid_argument("--navigate chooses the camera itself: it excludes --view and --projection");
         if (!a->hide.empty() && !a->showOnly.empty())
             throw std::invalid_argument("--hide and --show-only exclude each other");
         if (!a->labels.empty() && !srv->server.empty())
@@ -243,6 +280,8 @@ Command addRenderCommand(CLI::App& app) {
         if (!a->hide.empty()) o.hiddenLabels = parseLabelList(a->hide, "--hide");
         for (const auto& s : a->segmentTfs) o.segmentTfs.push_back(parseSegmentTf(s));
         const std::vector<int> showOnly = a->showOnly.empty() ? std::vector<int>{} : parseLabelList(a->showOnly, "--show-only");
+        const std::vector<int> navigate = a->navigate.empty() ? std::vector<int>{} : parseLabelList(a->navigate, "--navigate");
+        if (navigate.size() > 1) throw std::invalid_argument("--navigate takes one label id (got '" + a->navigate + "')");
         if (!a->labels.empty() && mode != IntegrationMode::Composite)
             throw std::invalid_argument("--labels: segments apply to --mode composite only");
         // Check everything that does not need the volume before loading it.
@@ -270,6 +309,7 @@ Command addRenderCommand(CLI::App& app) {
                 for (int label : present.labels())
                     if (std::find(showOnly.begin(), showOnly.end(), label) == showOnly.end()) o.hiddenLabels.push_back(label);
             }
+            if (!navigate.empty()) navigateTo(navigate[0], *labelMap, volume, tf, a->labels, o);
         }
         std::vector<float> rgba;
         RenderStats stats;

@@ -272,3 +272,61 @@ TEST(CliRender, SegmentsFromALabelMapHideAndRecolourOrgans) {
 
 }  // namespace
 }  // namespace vx
+
+namespace vx {
+namespace {
+
+TEST(CliRender, NavigateFramesAnOrganAndExcludesTheOtherCameras) {
+    VX_REQUIRE_SHARED_DATA();
+    const fs::path dicom = test::unpackedDataDir() / "ct_abdomen_organs_dicom_seg" / "dicom";
+    const fs::path labels = test::sharedDataDir() / "ct_abdomen_organs_dicom_seg" / "labels.nrrd";
+    if (!fs::is_directory(dicom)) GTEST_SKIP() << "the abdomen CT is not unpacked under " << dicom;
+    test::TempDir tmp("cli-navigate");
+    // The spleen (label 1) in green, which nothing else is: its pixels are the green ones.
+    const fs::path green = tmp.path / "green.json";
+    std::ofstream(green) << R"({"schema": "voxcast.tf/1", "unitDistance": 1.0, "points": [
+        {"x": -1000, "a": 0.2, "r": 0.0, "g": 0.2, "b": 0.0}, {"x": 2000, "a": 0.2, "r": 0.0, "g": 0.2, "b": 0.0}]})";
+    const std::string base = "render " + dicom.string() + " --size 64x64 --labels " + labels.string() +
+                             " --segment-tf 1=" + green.string();
+    auto greenShare = [&](const std::string& extra, std::string* err = nullptr) {
+        const fs::path png = tmp.path / "f.png";
+        const RunResult r = runVoxcast(base + " --out " + png.string() + " " + extra);
+        EXPECT_EQ(r.exitCode, 0) << extra << ": " << r.err;
+        if (err) *err = r.err;
+        const Image8 img = readPng(png.string());
+        int n = 0;
+        for (std::size_t i = 0; i + 2 < img.pixels.size(); i += 3) n += img.pixels[i + 1] > img.pixels[i] + 16;
+        return double(n) / (64.0 * 64.0);
+    };
+    std::string err;
+    const double navigated = greenShare("--navigate 1", &err);
+    const double plain = greenShare("--view 0,0");
+    EXPECT_NE(err.find("navigate: label 1 seen from az"), std::string::npos) << err;
+    // Framed at 85 % of the image, the spleen covers about 29 % of it (navigate_test); seen with
+    // the whole volume framed, a few percent.
+    EXPECT_GT(navigated, 0.15);
+    EXPECT_GT(navigated, 3.0 * plain) << "plain " << plain;
+
+    const std::string vol = "render " + dicom.string() + " --size 16x16 --out " + (tmp.path / "x.png").string();
+    const std::string lab = vol + " --labels " + labels.string();
+    struct Case {
+        std::string args, expect;
+    };
+    for (const Case& c : std::vector<Case>{
+             {vol + " --navigate 5", "needs --labels"},
+             {lab + " --navigate 5 --view 0,0", "excludes --view"},
+             {lab + " --navigate 5 --projection p.json", "excludes --view and --projection"},
+             {lab + " --navigate 200", "200"},
+             {lab + " --navigate 5,6", "one label"},
+             {lab + " --navigate x", "--navigate"},
+             {lab + " --navigate 5 --hide 5", "hidden"},
+             {lab + " --navigate 5 --show-only 1", "hidden"},
+         }) {
+        const RunResult r = runVoxcast(c.args);
+        EXPECT_EQ(r.exitCode, 2) << c.args << ": " << r.err;
+        EXPECT_NE(r.err.find(c.expect), std::string::npos) << c.args << ": " << r.err;
+    }
+}
+
+}  // namespace
+}  // namespace vx
