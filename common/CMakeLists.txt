@@ -5,6 +5,7 @@ add_library(vx_common STATIC
   src/volume/resample.cpp
   src/volume/segment_stats.cpp
   src/io/dicom_series.cpp
+  src/io/dicom_seg.cpp
   src/io/nrrd_io.cpp
   src/io/nifti_io.cpp
   src/io/volume_io.cpp
@@ -17,7 +18,8 @@ add_library(vx_common STATIC
 target_include_directories(vx_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(vx_common
   PUBLIC nlohmann_json::nlohmann_json
-  PRIVATE vx_warnings DCMTK::dcmdata DCMTK::dcmimgle DCMTK::dcmjpeg DCMTK::dcmjpls vx_nifti vx_teem PNG::PNG)
+  PRIVATE vx_warnings DCMTK::dcmdata DCMTK::dcmimgle DCMTK::dcmjpeg DCMTK::dcmjpls DCMTK::dcmseg DCMTK::dcmfg
+          DCMTK::dcmiod vx_nifti vx_teem PNG::PNG)
 target_compile_definitions(vx_common PRIVATE
   VOXCAST_SOURCE_PRESETS_DIR="${PROJECT_SOURCE_DIR}/data/presets")
 

@@ -2,6 +2,7 @@
 
 #include <fstream>
 
+#include "vx/io/dicom_seg.h"
 #include "vx/io/dicom_series.h"
 
 namespace fs = std::filesystem;
@@ -29,6 +30,9 @@ VolumeFormat detectFormat(const fs::path& path) {
     const std::string name = path.filename().string();
     if (endsWith(name, ".nrrd") || endsWith(name, ".nhdr")) return VolumeFormat::Nrrd;
     if (endsWith(name, ".nii") || endsWith(name, ".nii.gz")) return VolumeFormat::Nifti;
+    if (isDicomSegFile(path))
+        throw LoadError(path.string() + ": a DICOM SEG (segmentation) is a label map, not a volume; give it "
+                                        "as the label map of its CT series (render --labels)");
     if (looksLikeDicomFile(path))
         throw LoadError(path.string() + ": a single DICOM file; give the folder of its series");
     throw LoadError(path.string() + ": not a DICOM folder, NRRD or NIfTI file");
@@ -54,10 +58,13 @@ Volume loadVolume(const fs::path& path, const std::string& seriesInstanceUid, co
     return f == VolumeFormat::Nrrd ? loadNrrd(path, cb) : loadNifti(path, cb);
 }
 
-Volume loadLabelMap(const fs::path& file, const Volume& grid, const LoadCallbacks& cb) {
+Volume loadLabelMap(const fs::path& file, const Volume& grid, const LoadCallbacks& cb, std::vector<LabelName>* names) {
+    if (names) names->clear();
+    std::error_code ec;
+    if (fs::is_regular_file(file, ec) && isDicomSegFile(file)) return loadDicomSeg(file, grid, cb, names);
     const VolumeFormat f = detectFormat(file);
     if (f == VolumeFormat::DicomFolder)
-        throw LoadError(file.string() + ": label maps are read from NRRD or NIfTI files");
+        throw LoadError(file.string() + ": label maps are read from NRRD or NIfTI files or a DICOM SEG file");
     Volume labels = f == VolumeFormat::Nrrd ? loadNrrd(file, cb) : loadNifti(file, cb);
     if (labels.type() != ScalarType::UInt8 && labels.type() != ScalarType::UInt16) {
         // Label maps are often stored as int16 or float; accept them when every value is a label.

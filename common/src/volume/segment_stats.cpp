@@ -99,6 +99,15 @@ Vec3d labelColour(int label) {
     }
 }
 
+void applyLabelNames(const std::vector<LabelName>& names, std::vector<SegmentStats>& stats) {
+    for (const LabelName& n : names)
+        for (SegmentStats& s : stats) {
+            if (s.label != n.label) continue;
+            if (!n.name.empty()) s.name = n.name;
+            if (n.hasColour) s.colour = n.colour;
+        }
+}
+
 void readLabelNames(const std::filesystem::path& csv, std::vector<SegmentStats>& stats) {
     std::ifstream in(csv);
     if (!in) throw std::invalid_argument(csv.string() + ": cannot open the label table");

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "vx/io/load_error.h"
+#include "vx/volume/segment_stats.h"
 #include "vx/volume/volume.h"
 
 namespace vx {
@@ -32,9 +33,11 @@ Volume loadNifti(const std::filesystem::path& file, const LoadCallbacks& cb = {}
 /// IndexToPatient). Throws LoadError on failure.
 void saveNrrd(const Volume& volume, const std::filesystem::path& file);
 
-/// A label map (uint8 or uint16 NRRD/NIfTI) that must lie on the grid of `grid`; throws LoadError
-/// naming what differs otherwise.
-Volume loadLabelMap(const std::filesystem::path& file, const Volume& grid, const LoadCallbacks& cb = {});
+/// A label map that must lie on the grid of `grid`: a uint8/uint16 (or integer-valued) NRRD or
+/// NIfTI file, or a binary DICOM SEG (detected by its SOP Class UID; loadDicomSeg, which also fills
+/// `names` with its segments' names and colours). Throws LoadError naming what differs otherwise.
+Volume loadLabelMap(const std::filesystem::path& file, const Volume& grid, const LoadCallbacks& cb = {},
+                    std::vector<LabelName>* names = nullptr);
 
 /// A stable id for a volume file: its format and a 64-bit FNV-1a hash of its bytes, so the same
 /// file keeps its id wherever it is copied.

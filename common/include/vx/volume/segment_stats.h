@@ -39,4 +39,16 @@ Vec3d labelColour(int label);
 /// the file and line for a table it cannot read.
 void readLabelNames(const std::filesystem::path& csv, std::vector<SegmentStats>& stats);
 
+/// A segment's name and colour as a label map file gives them (a DICOM SEG's Segment Label and
+/// Recommended Display CIELab Value; loadLabelMap).
+struct LabelName {
+    int label = 0;
+    std::string name;
+    bool hasColour = false;
+    Vec3d colour{1, 1, 1};  ///< RGB in [0, 1], when hasColour
+};
+
+/// Sets the names (and colours, where given) of the entries of `stats` that `names` lists.
+void applyLabelNames(const std::vector<LabelName>& names, std::vector<SegmentStats>& stats);
+
 }  // namespace vx
