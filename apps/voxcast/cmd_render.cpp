@@ -236,8 +236,8 @@ Command addRenderCommand(CLI::App& app) {
     cmd->add_flag("--float64", a->float64, "Render in double precision (the reference path; slower)");
     cmd->add_option(
         "--labels", a->labels,
-        "Label map (uint8/uint16 NRRD or NIfTI on the volume's grid): segments, each with its own TF and "
-        "visibility (composite only; docs/SEGMENTS.md) [default: none]");
+        "Label map (uint8/uint16 NRRD or NIfTI on the volume's grid, or a binary DICOM SEG of its series): "
+        "segments, each with its own TF and visibility (composite only; docs/SEGMENTS.md) [default: none]");
     // The segment options' dependencies are checked in the callback, so a misuse exits 2 with a sentence.
     cmd->add_option("--hide", a->hide, "Hide these labels: ID,ID,… (needs --labels) [default: none]");
     cmd->add_option("--show-only", a->showOnly,

@@ -23,6 +23,7 @@ Command addPhantomCommand(CLI::App& app);
 Command addRenderCommand(CLI::App& app);
 Command addBenchCommand(CLI::App& app);
 Command addConvertCommand(CLI::App& app);
+Command addSegExportCommand(CLI::App& app);
 Command addServeCommand(CLI::App& app);
 Command addReplayCommand(CLI::App& app);
 Command addKeygenCommand(CLI::App& app);

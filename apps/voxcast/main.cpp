@@ -33,6 +33,7 @@ int main(int argc, char** argv) {
                                          vx::cli::addRenderCommand(app),
                                          vx::cli::addBenchCommand(app),
                                          vx::cli::addConvertCommand(app),
+                                         vx::cli::addSegExportCommand(app),
                                          vx::cli::addServeCommand(app), vx::cli::addReplayCommand(app),
                                          vx::cli::addKeygenCommand(app)};
     try {

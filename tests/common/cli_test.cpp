@@ -330,3 +330,44 @@ TEST(CliRender, NavigateFramesAnOrganAndExcludesTheOtherCameras) {
 
 }  // namespace
 }  // namespace vx
+
+namespace vx {
+namespace {
+
+TEST(CliSegExport, WritesASegThatRendersAsItsLabelMapDoes) {
+    VX_REQUIRE_SHARED_DATA();
+    const fs::path dicom = test::unpackedDataDir() / "ct_abdomen_organs_dicom_seg" / "dicom";
+    const fs::path dir = test::sharedDataDir() / "ct_abdomen_organs_dicom_seg";
+    if (!fs::is_directory(dicom)) GTEST_SKIP() << "the abdomen CT is not unpacked under " << dicom;
+    test::TempDir tmp("cli-seg-export");
+    const fs::path seg = tmp.path / "organs.dcm";
+    const RunResult w = runVoxcast("seg-export " + (dir / "labels.nrrd").string() + " " + dicom.string() + " " +
+                                   seg.string() + " --names " + (dir / "labels.csv").string());
+    ASSERT_EQ(w.exitCode, 0) << w.err;
+    EXPECT_NE(w.err.find("wrote 31 segments"), std::string::npos) << w.err;
+    const std::string base = "render " + dicom.string() + " --size 48x48 --view 10,70 --show-only 5,1 --labels ";
+    const RunResult fromSeg = runVoxcast(base + seg.string() + " --out " + (tmp.path / "seg.png").string());
+    const RunResult fromNrrd = runVoxcast(base + (dir / "labels.nrrd").string() + " --out " + (tmp.path / "nrrd.png").string());
+    ASSERT_EQ(fromSeg.exitCode, 0) << fromSeg.err;
+    ASSERT_EQ(fromNrrd.exitCode, 0) << fromNrrd.err;
+    const Image8 a = readPng((tmp.path / "seg.png").string()), b = readPng((tmp.path / "nrrd.png").string());
+    EXPECT_EQ(a.pixels, b.pixels) << "the SEG holds the same labels";
+    EXPECT_GT(std::count_if(a.pixels.begin(), a.pixels.end(), [](std::uint8_t v) { return v > 8; }), 100);
+
+    struct Case {
+        std::string args, expect;
+    };
+    for (const Case& c : std::vector<Case>{
+             {"seg-export /nonexistent.nrrd " + dicom.string() + " " + seg.string(), "no such file"},
+             {"seg-export " + (dir / "labels.nrrd").string() + " /nonexistent " + seg.string(), "no such file"},
+             {"seg-export " + (dir / "labels.nrrd").string() + " " + dicom.string() + " /nonexistent/x.dcm", "cannot write"},
+             {"render " + seg.string() + " --out " + (tmp.path / "x.png").string(), "a DICOM SEG (segmentation) is a label map"},
+         }) {
+        const RunResult r = runVoxcast(c.args);
+        EXPECT_EQ(r.exitCode, 2) << c.args << ": " << r.err;
+        EXPECT_NE(r.err.find(c.expect), std::string::npos) << c.args << ": " << r.err;
+    }
+}
+
+}  // namespace
+}  // namespace vx
