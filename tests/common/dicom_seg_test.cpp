@@ -1,18 +1,18 @@
 // DICOM SEG (dcmseg): label maps written as a SEG and read back, on synthetic series and the real
 // abdomen CT with its 31-label map; overlapping, fractional, foreign, truncated and corrupt SEGs.
-#include <gtest/gtest.h>
-
-#include <cmath>
-#include <fstream>
+#include "vx/io/dicom_seg.h"
 
 #include <dcmtk/config/osconfig.h>
 #include <dcmtk/dcmdata/dcdeftag.h>
 #include <dcmtk/dcmdata/dcfilefo.h>
 #include <dcmtk/dcmdata/dcitem.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
 
 #include "support/synthetic_dicom.h"
 #include "support/test_data.h"
-#include "vx/io/dicom_seg.h"
 #include "vx/io/volume_io.h"
 #include "vx/volume/segment_stats.h"
 
@@ -44,7 +44,8 @@ Volume labelsOn(const Volume& ct, ScalarType type, const std::function<int(int, 
 std::vector<std::uint16_t> asU16(const Volume& v) {
     std::vector<std::uint16_t> out(v.voxelCount());
     for (std::size_t i = 0; i < out.size(); ++i)
-        out[i] = v.type() == ScalarType::UInt8 ? v.voxels<std::uint8_t>()[i] : v.voxels<std::uint16_t>()[i];
+        out[i] = v.type() == ScalarType::UInt8 ? v.voxels<std::uint8_t>()[i]
+                                               : v.voxels<std::uint16_t>()[i];
     return out;
 }
 
@@ -60,7 +61,8 @@ void editSeg(const fs::path& file, const std::function<void(DcmDataset&)>& edit)
 DcmItem* perFrame(DcmDataset& ds, unsigned long f, const DcmTagKey& seq) {
     DcmItem* frame = nullptr;
     DcmItem* inner = nullptr;
-    if (ds.findAndGetSequenceItem(DCM_PerFrameFunctionalGroupsSequence, frame, long(f)).good() && frame)
+    if (ds.findAndGetSequenceItem(DCM_PerFrameFunctionalGroupsSequence, frame, long(f)).good() &&
+        frame)
         frame->findAndGetSequenceItem(seq, inner, 0);
     return inner;
 }
@@ -73,7 +75,8 @@ struct SyntheticCase {
         if (oblique) {
             const double a = 30 * M_PI / 180, b = 20 * M_PI / 180;
             series.base.rowDir = {std::cos(a), std::sin(a), 0};
-            series.base.colDir = normalize(Vec3d{-std::sin(a) * std::cos(b), std::cos(a) * std::cos(b), std::sin(b)});
+            series.base.colDir = normalize(
+                Vec3d{-std::sin(a) * std::cos(b), std::cos(a) * std::cos(b), std::sin(b)});
         }
         series.write(tmp.path / "ct");
         ct = loadVolume(tmp.path / "ct");
@@ -84,7 +87,8 @@ struct SyntheticCase {
 TEST(DicomSeg, RoundTripKeepsLabelsNamesAndColours) {
     for (bool oblique : {false, true}) {
         SyntheticCase c(oblique);
-        // Three segments, one absent from a slice, labels not 1, 2, 3 (they ride in the Tracking ID).
+        // Three segments, one absent from a slice, labels not 1, 2, 3 (they ride in the Tracking
+        // ID).
         const Volume labels = labelsOn(c.ct, ScalarType::UInt8, [](int x, int y, int z) {
             if (x < 2 && y < 3) return 3;
             if (x >= 4 && z != 2) return 200;
@@ -121,7 +125,9 @@ TEST(DicomSeg, RoundTripKeepsLabelsNamesAndColours) {
 
 TEST(DicomSeg, LabelsPast255ComeBackAsUint16) {
     SyntheticCase c;
-    const Volume labels = labelsOn(c.ct, ScalarType::UInt16, [](int x, int, int z) { return x == 1 ? 1000 : (z == 3 ? 2 : 0); });
+    const Volume labels = labelsOn(c.ct, ScalarType::UInt16, [](int x, int, int z) {
+        return x == 1 ? 1000 : (z == 3 ? 2 : 0);
+    });
     const fs::path seg = c.tmp.path / "seg.dcm";
     saveDicomSeg(labels, c.ctDir(), seg);
     const Volume back = loadLabelMap(seg, c.ct);
@@ -132,7 +138,8 @@ TEST(DicomSeg, LabelsPast255ComeBackAsUint16) {
 TEST(DicomSeg, ForeignSegmentNumbersAreTheLabels) {
     // A SEG from another writer has no Voxcast Tracking IDs: its segment numbers are the labels.
     SyntheticCase c;
-    const Volume labels = labelsOn(c.ct, ScalarType::UInt8, [](int x, int, int) { return x < 3 ? 40 : 90; });
+    const Volume labels =
+        labelsOn(c.ct, ScalarType::UInt8, [](int x, int, int) { return x < 3 ? 40 : 90; });
     const fs::path seg = c.tmp.path / "seg.dcm";
     saveDicomSeg(labels, c.ctDir(), seg);
     editSeg(seg, [](DcmDataset& ds) {
@@ -160,21 +167,27 @@ TEST(DicomSeg, OverlappingSegmentsTheLaterWinsWithAWarning) {
     saveDicomSeg(labels, c.ctDir(), seg);
     editSeg(seg, [](DcmDataset& ds) {
         OFString slice1;
-        ASSERT_TRUE(perFrame(ds, 0, DCM_PlanePositionSequence)->findAndGetOFStringArray(DCM_ImagePositionPatient, slice1).good());
-        ASSERT_TRUE(perFrame(ds, 1, DCM_PlanePositionSequence)->putAndInsertOFStringArray(DCM_ImagePositionPatient, slice1).good());
+        ASSERT_TRUE(perFrame(ds, 0, DCM_PlanePositionSequence)
+                        ->findAndGetOFStringArray(DCM_ImagePositionPatient, slice1)
+                        .good());
+        ASSERT_TRUE(perFrame(ds, 1, DCM_PlanePositionSequence)
+                        ->putAndInsertOFStringArray(DCM_ImagePositionPatient, slice1)
+                        .good());
     });
     std::string warnings;
     LoadCallbacks cb;
     cb.warning = [&](const std::string& w) { warnings += w; };
     const Volume back = loadLabelMap(seg, c.ct, cb);
-    EXPECT_NE(warnings.find("6 voxels belong to more than one segment"), std::string::npos) << warnings;
+    EXPECT_NE(warnings.find("6 voxels belong to more than one segment"), std::string::npos)
+        << warnings;
     EXPECT_EQ(back.at(1, 2, 1), 9.0) << "the later segment (9, number 2) wins";
     EXPECT_EQ(back.at(1, 2, 2), 0.0);
 }
 
 TEST(DicomSeg, UnsupportedOrForeignSegsAreClearErrors) {
     SyntheticCase c;
-    const Volume labels = labelsOn(c.ct, ScalarType::UInt8, [](int x, int, int) { return x < 3 ? 1 : 2; });
+    const Volume labels =
+        labelsOn(c.ct, ScalarType::UInt8, [](int x, int, int) { return x < 3 ? 1 : 2; });
     const fs::path good = c.tmp.path / "good.dcm";
     saveDicomSeg(labels, c.ctDir(), good);
     auto variant = [&](const std::string& name, const std::function<void(DcmDataset&)>& edit) {
@@ -191,16 +204,20 @@ TEST(DicomSeg, UnsupportedOrForeignSegsAreClearErrors) {
             EXPECT_NE(std::string(e.what()).find(expect), std::string::npos) << e.what();
         }
     };
-    expectError(variant("fractional.dcm", [](DcmDataset& ds) { ds.putAndInsertString(DCM_SegmentationType, "FRACTIONAL"); }),
-                c.ct, "FRACTIONAL");
+    expectError(
+        variant("fractional.dcm",
+                [](DcmDataset& ds) { ds.putAndInsertString(DCM_SegmentationType, "FRACTIONAL"); }),
+        c.ct, "FRACTIONAL");
     // Segmenting another series: named by its UID, or (with no UID to compare) by geometry.
-    expectError(variant("other.dcm",
-                        [](DcmDataset& ds) {
-                            DcmItem* ref = nullptr;
-                            ASSERT_TRUE(ds.findAndGetSequenceItem(DCM_ReferencedSeriesSequence, ref, 0).good());
-                            ref->putAndInsertString(DCM_SeriesInstanceUID, "1.2.826.0.1.3680043.8.498.4242");
-                        }),
-                c.ct, "segments series 1.2.826.0.1.3680043.8.498.4242, not the volume's series");
+    expectError(
+        variant(
+            "other.dcm",
+            [](DcmDataset& ds) {
+                DcmItem* ref = nullptr;
+                ASSERT_TRUE(ds.findAndGetSequenceItem(DCM_ReferencedSeriesSequence, ref, 0).good());
+                ref->putAndInsertString(DCM_SeriesInstanceUID, "1.2.826.0.1.3680043.8.498.4242");
+            }),
+        c.ct, "segments series 1.2.826.0.1.3680043.8.498.4242, not the volume's series");
     TempDir otherTmp("seg-other");
     SyntheticSeries shifted;
     shifted.base.seriesUid = "1.2.826.0.1.3680043.8.498.77";
@@ -217,18 +234,23 @@ TEST(DicomSeg, UnsupportedOrForeignSegsAreClearErrors) {
     Volume widerCt = loadVolume(widerTmp.path);
     widerCt.seriesInstanceUid.clear();
     expectError(good, widerCt, "frames of 6x8 pixels, the volume's slices are 7x8");
-    expectError(variant("tilted.dcm",
-                        [](DcmDataset& ds) {
-                            DcmItem* shared = nullptr;
-                            DcmItem* ori = nullptr;
-                            ASSERT_TRUE(ds.findAndGetSequenceItem(DCM_SharedFunctionalGroupsSequence, shared, 0).good());
-                            ASSERT_TRUE(shared->findAndGetSequenceItem(DCM_PlaneOrientationSequence, ori, 0).good());
-                            ori->putAndInsertString(DCM_ImageOrientationPatient, "1\\0\\0\\0\\0.8\\0.6");
-                        }),
-                c.ct, "orientation differs");
+    expectError(
+        variant(
+            "tilted.dcm",
+            [](DcmDataset& ds) {
+                DcmItem* shared = nullptr;
+                DcmItem* ori = nullptr;
+                ASSERT_TRUE(ds.findAndGetSequenceItem(DCM_SharedFunctionalGroupsSequence, shared, 0)
+                                .good());
+                ASSERT_TRUE(
+                    shared->findAndGetSequenceItem(DCM_PlaneOrientationSequence, ori, 0).good());
+                ori->putAndInsertString(DCM_ImageOrientationPatient, "1\\0\\0\\0\\0.8\\0.6");
+            }),
+        c.ct, "orientation differs");
     expectError(variant("nosegment.dcm",
                         [](DcmDataset& ds) {
-                            perFrame(ds, 0, DCM_SegmentIdentificationSequence)->putAndInsertUint16(DCM_ReferencedSegmentNumber, 7);
+                            perFrame(ds, 0, DCM_SegmentIdentificationSequence)
+                                ->putAndInsertUint16(DCM_ReferencedSegmentNumber, 7);
                         }),
                 c.ct, "names no segment");
     // A SEG is a label map, not a volume.
@@ -242,7 +264,8 @@ TEST(DicomSeg, UnsupportedOrForeignSegsAreClearErrors) {
 
 TEST(DicomSeg, TruncatedOrCorruptFilesAreErrorsNotCrashes) {
     SyntheticCase c;
-    const Volume labels = labelsOn(c.ct, ScalarType::UInt8, [](int x, int y, int) { return (x + y) % 3; });
+    const Volume labels =
+        labelsOn(c.ct, ScalarType::UInt8, [](int x, int y, int) { return (x + y) % 3; });
     const fs::path good = c.tmp.path / "good.dcm";
     saveDicomSeg(labels, c.ctDir(), good);
     std::ifstream in(good, std::ios::binary);
@@ -258,10 +281,12 @@ TEST(DicomSeg, TruncatedOrCorruptFilesAreErrorsNotCrashes) {
             EXPECT_EQ(v.dims, c.ct.dims) << name;
         } catch (const LoadError& e) {
             ++errors;
-            EXPECT_NE(std::string(e.what()).find(p.string()), std::string::npos) << "names the file: " << e.what();
+            EXPECT_NE(std::string(e.what()).find(p.string()), std::string::npos)
+                << "names the file: " << e.what();
         }
     };
-    for (std::size_t cut : {std::size_t(140), std::size_t(600), bytes.size() / 2, bytes.size() - 40, bytes.size() - 1})
+    for (std::size_t cut : {std::size_t(140), std::size_t(600), bytes.size() / 2, bytes.size() - 40,
+                            bytes.size() - 1})
         attempt("cut" + std::to_string(cut) + ".dcm", bytes.substr(0, cut));
     EXPECT_EQ(errors, 5) << "every truncation is refused";
     errors = 0;
@@ -272,7 +297,8 @@ TEST(DicomSeg, TruncatedOrCorruptFilesAreErrorsNotCrashes) {
         attempt("corrupt" + std::to_string(at) + ".dcm", broken);
         ++corrupt;
     }
-    EXPECT_GE(errors, corrupt / 2) << "most damage to the header is refused (the rest lies in pixel data)";
+    EXPECT_GE(errors, corrupt / 2)
+        << "most damage to the header is refused (the rest lies in pixel data)";
     EXPECT_FALSE(isDicomSegFile(c.tmp.path / "cut140.dcm")) << "too short to say";
 }
 
@@ -283,7 +309,8 @@ TEST(DicomSeg, WritingRefusesALabelMapOffTheCtGrid) {
     EXPECT_THROW(saveDicomSeg(labels, c.ctDir(), c.tmp.path / "x.dcm"), LoadError);
     const Volume empty = labelsOn(c.ct, ScalarType::UInt8, [](int, int, int) { return 0; });
     EXPECT_THROW(saveDicomSeg(empty, c.ctDir(), c.tmp.path / "x.dcm"), LoadError);
-    EXPECT_THROW(saveDicomSeg(c.ct, c.ctDir(), c.tmp.path / "x.dcm"), LoadError) << "int16 is no label map";
+    EXPECT_THROW(saveDicomSeg(c.ct, c.ctDir(), c.tmp.path / "x.dcm"), LoadError)
+        << "int16 is no label map";
 }
 
 TEST(DicomSegAbdomen, RoundTripOfThe31LabelMap) {
@@ -317,7 +344,8 @@ TEST(DicomSegAbdomen, RoundTripOfThe31LabelMap) {
     DcmFileFormat ff;
     ASSERT_TRUE(ff.loadFile(seg.c_str()).good());
     DcmItem* ref = nullptr;
-    ASSERT_TRUE(ff.getDataset()->findAndGetSequenceItem(DCM_ReferencedSeriesSequence, ref, 0).good());
+    ASSERT_TRUE(
+        ff.getDataset()->findAndGetSequenceItem(DCM_ReferencedSeriesSequence, ref, 0).good());
     OFString uid;
     ASSERT_TRUE(ref->findAndGetOFString(DCM_SeriesInstanceUID, uid).good());
     EXPECT_EQ(std::string(uid.c_str()), ct.seriesInstanceUid);

@@ -37,9 +37,12 @@ void classify(const std::vector<T>& labels, int target, std::vector<std::uint8_t
         cls[i] = labels[i] == T(target) ? kTarget : (labels[i] != 0 ? kOtherSegment : kClear);
 }
 
-Scene makeScene(const Volume& labelMap, const SegmentStats& target, const NavigationOptions& o, const Volume* ct) {
-    if (o.width <= 0 || o.height <= 0) throw std::invalid_argument("Navigation needs a positive image size.");
-    if (!(o.fill > 0.0 && o.fill < 1.0)) throw std::invalid_argument("Navigation's fill must lie in (0, 1).");
+Scene makeScene(const Volume& labelMap, const SegmentStats& target, const NavigationOptions& o,
+                const Volume* ct) {
+    if (o.width <= 0 || o.height <= 0)
+        throw std::invalid_argument("Navigation needs a positive image size.");
+    if (!(o.fill > 0.0 && o.fill < 1.0))
+        throw std::invalid_argument("Navigation's fill must lie in (0, 1).");
     if (!(o.viewAngleDeg > 0.0 && o.viewAngleDeg < 180.0))
         throw std::invalid_argument("Navigation's view angle must lie in (0, 180) degrees.");
     if (o.maxRays < 1) throw std::invalid_argument("Navigation needs at least one occlusion ray.");
@@ -47,9 +50,11 @@ Scene makeScene(const Volume& labelMap, const SegmentStats& target, const Naviga
     Scene s;
     s.dims = labelMap.dims;
     s.m = labelMap.indexToPatient;
-    if (!invert(s.m, s.inv)) throw std::invalid_argument("The label map's IndexToPatient is singular.");
+    if (!invert(s.m, s.inv))
+        throw std::invalid_argument("The label map's IndexToPatient is singular.");
     for (int a = 0; a < 3; ++a)
-        if (target.boxMin[std::size_t(a)] < 0 || target.boxMax[std::size_t(a)] >= s.dims[std::size_t(a)] ||
+        if (target.boxMin[std::size_t(a)] < 0 ||
+            target.boxMax[std::size_t(a)] >= s.dims[std::size_t(a)] ||
             target.boxMin[std::size_t(a)] > target.boxMax[std::size_t(a)])
             throw std::invalid_argument("Segment " + std::to_string(target.label) +
                                         ": its bounding box lies outside the label map.");
@@ -59,14 +64,18 @@ Scene makeScene(const Volume& labelMap, const SegmentStats& target, const Naviga
             if constexpr (std::is_same_v<T, std::uint8_t> || std::is_same_v<T, std::uint16_t>) {
                 classify(v, target.label, s.cls);
             } else {
-                throw std::invalid_argument(std::string("A label map must be uint8 or uint16, not ") +
-                                            toString(labelMap.type()) + ".");
+                throw std::invalid_argument(
+                    std::string("A label map must be uint8 or uint16, not ") +
+                    toString(labelMap.type()) + ".");
             }
         },
         labelMap.storage());
     if (ct) {
-        if (!sameGrid(*ct, labelMap, 0.01 * std::min({labelMap.spacing.x, labelMap.spacing.y, labelMap.spacing.z})))
-            throw std::invalid_argument("Navigation: the CT and the label map are not on one grid.");
+        if (!sameGrid(
+                *ct, labelMap,
+                0.01 * std::min({labelMap.spacing.x, labelMap.spacing.y, labelMap.spacing.z})))
+            throw std::invalid_argument(
+                "Navigation: the CT and the label map are not on one grid.");
         std::visit(
             [&](const auto& v) {
                 for (std::size_t i = 0; i < v.size(); ++i)
@@ -78,24 +87,32 @@ Scene makeScene(const Volume& labelMap, const SegmentStats& target, const Naviga
     for (int z = target.boxMin[2]; z <= target.boxMax[2]; ++z)
         for (int y = target.boxMin[1]; y <= target.boxMax[1]; ++y)
             for (int x = target.boxMin[0]; x <= target.boxMax[0]; ++x)
-                if (s.cls[(std::size_t(z) * std::size_t(d[1]) + std::size_t(y)) * std::size_t(d[0]) + std::size_t(x)] == kTarget)
-                    s.targetVoxels.push_back(transformPoint(s.m, Vec3d{double(x), double(y), double(z)}));
+                if (s.cls[(std::size_t(z) * std::size_t(d[1]) + std::size_t(y)) *
+                              std::size_t(d[0]) +
+                          std::size_t(x)] == kTarget)
+                    s.targetVoxels.push_back(
+                        transformPoint(s.m, Vec3d{double(x), double(y), double(z)}));
     if (s.targetVoxels.empty())
-        throw std::invalid_argument("Segment " + std::to_string(target.label) + " has no voxels in the label map.");
-    const std::size_t stride = (s.targetVoxels.size() + std::size_t(o.maxRays) - 1) / std::size_t(o.maxRays);
-    for (std::size_t i = stride / 2; i < s.targetVoxels.size(); i += stride) s.rayStarts.push_back(s.targetVoxels[i]);
+        throw std::invalid_argument("Segment " + std::to_string(target.label) +
+                                    " has no voxels in the label map.");
+    const std::size_t stride =
+        (s.targetVoxels.size() + std::size_t(o.maxRays) - 1) / std::size_t(o.maxRays);
+    for (std::size_t i = stride / 2; i < s.targetVoxels.size(); i += stride)
+        s.rayStarts.push_back(s.targetVoxels[i]);
 
-    // The box reaches half a voxel past the outer voxel centres (their cells), within the sampled box.
+    // The box reaches half a voxel past the outer voxel centres (their cells), within the sampled
+    // box.
     Vec3d lo, hi;
     for (int a = 0; a < 3; ++a) {
         lo[a] = std::max(0.0, target.boxMin[std::size_t(a)] - 0.5);
         hi[a] = std::min(double(d[std::size_t(a)] - 1), target.boxMax[std::size_t(a)] + 0.5);
     }
     for (int c = 0; c < 8; ++c) {
-        s.boxCorners[std::size_t(c)] =
-            transformPoint(s.m, Vec3d{(c & 1) ? hi.x : lo.x, (c & 2) ? hi.y : lo.y, (c & 4) ? hi.z : lo.z});
-        s.volumeCorners[std::size_t(c)] = transformPoint(
-            s.m, Vec3d{(c & 1) ? d[0] - 1.0 : 0.0, (c & 2) ? d[1] - 1.0 : 0.0, (c & 4) ? d[2] - 1.0 : 0.0});
+        s.boxCorners[std::size_t(c)] = transformPoint(
+            s.m, Vec3d{(c & 1) ? hi.x : lo.x, (c & 2) ? hi.y : lo.y, (c & 4) ? hi.z : lo.z});
+        s.volumeCorners[std::size_t(c)] =
+            transformPoint(s.m, Vec3d{(c & 1) ? d[0] - 1.0 : 0.0, (c & 2) ? d[1] - 1.0 : 0.0,
+                                      (c & 4) ? d[2] - 1.0 : 0.0});
     }
     s.focal = transformPoint(s.m, (lo + hi) * 0.5);
     s.stepMm = std::min({labelMap.spacing.x, labelMap.spacing.y, labelMap.spacing.z});
@@ -128,8 +145,10 @@ CameraParams frameTarget(const Scene& s, const Vec3d& t, const NavigationOptions
         for (const Vec3d& c : s.boxCorners) {
             const Vec3d r = c - s.focal;
             const double depth = D - dot(r, t);
-            const double x = dot(r, right) / (depth * tanV * aspect), y = dot(r, trueUp) / (depth * tanV);
-            xLo = std::min(xLo, x), xHi = std::max(xHi, x), yLo = std::min(yLo, y), yHi = std::max(yHi, y);
+            const double x = dot(r, right) / (depth * tanV * aspect),
+                         y = dot(r, trueUp) / (depth * tanV);
+            xLo = std::min(xLo, x), xHi = std::max(xHi, x), yLo = std::min(yLo, y),
+            yHi = std::max(yHi, y);
         }
         extent = 0.5 * std::max(xHi - xLo, yHi - yLo);  // NDC spans 2
         farthest = std::max({-xLo, xHi, -yLo, yHi});
@@ -170,7 +189,8 @@ CameraParams frameTarget(const Scene& s, const Vec3d& t, const NavigationOptions
         nearest = std::min(nearest, depth);
         farthestDepth = std::max(farthestDepth, depth);
     }
-    for (const Vec3d& c : s.boxCorners) targetNearest = std::min(targetNearest, D - dot(c - s.focal, t));
+    for (const Vec3d& c : s.boxCorners)
+        targetNearest = std::min(targetNearest, D - dot(c - s.focal, t));
     cam.clippingNear = std::min(std::max(nearest * 0.99, D * 1e-3), 0.5 * targetNearest);
     cam.clippingFar = std::max(farthestDepth * 1.01, cam.clippingNear * 2.0);
     return cam;
@@ -188,7 +208,8 @@ double frontOf(const Scene& s, const Vec3d& t) {
 
 /// Mean weighted occluder length (mm) from the ray starts to the camera at `eye`: what lies beyond
 /// the clip plane (t·x > front) counts cutWeight, what stays between it and the target counts 1.
-double occlusion(const Scene& s, const Vec3d& t, const Vec3d& eye, double front, const NavigationOptions& o) {
+double occlusion(const Scene& s, const Vec3d& t, const Vec3d& eye, double front,
+                 const NavigationOptions& o) {
     const auto& d = s.dims;
     const double weight[4] = {0.0, o.tissueWeight, 1.0, 0.0};
     double total = 0.0;
@@ -199,15 +220,19 @@ double occlusion(const Scene& s, const Vec3d& t, const Vec3d& eye, double front,
         const Vec3d p0 = transformPoint(s.inv, start);
         const Vec3d dp = transformVector(s.inv, dir * s.stepMm);
         const double along = dot(t, dir);
-        const double planeAt = along > 0.0 ? (front - dot(t, start)) / along : 1e300;  // λ of the plane
+        const double planeAt =
+            along > 0.0 ? (front - dot(t, start)) / along : 1e300;  // λ of the plane
         double sum = 0.0;
         for (int k = 1;; ++k) {
             const double lambda = k * s.stepMm;
             if (lambda >= len) break;
             const Vec3d p = p0 + dp * double(k);
             const long x = std::lround(p.x), y = std::lround(p.y), z = std::lround(p.z);
-            if (x < 0 || y < 0 || z < 0 || x >= d[0] || y >= d[1] || z >= d[2]) break;  // left the volume
-            const std::uint8_t c = s.cls[(std::size_t(z) * std::size_t(d[1]) + std::size_t(y)) * std::size_t(d[0]) + std::size_t(x)];
+            if (x < 0 || y < 0 || z < 0 || x >= d[0] || y >= d[1] || z >= d[2])
+                break;  // left the volume
+            const std::uint8_t c =
+                s.cls[(std::size_t(z) * std::size_t(d[1]) + std::size_t(y)) * std::size_t(d[0]) +
+                      std::size_t(x)];
             if (c == kClear || c == kTarget) continue;
             sum += weight[c] * s.stepMm * (lambda > planeAt ? o.cutWeight : 1.0);
         }
@@ -216,7 +241,8 @@ double occlusion(const Scene& s, const Vec3d& t, const Vec3d& eye, double front,
     return total / double(s.rayStarts.size());
 }
 
-Navigation navigateAlong(const Scene& s, int label, const Vec3d& t, const NavigationOptions& o, NavigationCandidate cand) {
+Navigation navigateAlong(const Scene& s, int label, const Vec3d& t, const NavigationOptions& o,
+                         NavigationCandidate cand) {
     Navigation n;
     n.label = label;
     n.toCamera = t;
@@ -256,7 +282,8 @@ std::vector<Vec3d> navigationDirections() {
             // Anterior first, then alternately left and right of it: ties keep the frontal view.
             const int step = (k + 1) / 2 * (k % 2 == 1 ? 1 : -1);
             const double az = 30.0 * step * kDeg, e = el * kDeg;
-            out.push_back(Vec3d{std::cos(e) * std::sin(az), -std::cos(e) * std::cos(az), std::sin(e)});
+            out.push_back(
+                Vec3d{std::cos(e) * std::sin(az), -std::cos(e) * std::cos(az), std::sin(e)});
         }
     }
     out.push_back(Vec3d{0, 0, 1});
@@ -270,8 +297,8 @@ double navigationPrior(const Vec3d& toCamera) {
     return 0.25 * (1.0 - anterior) + 0.75 * vertical;
 }
 
-Navigation navigateToSegment(const Volume& labelMap, const SegmentStats& target, const NavigationOptions& o,
-                             const Volume* ct) {
+Navigation navigateToSegment(const Volume& labelMap, const SegmentStats& target,
+                             const NavigationOptions& o, const Volume* ct) {
     const Scene s = makeScene(labelMap, target, o, ct);
     std::vector<NavigationCandidate> all;
     std::size_t best = 0;
@@ -284,8 +311,9 @@ Navigation navigateToSegment(const Volume& labelMap, const SegmentStats& target,
     return n;
 }
 
-Navigation navigateFromDirection(const Volume& labelMap, const SegmentStats& target, const Vec3d& toCamera,
-                                 const NavigationOptions& o, const Volume* ct) {
+Navigation navigateFromDirection(const Volume& labelMap, const SegmentStats& target,
+                                 const Vec3d& toCamera, const NavigationOptions& o,
+                                 const Volume* ct) {
     const Vec3d t = normalize(toCamera);
     if (!(length(t) > 0.5) || !std::isfinite(t.x + t.y + t.z))
         throw std::invalid_argument("Navigation needs a finite, non-zero direction.");
@@ -296,12 +324,15 @@ Navigation navigateFromDirection(const Volume& labelMap, const SegmentStats& tar
     return n;
 }
 
-std::vector<LabelTf> emphasiseSegment(int target, const std::vector<int>& labels, const TransferFunction& frameTf,
-                                      const std::vector<LabelTf>& own, double fade, const std::vector<int>& hidden) {
+std::vector<LabelTf> emphasiseSegment(int target, const std::vector<int>& labels,
+                                      const TransferFunction& frameTf,
+                                      const std::vector<LabelTf>& own, double fade,
+                                      const std::vector<int>& hidden) {
     std::vector<LabelTf> out;
     for (int label : labels) {
         if (std::find(hidden.begin(), hidden.end(), label) != hidden.end()) continue;
-        const auto it = std::find_if(own.begin(), own.end(), [&](const LabelTf& l) { return l.label == label; });
+        const auto it = std::find_if(own.begin(), own.end(),
+                                     [&](const LabelTf& l) { return l.label == label; });
         const TransferFunction& base = it == own.end() ? frameTf : it->tf;
         if (label == target) {
             if (it != own.end()) out.push_back({label, base});  // else the frame's TF serves it

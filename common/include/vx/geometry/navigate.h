@@ -16,7 +16,8 @@
 namespace vx {
 
 struct NavigationOptions {
-    int width = 512, height = 512;  ///< the image the camera is for (its aspect decides the framing)
+    /// The image the camera is for (its aspect decides the framing).
+    int width = 512, height = 512;
     /// The projected bounding box's larger extent as a share of the image side it runs along.
     double fill = 0.85;
     double viewAngleDeg = 30.0;  ///< as `--view` (DESIGN.md §3)
@@ -33,20 +34,20 @@ struct NavigationOptions {
 
 /// One candidate direction and what it cost.
 struct NavigationCandidate {
-    Vec3d toCamera;            ///< unit, patient space (LPS), from the segment toward the camera
-    double occlusion = 0.0;    ///< mean weighted occluder length per ray, mm
-    double prior = 0.0;        ///< the radiologist's preference penalty (0: anterior)
-    double cost = 0.0;         ///< (occlusion + 1 mm) · (1 + prior); lowest wins
+    Vec3d toCamera;          ///< unit, patient space (LPS), from the segment toward the camera
+    double occlusion = 0.0;  ///< mean weighted occluder length per ray, mm
+    double prior = 0.0;      ///< the radiologist's preference penalty (0: anterior)
+    double cost = 0.0;       ///< (occlusion + 1 mm) · (1 + prior); lowest wins
 };
 
 struct Navigation {
     int label = 0;
-    Vec3d toCamera;                    ///< unit, patient space: from the focal point to the camera
-    double azimuthDeg = 0.0;           ///< of toCamera in the `--view` convention (DESIGN.md §3)
+    Vec3d toCamera;           ///< unit, patient space: from the focal point to the camera
+    double azimuthDeg = 0.0;  ///< of toCamera in the `--view` convention (DESIGN.md §3)
     double elevationDeg = 0.0;
-    CameraParams camera;               ///< perspective, looking at the centre of the segment's box
-    Mat4d projection;                  ///< P for options.width × options.height
-    std::vector<Vec4d> clipPlanes;     ///< volume space; visible iff π·(p, 1) > 0
+    CameraParams camera;            ///< perspective, looking at the centre of the segment's box
+    Mat4d projection;               ///< P for options.width × options.height
+    std::vector<Vec4d> clipPlanes;  ///< volume space; visible iff π·(p, 1) > 0
     NavigationCandidate chosen;
     std::vector<NavigationCandidate> candidates;  ///< every direction tried, in candidate order
 };

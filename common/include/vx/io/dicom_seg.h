@@ -30,16 +30,16 @@ bool isDicomSegFile(const std::filesystem::path& file);
 /// Throws LoadError naming the file for a file that is not a readable SEG, a fractional SEG, a SEG
 /// whose Referenced Series Sequence names other series than `grid.seriesInstanceUid` (when both are
 /// known), or frames off the grid.
-Volume loadDicomSeg(const std::filesystem::path& file, const Volume& grid, const LoadCallbacks& cb = {},
-                    std::vector<LabelName>* names = nullptr);
+Volume loadDicomSeg(const std::filesystem::path& file, const Volume& grid,
+                    const LoadCallbacks& cb = {}, std::vector<LabelName>* names = nullptr);
 
 /// Writes `labels` (on the grid of the CT series in `ctSeriesDir`; `seriesInstanceUid` chooses one
 /// when the folder holds several) as a binary SEG: one segment per label present, ascending (names
 /// and colours from `segments`, e.g. segmentStatistics + readLabelNames; labels not listed get
-/// "label N" and labelColour), one frame per segment and slice that holds it, each frame referencing
-/// its CT slice (Derivation Image, Image Position (Patient) copied from the slice), the patient,
-/// study and frame of reference taken over from the CT. Throws LoadError for a CT folder it cannot
-/// read, a label map off the CT's grid, or a file it cannot write.
+/// "label N" and labelColour), one frame per segment and slice that holds it, each frame
+/// referencing its CT slice (Derivation Image, Image Position (Patient) copied from the slice), the
+/// patient, study and frame of reference taken over from the CT. Throws LoadError for a CT folder
+/// it cannot read, a label map off the CT's grid, or a file it cannot write.
 void saveDicomSeg(const Volume& labels, const std::filesystem::path& ctSeriesDir,
                   const std::filesystem::path& out, const std::vector<SegmentStats>& segments = {},
                   const std::string& seriesInstanceUid = "", const LoadCallbacks& cb = {});
