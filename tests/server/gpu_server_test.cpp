@@ -16,17 +16,29 @@ namespace {
         if (inv.devices.empty()) GTEST_SKIP() << "no GPU: " << inv.note;                     \
     } while (0)
 
-TEST(ServerGpu, FramesFromCuda0MatchTheCpuRenderer) {
-    VX_REQUIRE_GPU();
-    TempDir dir("srv-gpu");
-    writeBallVolume(dir.path / "ball.nrrd", {64, 60, 56}, 2);
-    server::ServerConfig cfg;
-    cfg.dataDir = dir.path;
+server::DeviceSpec cuda0() {
     server::DeviceSpec gpu;
     gpu.kind = server::DeviceKind::Cuda;
     gpu.index = 0;
-    cfg.devices = {gpu};
-    TestServer ts(cfg);
+    return gpu;
+}
+
+/// The bound of a CUDA frame against the CPU renderer's: float rounding and FMA contraction differ
+/// (software sampler), well below one 8-bit level.
+constexpr double kGpuFloatBound = 1e-3;
+
+double maxAbsDiff(const std::vector<float>& a, const std::vector<float>& b) {
+    double m = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) m = std::max(m, double(std::abs(a[i] - b[i])));
+    return m;
+}
+
+TEST(ServerGpu, FramesFromCuda0MatchTheCpuRenderer) {
+    VX_REQUIRE_GPU();
+    ServedFolder f("srv-gpu");
+    writeBallVolume(f.dir.path / "ball.nrrd", {64, 60, 56}, 2);
+    f.cfg.devices = {cuda0()};
+    TestServer& ts = f.serve();
     net::Client c(ts.clientOptions("gpu"));
     const auto meta = c.openVolume(c.listSeries().at(0).id);
     EXPECT_EQ(meta.device.rfind("cuda0", 0), 0u) << meta.device;
@@ -35,7 +47,7 @@ TEST(ServerGpu, FramesFromCuda0MatchTheCpuRenderer) {
     q.codec = net::Codec::RawFloat;
     q.interactive = false;
     const auto r = c.render(q);
-    const Volume vol = loadVolume(dir.path / "ball.nrrd");
+    const Volume vol = loadVolume(f.dir.path / "ball.nrrd");
     RenderOptions o;
     o.projection = q.projection;
     o.width = q.width;
@@ -46,9 +58,7 @@ TEST(ServerGpu, FramesFromCuda0MatchTheCpuRenderer) {
     std::vector<float> expected;
     CpuRenderer(vol).render(o, ramp, expected);
     ASSERT_EQ(r.rgba.size(), expected.size());
-    double maxErr = 0;
-    for (std::size_t i = 0; i < expected.size(); ++i) maxErr = std::max(maxErr, double(std::abs(r.rgba[i] - expected[i])));
-    EXPECT_LT(maxErr, 1e-3);
+    EXPECT_LT(maxAbsDiff(r.rgba, expected), kGpuFloatBound);
     // 8-bit frames (JPEG, PNG) come from the GPU's batch path.
     q.codec = net::Codec::Png;
     const auto png = c.render(q);
@@ -58,15 +68,11 @@ TEST(ServerGpu, FramesFromCuda0MatchTheCpuRenderer) {
 /// Six sessions' frames queued together behind a slow first batch; `storedTf` (when given) is
 /// stored by every session under its own id and used for its frames. Returns the server's Stats.
 nlohmann::json renderQueuedTogether(const std::string& dirName, const TransferFunction* storedTf) {
-    TempDir dir(dirName);
-    writeBallVolume(dir.path / "ball.nrrd", {64, 64, 64}, 4);
-    server::ServerConfig cfg;
-    cfg.dataDir = dir.path;
-    server::DeviceSpec gpu;
-    gpu.kind = server::DeviceKind::Cuda;
-    cfg.devices = {gpu};
-    cfg.testRenderDelayMs = 30;  // let the sessions' frames queue up behind the first batch
-    TestServer ts(cfg);
+    ServedFolder f(dirName);
+    writeBallVolume(f.dir.path / "ball.nrrd", {64, 64, 64}, 4);
+    f.cfg.devices = {cuda0()};
+    f.cfg.testRenderDelayMs = 30;  // let the sessions' frames queue up behind the first batch
+    TestServer& ts = f.serve();
     std::vector<std::unique_ptr<net::Client>> clients;
     std::string id;
     net::VolumeMeta meta;

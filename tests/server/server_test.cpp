@@ -20,23 +20,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 using server::DeviceSpec;
-using server::ServerConfig;
-
-RenderOptions localOptions(const net::RenderRequest& q) {
-    RenderOptions o;
-    o.projection = q.projection;
-    o.width = q.width;
-    o.height = q.height;
-    o.mode = static_cast<IntegrationMode>(static_cast<int>(q.mode));
-    o.step = q.step;
-    o.ertThreshold = q.ertThreshold;
-    o.skip = q.skip;
-    o.shade = q.shade;
-    o.preintegrate = q.preintegrate;
-    o.jitter = q.jitter;
-    o.clipPlanes = q.clipPlanes;
-    return o;
-}
 
 const nlohmann::json* deviceNamed(const nlohmann::json& stats, const std::string& name) {
     for (const auto& d : stats["devices"])
@@ -48,12 +31,8 @@ const nlohmann::json* deviceNamed(const nlohmann::json& stats, const std::string
 
 TEST(ServerRealCt, RendersTheTorsoExactlyAsTheLocalCpuRenderer) {
     VX_REQUIRE_SHARED_DATA();
-    TempDir dir("srv-torso");
-    fs::create_directory_symlink(torsoDicomDir(), dir.path / "torso");
-    ServerConfig cfg;
-    cfg.dataDir = dir.path;
-    cfg.devices = {DeviceSpec{}};
-    TestServer ts(cfg);
+    ServedFolder f("srv-torso");
+    TestServer& ts = f.withTorso().serve();
     const Volume vol = loadVolume(torsoDicomDir());
 
     net::Client c(ts.clientOptions("exactness"));
@@ -119,12 +98,8 @@ TEST(ServerRealCt, RendersTheTorsoExactlyAsTheLocalCpuRenderer) {
 
 TEST(ServerRealCt, TwoSessionsOnOneSeriesShareOneCopy) {
     VX_REQUIRE_SHARED_DATA();
-    TempDir dir("srv-share");
-    fs::create_directory_symlink(torsoDicomDir(), dir.path / "torso");
-    ServerConfig cfg;
-    cfg.dataDir = dir.path;
-    cfg.devices = {DeviceSpec{}};
-    TestServer ts(cfg);
+    ServedFolder f("srv-share");
+    TestServer& ts = f.withTorso().serve();
     net::Client a(ts.clientOptions("a")), b(ts.clientOptions("b"));
     const std::string id = a.listSeries().at(0).id;
     const net::VolumeMeta ma = a.openVolume(id);
@@ -155,16 +130,9 @@ TEST(ServerRealCt, TwoSessionsOnOneSeriesShareOneCopy) {
 }
 
 TEST(ServerRealCt, LabelMapsGiveTheSeriesItsSegments) {
-    VX_REQUIRE_SHARED_DATA();
-    TempDir dir("srv-labels");
-    const fs::path abd = sharedDataDir() / "ct_abdomen_organs_dicom_seg";
-    fs::create_directory_symlink(unpackedDataDir() / "ct_abdomen_organs_dicom_seg" / "dicom", dir.path / "dicom");
-    fs::create_symlink(abd / "labels.nrrd", dir.path / "labels.nrrd");
-    fs::create_symlink(abd / "labels.csv", dir.path / "labels.csv");
-    ServerConfig cfg;
-    cfg.dataDir = dir.path;
-    cfg.devices = {DeviceSpec{}};
-    TestServer ts(cfg);
+    VX_REQUIRE_ABDOMEN();
+    ServedFolder f("srv-labels");
+    TestServer& ts = f.withAbdomen().serve();
     net::Client c(ts.clientOptions());
     const auto list = c.listSeries();
     ASSERT_EQ(list.size(), 1u) << "the label map is not a series of its own\n" << ts.log.dump();
@@ -176,24 +144,11 @@ TEST(ServerRealCt, LabelMapsGiveTheSeriesItsSegments) {
 
 // ---- generated volumes: scheduling, placement, cache, sessions ---------------------------------
 
-struct BallData {
-    TempDir dir;
-    std::vector<fs::path> files;
-    explicit BallData(const std::string& name, int count, std::array<int, 3> dims = {48, 40, 32}) : dir(name) {
-        for (int i = 0; i < count; ++i) {
-            files.push_back(dir.path / ("ball" + std::to_string(i) + ".nrrd"));
-            writeBallVolume(files.back(), dims, i);
-        }
-    }
-};
-
 TEST(ServerScheduling, ABurstOfInteractiveFramesCoalescesAndTheLastIsRendered) {
-    BallData data("srv-burst", 1);
-    ServerConfig cfg;
-    cfg.dataDir = data.dir.path;
-    cfg.devices = {DeviceSpec{}};
-    cfg.testRenderDelayMs = 50;  // each render takes ≥ 50 ms, so the burst finds the device busy
-    TestServer ts(cfg);
+    ServedFolder f("srv-burst");
+    f.withBalls(1);
+    f.cfg.testRenderDelayMs = 50;  // each render takes ≥ 50 ms, so the burst finds the device busy
+    TestServer& ts = f.serve();
     net::Client c(ts.clientOptions());
     const auto meta = c.openVolume(c.listSeries().at(0).id);
     constexpr int kBurst = 50;
@@ -229,12 +184,10 @@ TEST(ServerScheduling, ABurstOfInteractiveFramesCoalescesAndTheLastIsRendered) {
 }
 
 TEST(ServerScheduling, StillFramesAreNeverDropped) {
-    BallData data("srv-still", 1);
-    ServerConfig cfg;
-    cfg.dataDir = data.dir.path;
-    cfg.devices = {DeviceSpec{}};
-    cfg.testRenderDelayMs = 5;
-    TestServer ts(cfg);
+    ServedFolder f("srv-still");
+    f.withBalls(1);
+    f.cfg.testRenderDelayMs = 5;
+    TestServer& ts = f.serve();
     net::Client c(ts.clientOptions());
     const auto meta = c.openVolume(c.listSeries().at(0).id);
     for (int i = 0; i < 12; ++i) {
@@ -252,13 +205,12 @@ TEST(ServerScheduling, StillFramesAreNeverDropped) {
 }
 
 TEST(ServerScheduling, ManyClientsAtOnceWithGarbageBetweenThem) {
-    BallData data("srv-many", 2);
-    ServerConfig cfg;
-    cfg.dataDir = data.dir.path;
+    ServedFolder f("srv-many");
+    f.withBalls(2);
     DeviceSpec a, b;
     a.threads = b.threads = 1;
-    cfg.devices = {a, b};
-    TestServer ts(cfg);
+    f.cfg.devices = {a, b};
+    TestServer& ts = f.serve();
     std::vector<std::string> ids;
     {
         net::Client c(ts.clientOptions());
@@ -291,10 +243,10 @@ TEST(ServerScheduling, ManyClientsAtOnceWithGarbageBetweenThem) {
         net::Client c(ts.clientOptions("garbage"));
         std::mt19937 rng(9);
         while (!done) {
-            std::vector<std::vector<std::uint8_t>> f(1 + rng() % 3, std::vector<std::uint8_t>(rng() % 64));
-            for (auto& fr : f)
+            std::vector<std::vector<std::uint8_t>> noise(1 + rng() % 3, std::vector<std::uint8_t>(rng() % 64));
+            for (auto& fr : noise)
                 for (auto& x : fr) x = std::uint8_t(rng());
-            c.exchangeRaw(f, 2000);
+            c.exchangeRaw(noise, 2000);
         }
     });
     for (auto& t : threads) t.join();
@@ -311,16 +263,15 @@ TEST(ServerScheduling, ManyClientsAtOnceWithGarbageBetweenThem) {
 }
 
 TEST(ServerPlacement, OpensGoToTheDeviceWithTheMostFreeMemory) {
-    BallData data("srv-place", 5, {128, 128, 64});  // 2 MiB of voxels each
-    ServerConfig cfg;
-    cfg.dataDir = data.dir.path;
+    ServedFolder f("srv-place");
+    f.withBalls(5, {128, 128, 64});  // 2 MiB of voxels each
     DeviceSpec small, large;
     small.budgetBytes = 8u << 20;
     small.name = "small";
     large.budgetBytes = 12u << 20;
     large.name = "large";
-    cfg.devices = {small, large};
-    TestServer ts(cfg);
+    f.cfg.devices = {small, large};
+    TestServer& ts = f.serve();
     net::Client c(ts.clientOptions());
     const auto list = c.listSeries();
     ASSERT_EQ(list.size(), 5u);
@@ -349,13 +300,12 @@ TEST(ServerPlacement, OpensGoToTheDeviceWithTheMostFreeMemory) {
 }
 
 TEST(ServerCache, EvictsTheLeastRecentlyUsedAndReloadsOnDemand) {
-    BallData data("srv-evict", 3, {128, 128, 64});
-    ServerConfig cfg;
-    cfg.dataDir = data.dir.path;
+    ServedFolder f("srv-evict");
+    f.withBalls(3, {128, 128, 64});
     DeviceSpec cpu;
     cpu.budgetBytes = 7u << 20;  // two series fit (2 MiB + pyramid + 1 MiB tables each), not three
-    cfg.devices = {cpu};
-    TestServer ts(cfg);
+    f.cfg.devices = {cpu};
+    TestServer& ts = f.serve();
     net::Client c(ts.clientOptions());
     const auto list = c.listSeries();
     ASSERT_EQ(list.size(), 3u);
@@ -381,13 +331,12 @@ TEST(ServerCache, EvictsTheLeastRecentlyUsedAndReloadsOnDemand) {
 }
 
 TEST(ServerCache, ASeriesLargerThanEveryBudgetIsRefusedClearly) {
-    BallData data("srv-toolarge", 1, {128, 128, 64});
-    ServerConfig cfg;
-    cfg.dataDir = data.dir.path;
+    ServedFolder f("srv-toolarge");
+    f.withBalls(1, {128, 128, 64});
     DeviceSpec cpu;
     cpu.budgetBytes = 1u << 20;
-    cfg.devices = {cpu};
-    TestServer ts(cfg);
+    f.cfg.devices = {cpu};
+    TestServer& ts = f.serve();
     net::Client c(ts.clientOptions());
     try {
         c.openVolume(c.listSeries().at(0).id);
@@ -399,12 +348,10 @@ TEST(ServerCache, ASeriesLargerThanEveryBudgetIsRefusedClearly) {
 }
 
 TEST(ServerSessions, AVanishedClientIsFreedAfterTheTimeoutAndAClientReconnects) {
-    BallData data("srv-timeout", 1);
-    ServerConfig cfg;
-    cfg.dataDir = data.dir.path;
-    cfg.devices = {DeviceSpec{}};
-    cfg.sessionTimeoutS = 0.6;
-    TestServer ts(cfg);
+    ServedFolder f("srv-timeout");
+    f.withBalls(1);
+    f.cfg.sessionTimeoutS = 0.6;
+    TestServer& ts = f.serve();
     std::string id;
     {
         // A client that says Hello, opens a series and then goes silent (its socket stays open).
@@ -426,12 +373,10 @@ TEST(ServerSessions, AVanishedClientIsFreedAfterTheTimeoutAndAClientReconnects) 
 }
 
 TEST(ServerSessions, AClientSurvivesAServerRestart) {
-    BallData data("srv-restart", 1);
-    ServerConfig cfg;
-    cfg.dataDir = data.dir.path;
-    cfg.devices = {DeviceSpec{}};
-    cfg.listen = {"ipc://" + (data.dir.path / "sock").string()};
-    auto first = std::make_unique<TestServer>(cfg);
+    ServedFolder f("srv-restart");
+    f.withBalls(1);
+    f.cfg.listen = {"ipc://" + (f.dir.path / "sock").string()};
+    auto first = std::make_unique<TestServer>(f.cfg);
     net::ClientOptions opts = first->clientOptions("survivor");
     opts.timeoutMs = 5000;
     net::Client c(opts);
@@ -443,7 +388,7 @@ TEST(ServerSessions, AClientSurvivesAServerRestart) {
     q.codec = net::Codec::RawFloat;
     const auto before = c.render(q);
     first.reset();  // the server goes away…
-    TestServer second(cfg);  // …and a new one comes up on the same endpoint
+    TestServer second(f.cfg);  // …and a new one comes up on the same endpoint
     const auto after = c.render(q);  // the library restores the session: Hello, open, TF 5
     EXPECT_EQ(after.rgba, before.rgba);
     EXPECT_TRUE(second.log.contains("started by 'survivor'"));
@@ -452,16 +397,14 @@ TEST(ServerSessions, AClientSurvivesAServerRestart) {
 
 TEST(ServerSecurity, CurveAcceptsAListedKeyAndRefusesAnUnlistedOne) {
     if (!net::curveAvailable()) GTEST_SKIP() << "this libzmq has no CurveZMQ";
-    BallData data("srv-curve", 1);
+    ServedFolder f("srv-curve");
+    f.withBalls(1);
     const net::CurveKeyPair serverKeys = net::generateCurveKeyPair();
     const net::CurveKeyPair listed = net::generateCurveKeyPair();
     const net::CurveKeyPair unlisted = net::generateCurveKeyPair();
-    ServerConfig cfg;
-    cfg.dataDir = data.dir.path;
-    cfg.devices = {DeviceSpec{}};
-    cfg.curveSecretKey = serverKeys.secretKey;
-    cfg.curveAllowedClients = {listed.publicKey};
-    TestServer ts(cfg);
+    f.cfg.curveSecretKey = serverKeys.secretKey;
+    f.cfg.curveAllowedClients = {listed.publicKey};
+    TestServer& ts = f.serve();
 
     net::ClientOptions ok = ts.clientOptions("listed");
     ok.serverPublicKey = serverKeys.publicKey;
@@ -495,21 +438,17 @@ TEST(ServerSecurity, CurveAcceptsAListedKeyAndRefusesAnUnlistedOne) {
 }
 
 TEST(ServerSecurity, PlainTcpOffLoopbackNeedsCurveOrInsecure) {
-    BallData data("srv-remote", 1);
-    ServerConfig cfg;
-    cfg.dataDir = data.dir.path;
-    cfg.devices = {DeviceSpec{}};
-    cfg.listen = {"tcp://0.0.0.0:0"};
-    EXPECT_THROW(server::Server s(cfg), std::invalid_argument);
+    ServedFolder f("srv-remote");
+    f.withBalls(1);
+    f.cfg.listen = {"tcp://0.0.0.0:0"};
+    EXPECT_THROW(server::Server s(f.cfg), std::invalid_argument);
 }
 
 TEST(ServerTransport, ServesOverIpc) {
-    BallData data("srv-ipc", 1);
-    ServerConfig cfg;
-    cfg.dataDir = data.dir.path;
-    cfg.devices = {DeviceSpec{}};
-    cfg.listen = {"ipc://" + (data.dir.path / "sock").string()};
-    TestServer ts(cfg);
+    ServedFolder f("srv-ipc");
+    f.withBalls(1);
+    f.cfg.listen = {"ipc://" + (f.dir.path / "sock").string()};
+    TestServer& ts = f.serve();
     EXPECT_EQ(ts.endpoint.rfind("ipc://", 0), 0u);
     net::Client c(ts.clientOptions());
     const auto meta = c.openVolume(c.listSeries().at(0).id);

@@ -1,11 +1,13 @@
 #pragma once
 // Helpers of the server tests: an in-process server on an ephemeral loopback port, a captured log,
-// data folders built from links to the shared CT data or from small generated volumes.
+// data folders built from links to the shared CT data or from small generated volumes (ServedFolder:
+// the fixture the tests share), and the local render options of a request.
 #include <algorithm>
 #include <atomic>
 #include <memory>
 #include <mutex>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -13,6 +15,7 @@
 #include "support/test_data.h"
 #include "vx/geometry/camera.h"
 #include "vx/io/volume_io.h"
+#include "vx/kernels/cpu_renderer.h"
 #include "vx/net/client.h"
 #include "vx/server/server.h"
 
@@ -62,6 +65,10 @@ struct TestServer {
 
 inline fs::path torsoDicomDir() { return unpackedDataDir() / "ct_torso_pancreas_dicom" / "dicom"; }
 inline fs::path headNrrd() { return sharedDataDir() / "ct_head_vtk_headsq" / "head.nrrd"; }
+/// The abdomen CT (20 slices) and its 31-label map on the DICOM grid, with the label table.
+inline fs::path abdomenDicomDir() { return unpackedDataDir() / "ct_abdomen_organs_dicom_seg" / "dicom"; }
+inline fs::path abdomenLabels() { return sharedDataDir() / "ct_abdomen_organs_dicom_seg" / "labels.nrrd"; }
+inline fs::path abdomenLabelTable() { return sharedDataDir() / "ct_abdomen_organs_dicom_seg" / "labels.csv"; }
 
 /// A small int16 volume with a bright ball, written as NRRD; `seed` makes the files (and ids) differ.
 inline void writeBallVolume(const fs::path& file, std::array<int, 3> dims, int seed) {
@@ -79,6 +86,68 @@ inline void writeBallVolume(const fs::path& file, std::array<int, 3> dims, int s
     v.modality = "CT";
     v.invalidateRange();
     saveNrrd(v, file);
+}
+
+/// The fixture of the server tests: a scratch data folder that the test fills, and a server on it
+/// with `cfg` (the folder, one CPU device; a test changes it before serve()).
+struct ServedFolder {
+    TempDir dir;
+    server::ServerConfig cfg;
+    std::unique_ptr<TestServer> ts;
+
+    explicit ServedFolder(const std::string& name) : dir(name) {
+        cfg.dataDir = dir.path;
+        cfg.devices = {server::DeviceSpec{}};
+    }
+    /// The torso CT's DICOM series, linked in as torso/.
+    ServedFolder& withTorso() {
+        fs::create_directory_symlink(torsoDicomDir(), dir.path / "torso");
+        return *this;
+    }
+    /// The abdomen CT's series (dicom/), its label map and its label table, linked in.
+    ServedFolder& withAbdomen() {
+        fs::create_directory_symlink(abdomenDicomDir(), dir.path / "dicom");
+        fs::create_symlink(abdomenLabels(), dir.path / "labels.nrrd");
+        fs::create_symlink(abdomenLabelTable(), dir.path / "labels.csv");
+        return *this;
+    }
+    /// `count` ball volumes (writeBallVolume, seeds 0, 1, …): ball0.nrrd, ball1.nrrd, …
+    ServedFolder& withBalls(int count, std::array<int, 3> dims = {48, 40, 32}) {
+        for (int i = 0; i < count; ++i) writeBallVolume(dir.path / ("ball" + std::to_string(i) + ".nrrd"), dims, i);
+        return *this;
+    }
+    /// Starts the server on the folder as it is now.
+    TestServer& serve() {
+        ts = std::make_unique<TestServer>(cfg);
+        return *ts;
+    }
+};
+
+/// Skips unless the abdomen CT is unpacked (ctest's unpack_test_data fixture) beside shared/.
+#define VX_REQUIRE_ABDOMEN()                                                                               \
+    do {                                                                                                   \
+        VX_REQUIRE_SHARED_DATA();                                                                          \
+        if (!fs::is_directory(::vx::test::abdomenDicomDir()) || !fs::exists(::vx::test::abdomenLabels()))  \
+            GTEST_SKIP() << "the abdomen CT is not unpacked under " << ::vx::test::unpackedDataDir()      \
+                         << " (ctest runs the unpack_test_data fixture first)";                           \
+    } while (0)
+
+/// The local renderer's options for a request (what the server must render for it).
+inline RenderOptions localOptions(const net::RenderRequest& q) {
+    RenderOptions o;
+    o.projection = q.projection;
+    o.width = q.width;
+    o.height = q.height;
+    o.mode = static_cast<IntegrationMode>(static_cast<int>(q.mode));
+    o.step = q.step;
+    o.ertThreshold = q.ertThreshold;
+    o.skip = q.skip;
+    o.shade = q.shade;
+    o.preintegrate = q.preintegrate;
+    o.jitter = q.jitter;
+    o.float64 = q.float64;
+    o.clipPlanes = q.clipPlanes;
+    return o;
 }
 
 /// A perspective view of a volume from its catalog metadata (the CLI's --view 30,20).

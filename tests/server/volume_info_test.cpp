@@ -20,8 +20,6 @@ namespace {
 
 namespace v1 = voxcast::v1;
 using namespace std::chrono_literals;
-using server::DeviceSpec;
-using server::ServerConfig;
 
 /// The histogram as voxcast.proto defines it, voxel by voxel: nothing shared with the server's code.
 std::vector<std::uint64_t> documentedHistogram(const Volume& v, int bins) {
@@ -91,16 +89,13 @@ TEST(ValueHistogram, IntegerVolumesMatchTheVoxelByVoxelDefinition) {
 }
 
 TEST(ServerVolumeInfo, CarriesTheExactHistogramOfTheLoadedVolume) {
-    TempDir dir("srv-histogram");
-    const fs::path series = writeDicomSeries(dir.path / "series", 12, "1.2.826.0.1.3680043.8.498.71");
-    writeBallVolume(dir.path / "ball.nrrd", {30, 28, 26}, 3);
-    ServerConfig cfg;
-    cfg.dataDir = dir.path;
-    cfg.devices = {DeviceSpec{}};
-    TestServer ts(cfg);
+    ServedFolder f("srv-histogram");
+    const fs::path series = writeDicomSeries(f.dir.path / "series", 12, "1.2.826.0.1.3680043.8.498.71");
+    writeBallVolume(f.dir.path / "ball.nrrd", {30, 28, 26}, 3);
+    TestServer& ts = f.serve();
     net::Client c(ts.clientOptions("histogram"));
     for (const auto& [id, volume] : {std::pair{std::string("1.2.826.0.1.3680043.8.498.71"), loadVolume(series)},
-                                     std::pair{std::string(), loadVolume(dir.path / "ball.nrrd")}}) {
+                                     std::pair{std::string(), loadVolume(f.dir.path / "ball.nrrd")}}) {
         const std::string seriesId = id.empty() ? volume.id : id;
         const net::VolumeMeta meta = c.openVolume(seriesId);
         ASSERT_EQ(meta.histogram.size(), std::size_t(kValueHistogramBins)) << seriesId;
@@ -114,12 +109,8 @@ TEST(ServerVolumeInfo, CarriesTheExactHistogramOfTheLoadedVolume) {
 
 TEST(ServerVolumeInfo, TheTorsoCtHistogramIsExact) {
     VX_REQUIRE_SHARED_DATA();
-    TempDir dir("srv-histogram-torso");
-    fs::create_directory_symlink(torsoDicomDir(), dir.path / "torso");
-    ServerConfig cfg;
-    cfg.dataDir = dir.path;
-    cfg.devices = {DeviceSpec{}};
-    TestServer ts(cfg);
+    ServedFolder f("srv-histogram-torso");
+    TestServer& ts = f.withTorso().serve();
     const Volume vol = loadVolume(torsoDicomDir());
     net::Client c(ts.clientOptions("torso-histogram"));
     const net::VolumeMeta meta = c.openVolume(vol.seriesInstanceUid);
@@ -219,16 +210,13 @@ std::size_t expectProgressThenVolumeInfo(const std::vector<v1::Reply>& replies, 
 }
 
 TEST(ServerLoadProgress, ComesInOrderBeforeVolumeInfoOnlyToAClientThatAsked) {
-    TempDir dir("srv-progress");
+    ServedFolder f("srv-progress");
     const std::string asked = "1.2.826.0.1.3680043.8.498.81", silent = "1.2.826.0.1.3680043.8.498.82",
                       shared = "1.2.826.0.1.3680043.8.498.83";
-    writeDicomSeries(dir.path / "a", 60, asked);
-    writeDicomSeries(dir.path / "b", 60, silent);
-    writeDicomSeries(dir.path / "c", 60, shared);
-    ServerConfig cfg;
-    cfg.dataDir = dir.path;
-    cfg.devices = {DeviceSpec{}};
-    TestServer ts(cfg);
+    writeDicomSeries(f.dir.path / "a", 60, asked);
+    writeDicomSeries(f.dir.path / "b", 60, silent);
+    writeDicomSeries(f.dir.path / "c", 60, shared);
+    TestServer& ts = f.serve();
 
     RawClient a(ts.endpoint), b(ts.endpoint);
     const std::uint64_t idA = a.open(asked, true);
@@ -272,17 +260,14 @@ TEST(ServerLoadProgress, ComesInOrderBeforeVolumeInfoOnlyToAClientThatAsked) {
 }
 
 TEST(ServerLoadProgress, TheClientLibraryHandsItToTheCallback) {
-    TempDir dir("srv-progress-client");
+    ServedFolder f("srv-progress-client");
     const std::string uid = "1.2.826.0.1.3680043.8.498.91";
-    writeDicomSeries(dir.path / "s", 40, uid);
-    ServerConfig cfg;
-    cfg.dataDir = dir.path;
-    cfg.devices = {DeviceSpec{}};
-    TestServer ts(cfg);
+    writeDicomSeries(f.dir.path / "s", 40, uid);
+    TestServer& ts = f.serve();
     net::Client c(ts.clientOptions("progress"));
     std::vector<std::pair<double, std::string>> reports;
     const net::VolumeMeta meta =
-        c.openVolume(uid, [&](double f, const std::string& stage) { reports.emplace_back(f, stage); });
+        c.openVolume(uid, [&](double fraction, const std::string& stage) { reports.emplace_back(fraction, stage); });
     EXPECT_EQ(meta.series.id, uid);
     ASSERT_GE(reports.size(), 2u);
     for (std::size_t i = 1; i < reports.size(); ++i) EXPECT_GE(reports[i].first, reports[i - 1].first);
@@ -291,22 +276,18 @@ TEST(ServerLoadProgress, TheClientLibraryHandsItToTheCallback) {
     EXPECT_EQ(reports.back().second, "loaded on cpu0");
     // Resident now: nothing to report.
     reports.clear();
-    c.openVolume(uid, [&](double f, const std::string& stage) { reports.emplace_back(f, stage); });
+    c.openVolume(uid, [&](double fraction, const std::string& stage) { reports.emplace_back(fraction, stage); });
     EXPECT_TRUE(reports.empty());
 }
 
 TEST(ServerLoadProgress, TheTorsoReportsItsSlicesThrottled) {
     VX_REQUIRE_SHARED_DATA();
-    TempDir dir("srv-progress-torso");
-    fs::create_directory_symlink(torsoDicomDir(), dir.path / "torso");
-    ServerConfig cfg;
-    cfg.dataDir = dir.path;
-    cfg.devices = {DeviceSpec{}};
-    TestServer ts(cfg);
+    ServedFolder f("srv-progress-torso");
+    TestServer& ts = f.withTorso().serve();
     net::Client c(ts.clientOptions("torso-progress"));
     const std::string uid = c.listSeries().at(0).id;
     std::vector<std::pair<double, std::string>> reports;
-    c.openVolume(uid, [&](double f, const std::string& stage) { reports.emplace_back(f, stage); });
+    c.openVolume(uid, [&](double fraction, const std::string& stage) { reports.emplace_back(fraction, stage); });
     ASSERT_GE(reports.size(), 3u) << "a 134-slice series loads for long enough to report on the way";
     EXPECT_LE(reports.size(), 103u);
     EXPECT_TRUE(std::any_of(reports.begin(), reports.end(),
