@@ -16,7 +16,9 @@ Command addInfoCommand(CLI::App& app) {
         "seriesInstanceUid, id, description. A folder holding several DICOM series prints {\"series\": "
         "[...]}, one entry per series. Progress and warnings go to stderr. With --server ADDR: the server's "
         "catalog, {\"series\": [{id, seriesInstanceUid, dims, spacing, modality, description, "
-        "scalarType}]}, or with --series ID that series' metadata as the server holds it.");
+        "scalarType}]}, or with --series ID that series' metadata as the server holds it (it opens the "
+        "series), with its label map's segments [{label, name, voxelCount, colour, boxMin, boxMax, "
+        "centroid, centroidPatient}].");
     auto path = std::make_shared<std::string>();
     auto series = std::make_shared<std::string>();
     auto* pathOption =
@@ -49,8 +51,16 @@ Command addInfoCommand(CLI::App& app) {
                 out["valueRange"] = {m.valueMin, m.valueMax};
                 out["device"] = m.device;
                 out["segments"] = nlohmann::json::array();
-                for (const auto& [label, name] : m.segments)
-                    out["segments"].push_back({{"label", label}, {"name", name}});
+                for (const SegmentStats& g : m.segments)
+                    out["segments"].push_back({{"label", g.label},
+                                               {"name", g.name},
+                                               {"voxelCount", g.voxels},
+                                               {"colour", {g.colour.x, g.colour.y, g.colour.z}},
+                                               {"boxMin", g.boxMin},
+                                               {"boxMax", g.boxMax},
+                                               {"centroid", {g.centroid.x, g.centroid.y, g.centroid.z}},
+                                               {"centroidPatient", {g.centroidPatient.x, g.centroidPatient.y,
+                                                                    g.centroidPatient.z}}});
             }
             std::cout << out.dump(2) << std::endl;
             return 0;

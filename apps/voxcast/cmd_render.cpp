@@ -119,10 +119,46 @@ void writeRaw(const std::string& file, const std::vector<float>& rgba) {
     if (!raw) throw std::runtime_error("cannot write " + file);
 }
 
+/// The segment options of `render --server` as the request carries them: the labels checked
+/// against the series' segments (so a misuse exits 2 before anything is rendered), --show-only
+/// turned into hidden labels, and the segment TFs stored under ids 2, 3, … (the frame's TF is 1).
+void setSegmentsOnServer(net::Client& client, const net::VolumeMeta& meta, const std::string& series,
+                         const RenderOptions& o, const std::vector<int>& showOnly, net::RenderRequest& q) {
+    if (o.hiddenLabels.empty() && showOnly.empty() && o.segmentTfs.empty()) return;
+    if (meta.segments.empty())
+        throw std::invalid_argument("series " + series + " has no segments on the server (no label map): "
+                                    "--hide, --show-only and --segment-tf need one");
+    std::vector<int> present{0};  // the background is always there
+    for (const SegmentStats& s : meta.segments) present.push_back(s.label);
+    auto require = [&](int id, const char* option) {
+        if (std::find(present.begin(), present.end(), id) == present.end())
+            throw std::invalid_argument(std::string(option) + ": label " + std::to_string(id) +
+                                        " is not in the label map of series " + series +
+                                        " (voxcast info --server ADDR --series ID lists its segments)");
+    };
+    for (int id : o.hiddenLabels) require(id, "--hide");
+    for (int id : showOnly) require(id, "--show-only");
+    for (const SegmentTf& s : o.segmentTfs) require(s.label, "--segment-tf");
+    std::vector<int> hidden = o.hiddenLabels;
+    if (!showOnly.empty())
+        for (int label : present)
+            if (std::find(showOnly.begin(), showOnly.end(), label) == showOnly.end()) hidden.push_back(label);
+    std::sort(hidden.begin(), hidden.end());
+    hidden.erase(std::unique(hidden.begin(), hidden.end()), hidden.end());  // the server takes each once
+    for (int label : hidden) q.hiddenLabels.push_back(std::uint32_t(label));
+    std::uint32_t tfId = 2;
+    for (const SegmentTf& s : o.segmentTfs) {
+        client.setTransferFunction(tfId, s.tf);
+        q.segmentTfs.push_back(net::SegmentTfId{std::uint32_t(s.label), tfId++});
+    }
+}
+
 /// `render --server`: the same frame rendered by a voxcast serve, as a still (PNG, or the float
-/// frame with --raw), written exactly as a local render writes it.
+/// frame with --raw), written exactly as a local render writes it; with segment options, the server
+/// applies them with the series' own label map.
 int renderOnServer(const RenderArgs& a, const ServerClientArgs& srv, const RenderOptions& o,
-                   const TransferFunction* tf, const NamedView& named, const Mat4d& projection) {
+                   const std::vector<int>& showOnly, const TransferFunction* tf, const NamedView& named,
+                   const Mat4d& projection) {
     if (a.backend != "cpu" || a.threads != 0 || a.device != 0)
         warningToStderr("--backend, --device and --threads are the server's choice with --server; ignored");
     net::Client client(clientOptions(srv, "voxcast render"));
@@ -150,6 +186,7 @@ int renderOnServer(const RenderArgs& a, const ServerClientArgs& srv, const Rende
         client.setTransferFunction(1, *tf);
         q.tfId = 1;
     }
+    setSegmentsOnServer(client, meta, a.series, o, showOnly, q);
     const net::RenderResult r = client.render(q);
     std::fprintf(stderr, "rendered %dx%d on %s: queue %.2f ms, render %.2f ms, encode %.2f ms, round trip %.2f ms (%zu bytes)\n",
                  r.width, r.height, r.device.c_str(), r.times.queueMs, r.times.renderMs, r.times.encodeMs,
@@ -239,13 +276,14 @@ Command addRenderCommand(CLI::App& app) {
         "Label map (uint8/uint16 NRRD or NIfTI on the volume's grid, or a binary DICOM SEG of its series): "
         "segments, each with its own TF and visibility (composite only; docs/SEGMENTS.md) [default: none]");
     // The segment options' dependencies are checked in the callback, so a misuse exits 2 with a sentence.
-    cmd->add_option("--hide", a->hide, "Hide these labels: ID,ID,… (needs --labels) [default: none]");
+    cmd->add_option("--hide", a->hide,
+                    "Hide these labels: ID,ID,… (needs --labels, or --server: the series' own label map) [default: none]");
     cmd->add_option("--show-only", a->showOnly,
-                    "Hide every label but these: ID,ID,… (so 0, the background, too unless listed; needs --labels; "
-                    "not with --hide) [default: all shown]");
+                    "Hide every label but these: ID,ID,… (so 0, the background, too unless listed; needs --labels or "
+                    "--server; not with --hide) [default: all shown]");
     cmd->add_option("--segment-tf", a->segmentTfs,
-                    "A label's own TF: ID=FILE (a voxcast.tf/1 file or preset name; repeatable; needs --labels) "
-                    "[default: every label takes the frame's TF]");
+                    "A label's own TF: ID=FILE (a voxcast.tf/1 file or preset name; repeatable; needs --labels or "
+                    "--server) [default: every label takes the frame's TF]");
     return {cmd, [a, srv]() {
         if (a->path.empty() && srv->server.empty()) throw std::invalid_argument("render: give PATH (or --server ADDR)");
         if (!srv->server.empty() && a->series.empty())
@@ -268,15 +306,19 @@ Command addRenderCommand(CLI::App& app) {
         o.jitter = a->jitter;
         o.float64 = a->float64;
         for (const auto& c : a->clips) o.clipPlanes.push_back(parsePlane(c));
-        if (a->labels.empty() && (!a->hide.empty() || !a->showOnly.empty() || !a->segmentTfs.empty()))
-            throw std::invalid_argument("--hide, --show-only and --segment-tf need --labels FILE");
+        const bool segmentOptions = !a->hide.empty() || !a->showOnly.empty() || !a->segmentTfs.empty();
+        if (a->labels.empty() && srv->server.empty() && segmentOptions)
+            throw std::invalid_argument("--hide, --show-only and --segment-tf need --labels FILE (or --server)");
         if (!a->navigate.empty() && a->labels.empty()) throw std::invalid_argument("--navigate needs --labels FILE");
         if (!a->navigate.empty() && (!a->view.empty() || !a->projection.empty()))
             throw std::invalid_argument("--navigate chooses the camera itself: it excludes --view and --projection");
         if (!a->hide.empty() && !a->showOnly.empty())
             throw std::invalid_argument("--hide and --show-only exclude each other");
         if (!a->labels.empty() && !srv->server.empty())
-            throw std::invalid_argument("--labels renders locally: the protocol carries no segments yet");
+            throw std::invalid_argument("--labels is for local renders: with --server the server uses the series' own "
+                                        "label map (give --hide, --show-only or --segment-tf alone)");
+        if (!srv->server.empty() && segmentOptions && mode != IntegrationMode::Composite)
+            throw std::invalid_argument("--hide, --show-only and --segment-tf apply to --mode composite only");
         if (!a->hide.empty()) o.hiddenLabels = parseLabelList(a->hide, "--hide");
         for (const auto& s : a->segmentTfs) o.segmentTfs.push_back(parseSegmentTf(s));
         const std::vector<int> showOnly = a->showOnly.empty() ? std::vector<int>{} : parseLabelList(a->showOnly, "--show-only");
@@ -292,7 +334,8 @@ Command addRenderCommand(CLI::App& app) {
         if (!a->projection.empty()) projection = loadProjection(a->projection);
         const NamedView named = parseNamedView(a->view.empty() ? "0,0" : a->view);
 
-        if (!srv->server.empty()) return renderOnServer(*a, *srv, o, haveTf ? &tf : nullptr, named, projection);
+        if (!srv->server.empty())
+            return renderOnServer(*a, *srv, o, showOnly, haveTf ? &tf : nullptr, named, projection);
         LoadCallbacks cb{progressToStderr, warningToStderr};
         const Volume volume = loadVolume(a->path, a->series, cb);
         o.projection = a->projection.empty() ? projectionForNamedView(named, volume.dims, volume.indexToPatient, w, h)

@@ -1,8 +1,6 @@
 #include "catalog.h"
 
-#include <fstream>
-#include <set>
-#include <sstream>
+#include <algorithm>
 
 #include <dcmtk/config/osconfig.h>  // must come first
 #include <dcmtk/dcmdata/dcdeftag.h>
@@ -44,29 +42,6 @@ bool readDicomHeader(const fs::path& file, DicomHeader& h) {
     if (ds->findAndGetOFString(DCM_Modality, v).good()) h.modality = v.c_str();
     if (ds->findAndGetOFString(DCM_SeriesDescription, v).good()) h.description = v.c_str();
     return true;
-}
-
-/// "label,name" lines of a CSV beside a label map (header line and bad lines skipped).
-std::vector<std::pair<unsigned, std::string>> readLabelNames(const fs::path& csv) {
-    std::vector<std::pair<unsigned, std::string>> out;
-    std::ifstream in(csv);
-    std::string line;
-    while (std::getline(in, line)) {
-        const auto comma = line.find(',');
-        if (comma == std::string::npos) continue;
-        try {
-            std::size_t used = 0;
-            const int label = std::stoi(line.substr(0, comma), &used);
-            if (used != comma || label <= 0 || label > 65535) continue;
-            std::string name = line.substr(comma + 1);
-            const auto c2 = name.find(',');
-            if (c2 != std::string::npos) name = name.substr(0, c2);
-            while (!name.empty() && (name.back() == '\r' || name.back() == ' ')) name.pop_back();
-            out.emplace_back(unsigned(label), name);
-        } catch (...) {
-        }
-    }
-    return out;
 }
 
 void fillFromVolume(CatalogEntry& e, const Volume& v) {
@@ -187,14 +162,21 @@ Catalog Catalog::scan(const fs::path& root, const std::function<void(const std::
                 continue;
             }
             e.labelFile = lf;
+            e.labelVoxels = std::uint64_t(e.dims[0]) * std::uint64_t(e.dims[1]) * std::uint64_t(e.dims[2]);
+            std::string table = "no label table";
             for (const char* csvName : {"labels.csv", "label_names.csv"}) {
-                if (fs::is_regular_file(dir / csvName)) {
-                    e.segments = readLabelNames(dir / csvName);
-                    break;
+                if (!fs::is_regular_file(dir / csvName)) continue;
+                try {
+                    std::vector<SegmentStats> none;  // reads the whole table, so a bad one is known now
+                    readLabelNames(dir / csvName, none);
+                    e.labelTable = dir / csvName;
+                    table = "names from " + std::string(csvName);
+                } catch (const std::exception& err) {
+                    table = std::string("its label table is ignored: ") + err.what();
                 }
+                break;
             }
-            log("catalog: " + e.id + " has the label map " + lf.filename().string() + " (" +
-                std::to_string(e.segments.size()) + " named segments)");
+            log("catalog: " + e.id + " has the label map " + lf.filename().string() + " (" + table + ")");
             attached = true;
             break;
         }
@@ -209,8 +191,31 @@ const CatalogEntry* Catalog::find(const std::string& id) const {
     return it == mIndex.end() ? nullptr : &mEntries[it->second];
 }
 
-Volume Catalog::load(const CatalogEntry& e, const LoadCallbacks& callbacks) {
-    return e.dicom ? loadDicomSeries(e.dicomEntry, callbacks) : loadVolume(e.file, "", callbacks);
+LoadedSeries Catalog::load(const CatalogEntry& e, const LoadCallbacks& callbacks) {
+    // The label map is small beside the volume (1 byte a voxel, gzip): the last 5 % of the load.
+    const double volumeShare = e.labelFile.empty() ? 1.0 : 0.95;
+    LoadCallbacks volumeCallbacks = callbacks;
+    if (callbacks.progress)
+        volumeCallbacks.progress = [&](double f, const std::string& stage) { callbacks.progress(f * volumeShare, stage); };
+    LoadedSeries out;
+    out.volume = e.dicom ? loadDicomSeries(e.dicomEntry, volumeCallbacks) : loadVolume(e.file, "", volumeCallbacks);
+    if (!e.labelFile.empty()) {
+        LoadCallbacks labelCallbacks = callbacks;
+        if (callbacks.progress) {
+            callbacks.progress(volumeShare, "reading the label map " + e.labelFile.filename().string());
+            labelCallbacks.progress = [&](double f, const std::string& stage) {
+                callbacks.progress(volumeShare + f * (1.0 - volumeShare), stage);
+            };
+        }
+        out.labels = loadLabelMap(e.labelFile, out.volume, labelCallbacks);
+    }
+    return out;
+}
+
+std::vector<SegmentStats> Catalog::segments(const CatalogEntry& e, const Volume& labels) {
+    std::vector<SegmentStats> stats = segmentStatistics(labels);
+    if (!e.labelTable.empty()) readLabelNames(e.labelTable, stats);
+    return stats;
 }
 
 }  // namespace vx::server

@@ -7,10 +7,12 @@
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "vx/io/dicom_series.h"
+#include "vx/volume/segment_stats.h"
 #include "vx/volume/volume.h"
 
 namespace vx::server {
@@ -31,8 +33,15 @@ struct CatalogEntry {
     bool dicom = false;
     DicomSeriesEntry dicomEntry;
     std::filesystem::path file;
-    std::filesystem::path labelFile;  ///< a label map on the same grid, when one was found
-    std::vector<std::pair<unsigned, std::string>> segments;  ///< label, name (from a labels CSV)
+    std::filesystem::path labelFile;   ///< a label map on the same grid, when one was found
+    std::filesystem::path labelTable;  ///< its label table (labels.csv), when one was found and reads
+    std::uint64_t labelVoxels = 0;     ///< voxels of the label map (0 without one), for the cache ledger
+};
+
+/// A series as a device loads it: the volume and, when the catalog found one, its label map.
+struct LoadedSeries {
+    Volume volume;
+    std::optional<Volume> labels;
 };
 
 class Catalog {
@@ -41,16 +50,21 @@ public:
     /// Scans `root` recursively (following folder links): DICOM files grouped into series by
     /// SeriesInstanceUID, and NRRD/NIfTI files. Each series is loaded once to learn its geometry;
     /// series that fail to load are logged and left out. Files whose name contains "label" are label
-    /// maps: attached to the volume of the same folder (or its sub-folders) on the same grid.
+    /// maps: attached to the volume of the same folder (or its sub-folders) on the same grid, with
+    /// the label table (labels.csv or label_names.csv) beside the map.
     static Catalog scan(const std::filesystem::path& root,
                         const std::function<void(const std::string&)>& log);
 
     const CatalogEntry* find(const std::string& id) const;
     const std::vector<CatalogEntry>& entries() const { return mEntries; }
 
-    /// Loads the volume of an entry (a device thread calls this), reporting its progress to
-    /// `callbacks`. Throws LoadError.
-    static Volume load(const CatalogEntry& entry, const LoadCallbacks& callbacks = {});
+    /// Loads the volume of an entry and its label map (a device thread calls this), reporting the
+    /// progress of both as one load to `callbacks`. Throws LoadError.
+    static LoadedSeries load(const CatalogEntry& entry, const LoadCallbacks& callbacks = {});
+
+    /// The segments of an entry's label map: segmentStatistics, named (and coloured) from its label
+    /// table by readLabelNames. Throws std::invalid_argument for a table that no longer reads.
+    static std::vector<SegmentStats> segments(const CatalogEntry& entry, const Volume& labels);
 
 private:
     std::vector<CatalogEntry> mEntries;

@@ -13,7 +13,8 @@ namespace vx::server {
 namespace {
 
 /// A series resident on the device: the host volume (renderers read it, and a GPU renderer's
-/// upload needs it to outlive the renderer) and its renderer.
+/// upload needs it to outlive the renderer) and its renderer. The label map is not kept: the
+/// renderers hold its segment indices (setLabels copies them).
 struct Resident {
     Volume volume;
     std::unique_ptr<CpuRenderer> cpu;
@@ -27,13 +28,23 @@ void deviceLoop(zmq::context_t& ctx, DeviceWorkerConfig& cfg);
 
 namespace {
 
+/// The frame's segment TFs as the renderers take them: copies of the stored objects, made only now
+/// so that a queued frame holds pointers.
+void fillSegmentTfs(RenderJob& j) {
+    j.options.segmentTfs.clear();
+    for (const auto& [label, tf] : j.segmentTfs) j.options.segmentTfs.push_back(SegmentTf{label, *tf});
+}
+
 /// Frames of one series and one kernel configuration in one launch (CudaRenderer::renderBatch):
 /// each frame's render time is the batch's, as each waited for all of it.
 template <class SendError>
 void renderGpuBatch(Resident& r, std::vector<RenderJob>& jobs, const DeviceWorkerConfig& cfg,
                     zmq::socket_t& encode, const SendError& sendError) {
     std::vector<RenderOptions> frames;
-    for (const auto& j : jobs) frames.push_back(j.options);
+    for (auto& j : jobs) {
+        fillSegmentTfs(j);
+        frames.push_back(j.options);
+    }
     std::vector<std::vector<std::uint8_t>> out;
     const auto start = Clock::now();
     try {
@@ -65,11 +76,13 @@ int deviceMaxBatch(const DeviceSpec& spec) {
     return spec.kind == DeviceKind::Cuda ? 8 : 1;
 }
 
-std::uint64_t estimateDeviceBytes(const DeviceSpec& spec, std::uint64_t voxelBytes) {
-    // The skip pyramid's 8³ bricks add 2 values per 512 voxels; tables add ~1 MiB.
+std::uint64_t estimateDeviceBytes(const DeviceSpec& spec, std::uint64_t voxelBytes, std::uint64_t labelVoxels) {
+    // The skip pyramid's 8³ bricks add 2 values per 512 voxels; tables add ~1 MiB. Labels: a
+    // 1-byte segment index per voxel; per 8³ brick a 32-byte segment mask on the CPU, a class
+    // byte and a float on the GPU (the GPU's masks stay on the host).
     const std::uint64_t tables = std::uint64_t(1) << 20;
-    if (spec.kind == DeviceKind::Cuda) return voxelBytes * 2 + voxelBytes / 64 + tables;
-    return voxelBytes + voxelBytes / 64 + tables;
+    if (spec.kind == DeviceKind::Cuda) return voxelBytes * 2 + voxelBytes / 64 + tables + labelVoxels + labelVoxels / 64;
+    return voxelBytes + voxelBytes / 64 + tables + labelVoxels + labelVoxels / 16;
 }
 
 void runDeviceWorker(zmq::context_t& ctx, DeviceWorkerConfig cfg) {
@@ -126,14 +139,21 @@ void deviceLoop(zmq::context_t& ctx, DeviceWorkerConfig& cfg) {
                     callbacks.progress = [&](double fraction, const std::string& stage) {
                         progress(std::min(fraction, 1.0) * kReadShareOfLoad, stage);
                     };
-                    r->volume = Catalog::load(*load->entry, callbacks);
+                    LoadedSeries loaded = Catalog::load(*load->entry, callbacks);
+                    r->volume = std::move(loaded.volume);
+                    if (loaded.labels && load->wantSegments)
+                        done.segments = std::make_shared<const std::vector<SegmentStats>>(
+                            Catalog::segments(*load->entry, *loaded.labels));
                     progress(kReadShareOfLoad, "preparing " + cfg.name);
                     if (cfg.spec.kind == DeviceKind::Cuda) {
                         r->cuda = std::make_unique<CudaRenderer>(r->volume, cfg.spec.index);
+                        if (loaded.labels) r->cuda->setLabels(*loaded.labels);
                         r->bytes = r->cuda->deviceBytes();
                     } else {
                         r->cpu = std::make_unique<CpuRenderer>(r->volume, cfg.spec.threads);
-                        r->bytes = estimateDeviceBytes(cfg.spec, r->volume.sizeBytes());
+                        if (loaded.labels) r->cpu->setLabels(*loaded.labels);
+                        r->bytes = estimateDeviceBytes(cfg.spec, r->volume.sizeBytes(),
+                                                       loaded.labels ? loaded.labels->voxelCount() : 0);
                     }
                     done.bytes = r->bytes;
                     done.ok = true;
@@ -169,6 +189,7 @@ void deviceLoop(zmq::context_t& ctx, DeviceWorkerConfig& cfg) {
                         const auto start = Clock::now();
                         e.queueMs = msBetween(j.to.arrived, start);
                         try {
+                            fillSegmentTfs(j);
                             if (r.cuda) {
                                 GpuFrameTimes t;
                                 r.cuda->render(j.options, *j.tf, e.rgba,

@@ -63,8 +63,10 @@ void runDeviceWorker(zmq::context_t& ctx, DeviceWorkerConfig config);
 /// Renders per batch this device takes (a GPU fills better with several frames at once).
 int deviceMaxBatch(const DeviceSpec& spec);
 
-/// Bytes a series of `voxelBytes` occupies on such a device (the placement's estimate before it
-/// is loaded): the CPU keeps the grid plus its skip pyramid; a GPU a linear copy and a texture.
-std::uint64_t estimateDeviceBytes(const DeviceSpec& spec, std::uint64_t voxelBytes);
+/// Bytes a series of `voxelBytes` with a label map of `labelVoxels` voxels (0: none) occupies on
+/// such a device (the placement's estimate before it is loaded; the CPU's figure after): the CPU
+/// keeps the grid plus its skip pyramid, a GPU a linear copy and a texture; with labels, one
+/// segment index per voxel and the segments present per brick.
+std::uint64_t estimateDeviceBytes(const DeviceSpec& spec, std::uint64_t voxelBytes, std::uint64_t labelVoxels = 0);
 
 }  // namespace vx::server

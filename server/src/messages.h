@@ -40,6 +40,11 @@ struct RenderJob {
     std::string seriesId;
     RenderOptions options;
     std::shared_ptr<const TransferFunction> tf;
+    /// The labels with a TF of their own (options.hiddenLabels holds the hidden ones), sorted by
+    /// label: the session's stored objects, one per content (Frontend::sharedTf), so that batching
+    /// compares them by identity. The device copies them into options.segmentTfs just before it
+    /// renders, so a queued frame holds pointers, not copies.
+    std::vector<std::pair<int, std::shared_ptr<const TransferFunction>>> segmentTfs;
     bool interactive = true;
     bool hardwareSampler = false;
     voxcast::v1::Codec codec = voxcast::v1::CODEC_JPEG;
@@ -50,6 +55,7 @@ struct RenderJob {
 struct LoadJob {
     const CatalogEntry* entry = nullptr;
     std::vector<std::string> evict;
+    bool wantSegments = false;  ///< compute the label map's statistics (the frontend has none yet)
 };
 
 /// Frontend → device: the next work, one load or one or more renders of one series (a batch).
@@ -80,6 +86,8 @@ struct LoadDone {
     std::uint64_t bytes = 0;
     std::string error;
     std::vector<std::string> evicted;
+    /// The statistics of the series' label map, when the load was asked for them (wantSegments).
+    std::shared_ptr<const std::vector<SegmentStats>> segments;
 };
 struct LoadProgressed {  ///< a load in progress (throttled by the device: ProgressThrottle)
     int device = 0;

@@ -11,6 +11,7 @@
 #include <set>
 #include <thread>
 
+#include "batching.h"
 #include "catalog.h"
 #include "command_log.h"
 #include "device_worker.h"
@@ -196,6 +197,10 @@ private:
     /// and the floor that keeps every waiter's fractions from going back.
     std::map<std::string, LoadProgressed> mLoadProgress;
     std::map<std::string, std::shared_ptr<const TransferFunction>> mDefaultTfs;
+    /// The segments of each series with a label map, computed by its device at the first load and
+    /// shared by every session's VolumeInfo and validation. Kept past an eviction (they describe
+    /// the catalog's file, which does not change; a few kB a series), so a reload computes nothing.
+    std::map<std::string, std::shared_ptr<const std::vector<SegmentStats>>> mSegments;
     /// Every stored TF by content (points and unit distance, not the name): sessions that store
     /// the same TF share one object, so their frames are batchable into one launch (a device
     /// batches frames of one TF) and a device's tables follow one TF instead of flipping between copies.
@@ -411,6 +416,21 @@ private:
         send(to, r);
     }
 
+    static void fillSegment(v1::Segment& s, const SegmentStats& st) {
+        s.set_label(std::uint32_t(st.label));
+        s.set_name(st.name);
+        s.set_r(st.colour.x);
+        s.set_g(st.colour.y);
+        s.set_b(st.colour.z);
+        s.set_voxel_count(st.voxels);
+        for (int k = 0; k < 3; ++k) {
+            s.add_box_min(st.boxMin[std::size_t(k)]);
+            s.add_box_max(st.boxMax[std::size_t(k)]);
+            s.add_centroid(st.centroid[k]);
+            s.add_centroid_patient(st.centroidPatient[k]);
+        }
+    }
+
     void replyVolumeInfo(const ReplyTo& to, const CatalogEntry& e) {
         v1::Reply r;
         r.set_request_id(to.requestId);
@@ -422,11 +442,8 @@ private:
         v.set_histogram_min(e.valueRange[0]);
         v.set_histogram_max(e.valueRange[1]);
         for (const std::uint64_t count : e.histogram) v.add_histogram(count);
-        for (const auto& [label, name] : e.segments) {
-            v1::Segment* s = v.add_segments();
-            s->set_label(label);
-            s->set_name(name);
-        }
+        if (const auto known = mSegments.find(e.id); known != mSegments.end())
+            for (const SegmentStats& st : *known->second) fillSegment(*v.add_segments(), st);
         const int d = mPlacement.deviceOf(e.id);
         if (d >= 0) v.set_device(mDevices[std::size_t(d)].name);
         send(to, r);
@@ -434,7 +451,7 @@ private:
 
     std::vector<std::uint64_t> bytesOnDevices(const CatalogEntry& e) const {
         std::vector<std::uint64_t> b;
-        for (const auto& d : mDevices) b.push_back(estimateDeviceBytes(d.spec, e.voxelBytes));
+        for (const auto& d : mDevices) b.push_back(estimateDeviceBytes(d.spec, e.voxelBytes, e.labelVoxels));
         return b;
     }
 
@@ -450,7 +467,7 @@ private:
                 // Queued renders of an evicted series stay before the load that evicts it; later
                 // ones find it gone and place it again.
             }
-            dev.queue.emplace_back(LoadJob{&e, dec->evict});
+            dev.queue.emplace_back(LoadJob{&e, dec->evict, !e.labelFile.empty() && !mSegments.count(e.id)});
             loading = true;
             dispatch(dec->device);
         } else {
@@ -589,6 +606,7 @@ private:
                                                     " in this session (SetTransferFunction first).");
             return;
         }
+        if (!takeSegments(to, s, r, e, job)) return;
         bool loading = false;
         const int d = ensurePlaced(e, loading);
         if (d < 0) {
@@ -603,6 +621,36 @@ private:
         job.codec = r.codec();
         job.quality = int(r.quality());
         enqueueRender(d, std::move(job));
+    }
+
+    /// Puts the Render's hidden labels and segment TFs into `job`, validated (toSegmentOrder, the
+    /// session's tf ids, checkSegmentTfUnits against the frame's TF); false when an Error went out.
+    bool takeSegments(const ReplyTo& to, const Session& s, const v1::Render& r, const CatalogEntry& e, RenderJob& job) {
+        // A session renders only series it opened, and an open is answered after the load that
+        // brought the segments: a series with a label map has them here.
+        const auto known = mSegments.find(e.id);
+        auto order = toSegmentOrder(r, known != mSegments.end() ? known->second.get() : nullptr);
+        if (auto* bad = std::get_if<Invalid>(&order)) {
+            sendError(to, bad->code, bad->message);
+            return false;
+        }
+        SegmentOrder& o = std::get<SegmentOrder>(order);
+        for (const auto& [label, tfId] : o.tfIds) {
+            const auto tf = s.tfs.find(tfId);
+            if (tf == s.tfs.end()) {
+                sendError(to, v1::ERROR_UNKNOWN_TF, "segment_tfs: no transfer function with id " + std::to_string(tfId) +
+                                                        " (for label " + std::to_string(label) +
+                                                        ") in this session (SetTransferFunction first).");
+                return false;
+            }
+            job.segmentTfs.emplace_back(label, tf->second);
+        }
+        if (const auto bad = checkSegmentTfUnits(*job.tf, job.segmentTfs)) {
+            sendError(to, bad->code, bad->message);
+            return false;
+        }
+        job.options.hiddenLabels = std::move(o.hiddenLabels);
+        return true;
     }
 
     void enqueueRender(int d, RenderJob job) {
@@ -629,14 +677,6 @@ private:
         dispatch(d);
     }
 
-    static bool batchable(const RenderJob& a, const RenderJob& b) {
-        const RenderOptions &x = a.options, &y = b.options;
-        const bool rawA = a.codec == v1::CODEC_RAW_FLOAT, rawB = b.codec == v1::CODEC_RAW_FLOAT;
-        return rawA == rawB && a.seriesId == b.seriesId && a.tf == b.tf && x.mode == y.mode && x.shade == y.shade &&
-               x.preintegrate == y.preintegrate && x.float64 == y.float64 &&
-               a.hardwareSampler == b.hardwareSampler;
-    }
-
     void dispatch(int d) {
         DeviceState& dev = mDevices[std::size_t(d)];
         if (!dev.idle || dev.queue.empty()) return;
@@ -648,8 +688,8 @@ private:
             std::vector<RenderJob> batch;
             batch.push_back(std::move(std::get<RenderJob>(dev.queue.front())));
             dev.queue.pop_front();
-            // The frames further back that can share the launch (same series, TF and kernel
-            // configuration), up to the next load; a session's frames keep their order (none is
+            // The frames further back that can share the launch (batchable: same series, TF, kernel
+            // configuration, size and segments), up to the next load; a session's frames keep their order (none is
             // taken past one of its own left waiting), and what stays keeps its place.
             std::set<std::pair<std::uint64_t, std::string>> passedOver;  // (session, routing id)
             for (auto it = dev.queue.begin(); int(batch.size()) < dev.maxBatch && it != dev.queue.end();) {
@@ -780,6 +820,7 @@ private:
             mLoadProgress.erase(done->seriesId);
             if (done->ok) {
                 ++dev.loads;
+                if (done->segments) mSegments[done->seriesId] = std::move(done->segments);
                 mPlacement.loaded(done->seriesId, done->bytes);
                 for (const auto& w : waiters) replyVolumeInfo(w.to, *e);
             } else {

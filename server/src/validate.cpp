@@ -1,5 +1,6 @@
 #include "validate.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "vx/net/protocol.h"
@@ -67,6 +68,59 @@ std::variant<RenderOptions, Invalid> toRenderOptions(const v1::Render& r, const 
         return invalid(e.what());
     }
     return o;
+}
+
+std::variant<SegmentOrder, Invalid> toSegmentOrder(const v1::Render& r, const std::vector<SegmentStats>* segments) {
+    SegmentOrder out;
+    if (r.hidden_labels_size() == 0 && r.segment_tfs_size() == 0) return out;
+    // Bounded before anything is sorted or searched: a 1 MiB body holds 250 000 labels.
+    if (r.hidden_labels_size() > net::kMaxSegmentEntries || r.segment_tfs_size() > net::kMaxSegmentEntries)
+        return invalid("At most " + std::to_string(net::kMaxSegmentEntries) +
+                       " hidden labels and as many segment TFs (one per label); the request has " +
+                       std::to_string(r.hidden_labels_size()) + " and " + std::to_string(r.segment_tfs_size()) + ".");
+    if (r.mode() != v1::MODE_COMPOSITE)
+        return invalid("Hidden labels and segment TFs apply to MODE_COMPOSITE only.");
+    if (!segments)
+        return invalid("Series '" + r.series_id().substr(0, 80) +
+                       "' has no label map: it takes no hidden labels or segment TFs.");
+    auto check = [&](std::uint32_t label, const char* field) -> std::optional<Invalid> {
+        const bool present = label == 0 || std::any_of(segments->begin(), segments->end(), [&](const SegmentStats& s) {
+                                 return std::uint32_t(s.label) == label;
+                             });
+        if (!present)
+            return invalid(std::string(field) + ": label " + std::to_string(label) +
+                           " is not in the series' label map (VolumeInfo.segments lists its labels; 0 is the background).");
+        return std::nullopt;
+    };
+    for (const std::uint32_t label : r.hidden_labels()) {
+        if (auto bad = check(label, "hidden_labels")) return *bad;
+        out.hiddenLabels.push_back(int(label));
+    }
+    for (const auto& s : r.segment_tfs()) {
+        if (auto bad = check(s.label(), "segment_tfs")) return *bad;
+        out.tfIds.emplace_back(int(s.label()), s.tf_id());
+    }
+    std::sort(out.hiddenLabels.begin(), out.hiddenLabels.end());
+    std::sort(out.tfIds.begin(), out.tfIds.end());
+    const auto twice = std::adjacent_find(out.hiddenLabels.begin(), out.hiddenLabels.end());
+    if (twice != out.hiddenLabels.end())
+        return invalid("hidden_labels lists label " + std::to_string(*twice) + " twice.");
+    const auto twoTfs = std::adjacent_find(out.tfIds.begin(), out.tfIds.end(),
+                                           [](const auto& a, const auto& b) { return a.first == b.first; });
+    if (twoTfs != out.tfIds.end())
+        return invalid("segment_tfs gives label " + std::to_string(twoTfs->first) + " two transfer functions.");
+    return out;
+}
+
+std::optional<Invalid> checkSegmentTfUnits(
+    const TransferFunction& frameTf,
+    const std::vector<std::pair<int, std::shared_ptr<const TransferFunction>>>& segmentTfs) {
+    for (const auto& [label, tf] : segmentTfs)
+        if (tf->unitDistance() != frameTf.unitDistance())
+            return invalid("The TF of label " + std::to_string(label) + " has unit_distance " +
+                           std::to_string(tf->unitDistance()) + " mm, the frame's TF " +
+                           std::to_string(frameTf.unitDistance()) + " mm: segment TFs must share the frame's.");
+    return std::nullopt;
 }
 
 std::variant<TransferFunction, Invalid> toTransferFunction(const v1::SetTransferFunction& s) {

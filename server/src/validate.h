@@ -1,12 +1,18 @@
 #pragma once
 // Validation of every field of a request (DESIGN.md §5 "Bad input"): what the frontend checks before
 // anything is queued. Pure functions over the decoded protobuf, shared with the fuzz target.
+#include <cstdint>
+#include <memory>
+#include <optional>
 #include <string>
+#include <utility>
 #include <variant>
+#include <vector>
 
 #include "voxcast.pb.h"
 #include "vx/kernels/cpu_renderer.h"
 #include "vx/tf/transfer_function.h"
+#include "vx/volume/segment_stats.h"
 
 namespace vx::server {
 
@@ -24,6 +30,27 @@ struct RenderLimits {
 /// bad step, ERT threshold, quality, plane count or plane. Uses vx::validateRenderOptions.
 std::variant<RenderOptions, Invalid> toRenderOptions(const voxcast::v1::Render& r,
                                                      const RenderLimits& limits);
+
+/// What a Render asks of the series' segments (Render.hidden_labels, Render.segment_tfs), each
+/// list sorted by label, so that equal requests compare equal (batching).
+struct SegmentOrder {
+    std::vector<int> hiddenLabels;
+    std::vector<std::pair<int, std::uint32_t>> tfIds;  ///< label, the stored tf_id it takes
+};
+
+/// The segment fields of a Render of a series whose label map holds `segments` (nullptr: the series
+/// has no label map), or the first problem: more than kMaxSegmentEntries entries in a field,
+/// segments in a mode other than composite or for a series without a label map, a label listed twice
+/// in a field, a label that is neither 0 (the background) nor one of `segments`. The tf ids are the
+/// caller's to look up (ERROR_UNKNOWN_TF), then checkSegmentTfUnits.
+std::variant<SegmentOrder, Invalid> toSegmentOrder(const voxcast::v1::Render& r,
+                                                   const std::vector<SegmentStats>* segments);
+
+/// The first segment TF whose unit distance is not the frame TF's, as an ERROR_INVALID_ARGUMENT
+/// (the renderer corrects opacity with one exponent per ray); nullopt when all share it.
+std::optional<Invalid> checkSegmentTfUnits(
+    const TransferFunction& frameTf,
+    const std::vector<std::pair<int, std::shared_ptr<const TransferFunction>>>& segmentTfs);
 
 /// The transfer function of a SetTransferFunction (1 … kMaxTfPoints points, sorted, finite, colours
 /// pre-multiplied), or the problem.

@@ -2,6 +2,7 @@
 // every validation the frontend applies before anything is queued (server/src/validate.h). Any crash,
 // sanitizer report or exception escaping here is a bug: the server must answer all input.
 #include <cstdint>
+#include <vector>
 
 #include "fuzz_frames.h"
 #include "validate.h"
@@ -20,6 +21,15 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
             const auto v = vx::server::toRenderOptions(req.render(), vx::server::RenderLimits{4096});
             (void)v;
             (void)vx::server::plausibleId(req.render().series_id());
+            // The segment fields, for a series without a label map and for one with labels 1 and 5.
+            (void)vx::server::toSegmentOrder(req.render(), nullptr);
+            static const std::vector<vx::SegmentStats> segments = [] {
+                std::vector<vx::SegmentStats> s(2);
+                s[0].label = 1;
+                s[1].label = 5;
+                return s;
+            }();
+            (void)vx::server::toSegmentOrder(req.render(), &segments);
             break;
         }
         case voxcast::v1::Request::kSetTransferFunction: {

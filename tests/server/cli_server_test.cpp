@@ -3,6 +3,7 @@
 #include <csignal>
 #include <cstdio>
 #include <fstream>
+#include <map>
 
 #include <sys/wait.h>
 #include <unistd.h>
@@ -135,6 +136,74 @@ TEST(CliServer, InfoAndRenderThroughAServeProcessMatchTheLocalRender) {
     const std::string log = slurp(serve.err);
     EXPECT_NE(log.find("started by 'voxcast render'"), std::string::npos) << log;
     EXPECT_NE(log.find("stopped"), std::string::npos) << log;
+}
+
+TEST(CliServer, SegmentsThroughAServeProcessMatchTheLocalRenderWithTheLabelMap) {
+    TempDir tmp("cli-serve-seg");
+    const std::array<int, 3> dims{40, 36, 30};
+    const fs::path data = tmp.path / "data", ball = data / "ball.nrrd", labels = data / "ball_labels.nrrd";
+    fs::create_directories(data);
+    writeBallVolume(ball, dims, 3);
+    writeBallLabels(labels, dims);
+    const fs::path rightTf = tmp.path / "right.json";
+    TransferFunction({{-1000, 0, 0, 0, 0}, {1100, 0.5, 0.1, 0.45, 0.1}}, 1.0, "right").save(rightTf);
+    ServeProcess serve({"--listen", "ipc://" + (tmp.path / "voxcast.sock").string(), "--data", data.string(),
+                        "--devices", "cpu"},
+                       tmp.path);
+    ASSERT_FALSE(serve.endpoint.empty()) << slurp(serve.err);
+    const RunResult list = runVoxcast("info --server " + serve.endpoint, tmp.path);
+    ASSERT_EQ(list.exitCode, 0) << list.err;
+    const std::string id = nlohmann::json::parse(list.out)["series"].at(0)["id"];
+
+    // info --series: each segment with its label, the table's name and its voxel count.
+    const RunResult info = runVoxcast("info --server " + serve.endpoint + " --series " + id, tmp.path);
+    ASSERT_EQ(info.exitCode, 0) << info.err;
+    const auto segments = nlohmann::json::parse(info.out)["segments"];
+    ASSERT_EQ(segments.size(), 2u) << info.out;
+    const Volume map = loadLabelMap(labels, loadVolume(ball));
+    std::map<int, std::uint64_t> counts;
+    for (std::uint8_t v : map.voxels<std::uint8_t>()) ++counts[v];
+    EXPECT_EQ(segments[0]["label"], 3);
+    EXPECT_EQ(segments[0]["name"], "left");
+    EXPECT_EQ(segments[0]["voxelCount"], counts[3]);
+    EXPECT_EQ(segments[1]["label"], 7);
+    EXPECT_EQ(segments[1]["name"], "right");
+    EXPECT_EQ(segments[1]["voxelCount"], counts[7]);
+    EXPECT_GT(counts[3], 100u);
+
+    // --hide and --segment-tf, then --show-only: the files of the local render with --labels.
+    const std::string common = " --size 48x40 --view 20,15";
+    for (const std::string& segmentArgs : {" --hide 3 --segment-tf 7=" + rightTf.string(), std::string(" --show-only 7")}) {
+        const RunResult remote = runVoxcast("render --server " + serve.endpoint + " --series " + id + " --out " +
+                                                (tmp.path / "remote.png").string() + " --raw " +
+                                                (tmp.path / "remote.raw").string() + common + segmentArgs,
+                                            tmp.path);
+        ASSERT_EQ(remote.exitCode, 0) << remote.err;
+        const RunResult local = runVoxcast("render " + ball.string() + " --labels " + labels.string() + " --out " +
+                                               (tmp.path / "local.png").string() + " --raw " +
+                                               (tmp.path / "local.raw").string() + common + segmentArgs,
+                                           tmp.path);
+        ASSERT_EQ(local.exitCode, 0) << local.err;
+        EXPECT_EQ(slurp(tmp.path / "remote.raw"), slurp(tmp.path / "local.raw")) << segmentArgs;
+        EXPECT_EQ(slurp(tmp.path / "remote.png"), slurp(tmp.path / "local.png")) << segmentArgs;
+    }
+    const RunResult all = runVoxcast("render " + ball.string() + " --out " + (tmp.path / "all.png").string() + common,
+                                     tmp.path);
+    ASSERT_EQ(all.exitCode, 0) << all.err;
+    EXPECT_NE(slurp(tmp.path / "all.png"), slurp(tmp.path / "local.png")) << "--show-only 7 must hide something";
+
+    // Misuse: a clear sentence and exit 2.
+    const std::string out = " --out " + (tmp.path / "x.png").string();
+    const RunResult withLabels = runVoxcast("render --server " + serve.endpoint + " --series " + id + " --labels " +
+                                                labels.string() + " --hide 3" + out,
+                                            tmp.path);
+    EXPECT_EQ(withLabels.exitCode, 2);
+    EXPECT_NE(withLabels.err.find("--labels is for local renders"), std::string::npos) << withLabels.err;
+    const RunResult absent =
+        runVoxcast("render --server " + serve.endpoint + " --series " + id + " --hide 99" + out, tmp.path);
+    EXPECT_EQ(absent.exitCode, 2);
+    EXPECT_NE(absent.err.find("--hide: label 99 is not in the label map"), std::string::npos) << absent.err;
+    EXPECT_EQ(serve.stop(), 0) << slurp(serve.err);
 }
 
 TEST(CliServer, KeygenAndACurveServer) {

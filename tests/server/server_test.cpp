@@ -138,8 +138,8 @@ TEST(ServerRealCt, LabelMapsGiveTheSeriesItsSegments) {
     ASSERT_EQ(list.size(), 1u) << "the label map is not a series of its own\n" << ts.log.dump();
     const auto meta = c.openVolume(list[0].id);
     ASSERT_FALSE(meta.segments.empty()) << ts.log.dump();
-    EXPECT_EQ(meta.segments[0].first, 1u);
-    EXPECT_EQ(meta.segments[0].second, "spleen");
+    EXPECT_EQ(meta.segments[0].label, 1);
+    EXPECT_EQ(meta.segments[0].name, "spleen");
 }
 
 // ---- generated volumes: scheduling, placement, cache, sessions ---------------------------------

@@ -4,6 +4,7 @@
 // the fixture the tests share), and the local render options of a request.
 #include <algorithm>
 #include <atomic>
+#include <fstream>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -88,6 +89,25 @@ inline void writeBallVolume(const fs::path& file, std::array<int, 3> dims, int s
     saveNrrd(v, file);
 }
 
+/// A label map on the grid of writeBallVolume's volume of `dims`: 3 in the ball's half x < w/2, 7 in
+/// the other half, 0 (background) around it; and a label table naming them "left" and "right".
+inline void writeBallLabels(const fs::path& file, std::array<int, 3> dims) {
+    Volume v(dims, ScalarType::UInt8);
+    auto& vox = v.voxels<std::uint8_t>();
+    const double cx = dims[0] / 2.0, cy = dims[1] / 2.0, cz = dims[2] / 2.0;
+    const double r2 = std::min({cx, cy, cz}) * std::min({cx, cy, cz}) * 0.5;
+    std::size_t i = 0;
+    for (int z = 0; z < dims[2]; ++z)
+        for (int y = 0; y < dims[1]; ++y)
+            for (int x = 0; x < dims[0]; ++x, ++i) {
+                const double d2 = (x - cx) * (x - cx) + (y - cy) * (y - cy) + (z - cz) * (z - cz);
+                vox[i] = d2 < r2 ? (x < cx ? 3 : 7) : 0;
+            }
+    v.invalidateRange();
+    saveNrrd(v, file);
+    std::ofstream(file.parent_path() / "labels.csv") << "label,name\n3,left\n7,right\n";
+}
+
 /// The fixture of the server tests: a scratch data folder that the test fills, and a server on it
 /// with `cfg` (the folder, one CPU device; a test changes it before serve()).
 struct ServedFolder {
@@ -114,6 +134,13 @@ struct ServedFolder {
     /// `count` ball volumes (writeBallVolume, seeds 0, 1, …): ball0.nrrd, ball1.nrrd, …
     ServedFolder& withBalls(int count, std::array<int, 3> dims = {48, 40, 32}) {
         for (int i = 0; i < count; ++i) writeBallVolume(dir.path / ("ball" + std::to_string(i) + ".nrrd"), dims, i);
+        return *this;
+    }
+    /// A ball volume with its label map and label table (writeBallLabels) in the sub-folder `sub`.
+    ServedFolder& withLabelledBall(const std::string& sub, std::array<int, 3> dims, int seed) {
+        fs::create_directories(dir.path / sub);
+        writeBallVolume(dir.path / sub / "ball.nrrd", dims, seed);
+        writeBallLabels(dir.path / sub / "ball_labels.nrrd", dims);
         return *this;
     }
     /// Starts the server on the folder as it is now.
@@ -147,6 +174,7 @@ inline RenderOptions localOptions(const net::RenderRequest& q) {
     o.jitter = q.jitter;
     o.float64 = q.float64;
     o.clipPlanes = q.clipPlanes;
+    for (const std::uint32_t label : q.hiddenLabels) o.hiddenLabels.push_back(int(label));
     return o;
 }
 

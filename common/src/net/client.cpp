@@ -40,6 +40,21 @@ SeriesSummary fromProto(const v1::SeriesSummary& s) {
     return o;
 }
 
+SegmentStats fromProto(const v1::Segment& s) {
+    SegmentStats o;
+    o.label = int(s.label());
+    o.name = s.name();
+    o.colour = Vec3d(s.r(), s.g(), s.b());
+    o.voxels = s.voxel_count();
+    for (int k = 0; k < 3; ++k) {
+        if (s.box_min_size() == 3) o.boxMin[std::size_t(k)] = s.box_min(k);
+        if (s.box_max_size() == 3) o.boxMax[std::size_t(k)] = s.box_max(k);
+        if (s.centroid_size() == 3) o.centroid[k] = s.centroid(k);
+        if (s.centroid_patient_size() == 3) o.centroidPatient[k] = s.centroid_patient(k);
+    }
+    return o;
+}
+
 v1::Codec toProto(Codec c) {
     switch (c) {
         case Codec::Png: return v1::CODEC_PNG;
@@ -67,6 +82,7 @@ struct Client::Impl {
     std::deque<std::pair<wire::DecodedReply, std::vector<zmq::message_t>>> pendingRenders;
     std::map<std::uint64_t, Clock::time_point> renderSent;
     std::array<std::uint8_t, 32> pub{}, sec{};
+    int serverMinor = -1;  ///< HelloReply.minor of the session's server (−1 before the first Hello)
 
     explicit Impl(ClientOptions o) : opts(std::move(o)) {
         if (opts.address.rfind("tcp://", 0) != 0 && opts.address.rfind("ipc://", 0) != 0 &&
@@ -240,6 +256,7 @@ struct Client::Impl {
             helloDone = false;
             throwServerError(hr.first.reply.error());
         }
+        serverMinor = int(hr.first.reply.hello().minor());
         for (const auto& s : opened) {
             v1::Request o;
             o.mutable_open_volume()->set_series_id(s);
@@ -256,6 +273,12 @@ struct Client::Impl {
     }
 
     v1::Request renderRequest(const RenderRequest& q) const {
+        // An older server would ignore the segment fields and draw what the user hid.
+        if ((!q.hiddenLabels.empty() || !q.segmentTfs.empty()) && serverMinor < int(kSegmentsMinor))
+            throw std::invalid_argument("the server at " + opts.address + " speaks protocol 1." +
+                                        std::to_string(serverMinor) +
+                                        ", which has no segments: hidden labels and segment TFs need 1." +
+                                        std::to_string(int(kSegmentsMinor)));
         v1::Request req;
         v1::Render& r = *req.mutable_render();
         r.set_series_id(q.seriesId);
@@ -279,6 +302,12 @@ struct Client::Impl {
             pl->set_d(p.w);
         }
         r.set_tf_id(q.tfId);
+        for (const std::uint32_t label : q.hiddenLabels) r.add_hidden_labels(label);
+        for (const SegmentTfId& s : q.segmentTfs) {
+            v1::SegmentTf* t = r.add_segment_tfs();
+            t->set_label(s.label);
+            t->set_tf_id(s.tfId);
+        }
         r.set_interactive(q.interactive);
         r.set_codec(toProto(q.codec));
         r.set_quality(static_cast<std::uint32_t>(std::max(0, q.quality)));
@@ -382,7 +411,7 @@ VolumeMeta Client::openVolume(const std::string& seriesId, const LoadProgressFn&
         for (int i = 0; i < 16; ++i) out.indexToPatient.m[i / 4][i % 4] = v.index_to_patient(i);
     out.valueMin = v.value_min();
     out.valueMax = v.value_max();
-    for (const auto& s : v.segments()) out.segments.emplace_back(s.label(), s.name());
+    for (const auto& s : v.segments()) out.segments.push_back(fromProto(s));
     out.device = v.device();
     out.histogram.assign(v.histogram().begin(), v.histogram().end());
     out.histogramMin = v.histogram_min();
@@ -412,6 +441,7 @@ void Client::setTransferFunction(std::uint32_t tfId, const TransferFunction& tf)
 }
 
 RenderResult Client::render(const RenderRequest& request) {
+    if (!mImpl->helloDone) mImpl->establish();  // renderRequest() needs the server's version
     const auto t0 = Clock::now();
     auto got = mImpl->call(mImpl->renderRequest(request));
     return mImpl->toResult(got.first, t0);

@@ -18,6 +18,7 @@
 
 #include "vx/core/math.h"
 #include "vx/tf/transfer_function.h"
+#include "vx/volume/segment_stats.h"
 
 namespace vx::net {
 
@@ -80,7 +81,10 @@ struct VolumeMeta {
     SeriesSummary series;
     Mat4d indexToPatient = Mat4d::identity();
     double valueMin = 0, valueMax = 0;
-    std::vector<std::pair<unsigned, std::string>> segments;  ///< label, name
+    /// The label map's segments (VolumeInfo.segments), ascending by label, label 0 (the background)
+    /// not listed; empty for a series without one. The statistics are the server's
+    /// segmentStatistics; a server older than 1.2 sends label and name only (voxels 0).
+    std::vector<SegmentStats> segments;
     std::string device;
     /// The exact histogram of the voxel values (VolumeInfo.histogram in voxcast.proto): equal bins
     /// over [histogramMin, histogramMax], the last one closed. Empty from a server older than 1.1.
@@ -90,6 +94,12 @@ struct VolumeMeta {
 
 /// Progress of a load: the fraction done (0 … 1) and what the server is doing.
 using LoadProgressFn = std::function<void(double fraction, const std::string& stage)>;
+
+/// A label's own transfer function in a render request: a TF stored with setTransferFunction.
+struct SegmentTfId {
+    std::uint32_t label = 0;
+    std::uint32_t tfId = 0;
+};
 
 /// One frame to render: the fields of the local renderer's options, plus where and how to send it.
 struct RenderRequest {
@@ -103,6 +113,11 @@ struct RenderRequest {
     bool float64 = false, hardwareSampler = false;
     std::vector<Vec4d> clipPlanes;
     std::uint32_t tfId = 0;
+    /// Segments (composite only, a series with a label map; docs/SEGMENTS.md): labels drawn as empty
+    /// space, and labels with a stored TF of their own (the others, 0 included, take tfId's). Needs
+    /// a 1.2 server: render() refuses to send them to an older one, which would ignore them.
+    std::vector<std::uint32_t> hiddenLabels;
+    std::vector<SegmentTfId> segmentTfs;
     bool interactive = true;  ///< interactive frames may be superseded by newer ones
     Codec codec = Codec::Jpeg;
     int quality = 0;  ///< JPEG quality 1…100 or zstd level 1…19; 0: the server's default
@@ -146,7 +161,8 @@ public:
     VolumeMeta openVolume(const std::string& seriesId, const LoadProgressFn& progress = {});
     void setTransferFunction(std::uint32_t tfId, const TransferFunction& tf);
     /// Sends one frame and waits for its image (or its 'superseded' answer). Throws ServerError
-    /// for an Error reply, TimeoutError when the server stays silent.
+    /// for an Error reply, TimeoutError when the server stays silent, std::invalid_argument for
+    /// segment fields to a server older than 1.2.
     RenderResult render(const RenderRequest& request);
     /// Sends without waiting; returns the request id. Pair with receiveRender().
     std::uint64_t sendRender(const RenderRequest& request);

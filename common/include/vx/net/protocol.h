@@ -12,7 +12,7 @@ namespace vx::net {
 /// Frame 0 of every message: the magic, then the major and minor version, one byte each.
 inline constexpr char kMagic[4] = {'V', 'X', 'C', 'P'};
 inline constexpr std::uint8_t kProtocolMajor = 1;
-inline constexpr std::uint8_t kProtocolMinor = 1;  ///< 1.1: VolumeInfo.histogram, LoadProgress
+inline constexpr std::uint8_t kProtocolMinor = 2;  ///< 1.1: VolumeInfo.histogram, LoadProgress; 1.2: segments
 inline constexpr std::size_t kHeaderBytes = 6;
 
 /// Frames of a message as the peer's socket sees them (a DEALER: no routing identity).
@@ -30,6 +30,11 @@ inline constexpr int kMaxTfPoints = 4096;
 inline constexpr int kMaxTfsPerSession = 64;
 inline constexpr int kMaxOpenSeriesPerSession = 16;
 inline constexpr int kMaxSessions = 1024;
+/// Entries of Render.hidden_labels and of Render.segment_tfs, each: one per label, the background
+/// included (a label map holds at most 255 labels besides it).
+inline constexpr int kMaxSegmentEntries = 256;
+/// The first minor version whose servers understand Render's segment fields (1.2).
+inline constexpr std::uint8_t kSegmentsMinor = 2;
 inline constexpr std::size_t kMaxIdBytes = 256;  ///< series ids (a DICOM UID is ≤ 64)
 
 /// Default image side limit of `voxcast serve` (--max-image-side), pixels.

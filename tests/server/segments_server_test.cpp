@@ -1,0 +1,382 @@
+// Segments over the protocol (issue 8, protocol 1.2): the server loads a series' label map with it,
+// reports its segments' statistics in VolumeInfo, renders hidden labels and segment TFs exactly as
+// the local CpuRenderer does, refuses every bad segment field with an Error, and keeps one copy for
+// sessions of different visibility. On the real abdomen CT and its 31-label map, over loopback.
+#include <atomic>
+#include <cstring>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <sstream>
+#include <thread>
+
+#include <zmq.hpp>
+
+#include "batching.h"
+#include "server_test_util.h"
+#include "validate.h"
+#include "voxcast.pb.h"
+#include "vx/io/presets.h"
+#include "vx/net/protocol.h"
+#include "vx/volume/segment_stats.h"
+#include "wire.h"
+
+namespace vx::test {
+namespace {
+
+namespace v1 = voxcast::v1;
+
+constexpr std::uint32_t kSpleen = 1, kLiver = 5, kStomach = 6;
+
+/// The abdomen CT and its label map, as the local renderer takes them.
+struct Abdomen {
+    Volume ct, labels;
+    Abdomen() : ct(loadVolume(abdomenDicomDir())), labels(loadLabelMap(abdomenLabels(), ct)) {}
+};
+
+const Abdomen& abdomen() {
+    static const Abdomen a;
+    return a;
+}
+
+/// label → name, read from labels.csv here (label,name,voxels,mean_HU), nothing shared with the server.
+std::map<int, std::string> namesOfTheTable() {
+    std::ifstream in(abdomenLabelTable());
+    std::string line;
+    std::getline(in, line);
+    std::map<int, std::string> out;
+    while (std::getline(in, line)) {
+        std::stringstream row(line);
+        std::string label, name;
+        std::getline(row, label, ',');
+        std::getline(row, name, ',');
+        out[std::stoi(label)] = name;
+    }
+    return out;
+}
+
+const nlohmann::json& cpu0(const nlohmann::json& stats) { return stats["devices"][0]; }
+
+/// A frame TF, a liver TF of its own, and the request that uses them (stored as 7 and 8).
+struct SegmentFrame {
+    TransferFunction tf = TransferFunction::load(findPreset("ct-soft-tissue"));
+    TransferFunction liver{{{-100, 0, 0, 0, 0}, {60, 0.08, 0.08, 0.02, 0.0}, {200, 0.3, 0.3, 0.1, 0.0}}, 1.0, "liver"};
+    net::RenderRequest request(const net::VolumeMeta& meta) const {
+        net::RenderRequest q = viewRequest(meta, 96, 80);
+        q.tfId = 7;
+        q.shade = true;
+        q.preintegrate = true;
+        q.hiddenLabels = {kSpleen, kStomach};
+        q.segmentTfs = {{kLiver, 8}};
+        q.interactive = false;
+        q.codec = net::Codec::RawFloat;
+        return q;
+    }
+    void store(net::Client& c) const {
+        c.setTransferFunction(7, tf);
+        c.setTransferFunction(8, liver);
+    }
+    /// What the local CpuRenderer renders for `q`.
+    std::vector<float> local(const net::RenderRequest& q) const {
+        CpuRenderer r(abdomen().ct);
+        r.setLabels(abdomen().labels);
+        RenderOptions o = localOptions(q);
+        if (!q.segmentTfs.empty()) o.segmentTfs = {{int(kLiver), liver}};
+        std::vector<float> out;
+        r.render(o, tf, out);
+        return out;
+    }
+};
+
+bool sameFloats(const std::vector<float>& a, const std::vector<float>& b) {
+    return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0;
+}
+
+TEST(ServerSegments, OpenVolumeReportsTheLabelMapsStatisticsAndTheTablesNames) {
+    VX_REQUIRE_ABDOMEN();
+    ServedFolder f("srv-seg-stats");
+    TestServer& ts = f.withAbdomen().serve();
+    net::Client c(ts.clientOptions("stats"));
+    const std::string id = c.listSeries().at(0).id;
+    const net::VolumeMeta meta = c.openVolume(id);
+
+    std::vector<SegmentStats> expected = segmentStatistics(abdomen().labels);
+    readLabelNames(abdomenLabelTable(), expected);
+    ASSERT_EQ(expected.size(), 31u);
+    ASSERT_EQ(meta.segments.size(), expected.size()) << ts.log.dump();
+    const auto names = namesOfTheTable();
+    for (std::size_t i = 0; i < expected.size(); ++i) {
+        const SegmentStats &got = meta.segments[i], &want = expected[i];
+        EXPECT_EQ(got.label, want.label);
+        EXPECT_EQ(got.name, names.at(want.label)) << "the name of labels.csv";
+        EXPECT_EQ(got.voxels, want.voxels) << want.name;
+        EXPECT_EQ(got.boxMin, want.boxMin) << want.name;
+        EXPECT_EQ(got.boxMax, want.boxMax) << want.name;
+        for (int k = 0; k < 3; ++k) {
+            EXPECT_EQ(got.centroid[k], want.centroid[k]) << want.name;
+            EXPECT_EQ(got.centroidPatient[k], want.centroidPatient[k]) << want.name;
+            EXPECT_EQ(got.colour[k], want.colour[k]) << want.name;
+        }
+    }
+    EXPECT_EQ(meta.segments[0].name, "spleen");
+
+    // Resident now: the same segments, and the cache holds the label volume beside the CT.
+    const net::VolumeMeta again = c.openVolume(id);
+    ASSERT_EQ(again.segments.size(), meta.segments.size());
+    EXPECT_EQ(again.segments.back().voxels, meta.segments.back().voxels);
+    const auto st = c.stats();
+    EXPECT_GE(cpu0(st)["usedBytes"].get<std::uint64_t>(), abdomen().ct.sizeBytes() + abdomen().labels.voxelCount());
+    EXPECT_TRUE(ts.log.contains("has the label map labels.nrrd (names from labels.csv)")) << ts.log.dump();
+}
+
+TEST(ServerSegments, HiddenLabelsAndASegmentTfRenderExactlyAsTheLocalCpuRenderer) {
+    VX_REQUIRE_ABDOMEN();
+    ServedFolder f("srv-seg-exact");
+    TestServer& ts = f.withAbdomen().serve();
+    net::Client c(ts.clientOptions("exact"));
+    const net::VolumeMeta meta = c.openVolume(c.listSeries().at(0).id);
+    const SegmentFrame frame;
+    frame.store(c);
+    const net::RenderRequest q = frame.request(meta);
+    const net::RenderResult got = c.render(q);
+    ASSERT_FALSE(got.superseded);
+    const std::vector<float> expected = frame.local(q);
+    EXPECT_TRUE(sameFloats(got.rgba, expected)) << "the server's float frame differs from the local CpuRenderer's";
+
+    // The segment fields were applied, not ignored: without them the frame differs.
+    net::RenderRequest plain = q;
+    plain.hiddenLabels.clear();
+    plain.segmentTfs.clear();
+    const net::RenderResult all = c.render(plain);
+    EXPECT_TRUE(sameFloats(all.rgba, frame.local(plain)));
+    EXPECT_FALSE(sameFloats(all.rgba, got.rgba)) << "hiding organs and a liver TF must change the frame";
+    // The background too may be hidden: with label 0 and every organ but the liver hidden, only the
+    // liver's own TF draws.
+    net::RenderRequest liverOnly = q;
+    liverOnly.hiddenLabels = {0};
+    for (const SegmentStats& s : meta.segments)
+        if (std::uint32_t(s.label) != kLiver) liverOnly.hiddenLabels.push_back(std::uint32_t(s.label));
+    const net::RenderResult liver = c.render(liverOnly);
+    EXPECT_TRUE(sameFloats(liver.rgba, frame.local(liverOnly)));
+    double sum = 0;
+    for (float v : liver.rgba) sum += v;
+    EXPECT_GT(sum, 1.0) << "the liver shows";
+}
+
+TEST(ServerSegments, EachBadSegmentFieldGetsAnErrorAndTheSessionKeepsWorking) {
+    VX_REQUIRE_ABDOMEN();
+    ServedFolder f("srv-seg-bad");
+    f.withAbdomen().withLabelledBall("other", {24, 20, 16}, 1);
+    fs::remove(f.dir.path / "other" / "ball_labels.nrrd");  // a series without a label map
+    TestServer& ts = f.serve();
+    net::Client c(ts.clientOptions("bad"));
+    std::string abdomenId, plainId;
+    for (const auto& s : c.listSeries()) (s.modality == "CT" && s.dims[2] == 20 ? abdomenId : plainId) = s.id;
+    ASSERT_FALSE(abdomenId.empty());
+    ASSERT_FALSE(plainId.empty());
+    const net::VolumeMeta meta = c.openVolume(abdomenId);
+    const net::VolumeMeta plainMeta = c.openVolume(plainId);
+    EXPECT_TRUE(plainMeta.segments.empty());
+    const SegmentFrame frame;
+    frame.store(c);
+    c.setTransferFunction(9, TransferFunction({{-1000, 0, 0, 0, 0}, {1000, 0.2, 0.2, 0.2, 0.2}}, 2.0, "2 mm"));
+    net::RenderRequest good = frame.request(meta);
+    good.codec = net::Codec::Png;
+    good.width = good.height = 24;
+
+    struct Case {
+        const char* what;
+        std::function<void(net::RenderRequest&)> edit;
+        const char* code;
+        const char* says;
+    };
+    const std::vector<Case> cases = {
+        {"a label not in the map", [](auto& q) { q.hiddenLabels = {200}; }, "ERROR_INVALID_ARGUMENT", "label 200 is not in"},
+        {"a segment TF for a label not in the map", [](auto& q) { q.segmentTfs = {{3, 8}}; }, "ERROR_INVALID_ARGUMENT",
+         "label 3 is not in"},
+        {"a label hidden twice", [](auto& q) { q.hiddenLabels = {kLiver, kSpleen, kLiver}; }, "ERROR_INVALID_ARGUMENT",
+         "twice"},
+        {"a label with two TFs", [](auto& q) { q.segmentTfs = {{kLiver, 8}, {kLiver, 7}}; }, "ERROR_INVALID_ARGUMENT",
+         "two transfer functions"},
+        {"an unknown tf id", [](auto& q) { q.segmentTfs = {{kLiver, 99}}; }, "ERROR_UNKNOWN_TF", "id 99"},
+        {"another unit distance", [](auto& q) { q.segmentTfs = {{kLiver, 9}}; }, "ERROR_INVALID_ARGUMENT",
+         "unit_distance"},
+        {"segments in a MIP", [](auto& q) { q.mode = net::Mode::Maximum; }, "ERROR_INVALID_ARGUMENT", "MODE_COMPOSITE"},
+        {"too many hidden labels",
+         [](auto& q) {
+             q.hiddenLabels.clear();
+             for (std::uint32_t i = 0; i <= std::uint32_t(net::kMaxSegmentEntries); ++i) q.hiddenLabels.push_back(i);
+         },
+         "ERROR_INVALID_ARGUMENT", "At most 256"},
+        {"too many segment TFs",
+         [](auto& q) { q.segmentTfs.assign(std::size_t(net::kMaxSegmentEntries) + 1, net::SegmentTfId{kLiver, 8}); },
+         "ERROR_INVALID_ARGUMENT", "At most 256"},
+        {"segments of a series without a label map", [&](auto& q) { q.seriesId = plainId; }, "ERROR_INVALID_ARGUMENT",
+         "has no label map"},
+    };
+    for (const Case& k : cases) {
+        net::RenderRequest q = good;
+        k.edit(q);
+        try {
+            c.render(q);
+            ADD_FAILURE() << k.what << ": rendered instead of an Error";
+        } catch (const net::ServerError& e) {
+            EXPECT_EQ(e.codeName(), k.code) << k.what << ": " << e.what();
+            EXPECT_NE(std::string(e.what()).find(k.says), std::string::npos) << k.what << ": " << e.what();
+        }
+        const net::RenderResult ok = c.render(good);  // the session goes on
+        EXPECT_EQ(ok.rgba8.size(), 24u * 24u * 4u) << "after " << k.what;
+    }
+    EXPECT_EQ(c.stats()["errors"], int(cases.size()));
+}
+
+TEST(ServerSegments, TwoSessionsOfDifferentVisibilityShareOneCopyAndGetTheirOwnImages) {
+    VX_REQUIRE_ABDOMEN();
+    ServedFolder f("srv-seg-share");
+    TestServer& ts = f.withAbdomen().serve();
+    net::Client a(ts.clientOptions("a")), b(ts.clientOptions("b"));
+    const std::string id = a.listSeries().at(0).id;
+    const net::VolumeMeta ma = a.openVolume(id);
+    const auto before = a.stats();
+    const net::VolumeMeta mb = b.openVolume(id);
+    EXPECT_EQ(mb.segments.size(), ma.segments.size());
+    const SegmentFrame frame;
+    frame.store(a);
+    frame.store(b);
+    const net::RenderRequest qa = frame.request(ma);  // spleen and stomach hidden, the liver its own TF
+    net::RenderRequest qb = frame.request(mb);
+    qb.hiddenLabels = {kLiver};  // the liver hidden, the rest as the frame TF draws it
+    qb.segmentTfs.clear();
+    // Both queued at once: the device takes them one after the other.
+    a.sendRender(qa);
+    b.sendRender(qb);
+    const net::RenderResult ra = a.receiveRender(120000), rb = b.receiveRender(120000);
+    EXPECT_TRUE(sameFloats(ra.rgba, frame.local(qa))) << "session a got another visibility's image";
+    EXPECT_TRUE(sameFloats(rb.rgba, frame.local(qb))) << "session b got another visibility's image";
+    EXPECT_FALSE(sameFloats(ra.rgba, rb.rgba));
+    const auto after = b.stats();
+    EXPECT_EQ(cpu0(after)["loads"], 1);
+    EXPECT_EQ(cpu0(after)["resident"].size(), 1u);
+    EXPECT_EQ(cpu0(after)["usedBytes"], cpu0(before)["usedBytes"]) << "the second session adds no copy";
+    EXPECT_EQ(after["seriesSessions"][id], 2);
+}
+
+// ---- what carries segments: validation, batching, the client's version check --------------------
+
+TEST(ServerSegments, TheOrderIsSortedSoThatEqualRequestsCompareEqual) {
+    std::vector<SegmentStats> segments(3);
+    segments[0].label = 2;
+    segments[1].label = 4;
+    segments[2].label = 9;
+    v1::Render r;
+    for (std::uint32_t l : {9u, 0u, 2u}) r.add_hidden_labels(l);
+    for (auto [l, id] : {std::pair{4u, 3u}, std::pair{2u, 5u}}) {
+        auto* t = r.add_segment_tfs();
+        t->set_label(l);
+        t->set_tf_id(id);
+    }
+    const auto order = server::toSegmentOrder(r, &segments);
+    ASSERT_TRUE(std::holds_alternative<server::SegmentOrder>(order)) << std::get<server::Invalid>(order).message;
+    const auto& o = std::get<server::SegmentOrder>(order);
+    EXPECT_EQ(o.hiddenLabels, (std::vector<int>{0, 2, 9}));
+    EXPECT_EQ(o.tfIds, (std::vector<std::pair<int, std::uint32_t>>{{2, 5}, {4, 3}}));
+    // Nothing asked: nothing to check, whatever the series.
+    EXPECT_TRUE(std::holds_alternative<server::SegmentOrder>(server::toSegmentOrder(v1::Render{}, nullptr)));
+}
+
+TEST(ServerSegments, FramesOfDifferentSegmentsNeverShareALaunch) {
+    server::RenderJob a;
+    a.seriesId = "s";
+    a.tf = std::make_shared<const TransferFunction>(std::vector<TfPoint>{{0, 0, 0, 0, 0}, {1, 1, 1, 1, 1}});
+    a.options.width = a.options.height = 64;
+    a.options.hiddenLabels = {0, 3};
+    const auto liver = std::make_shared<const TransferFunction>(std::vector<TfPoint>{{0, 0.5, 0.5, 0, 0}, {1, 0.5, 0.5, 0, 0}});
+    a.segmentTfs = {{5, liver}};
+    server::RenderJob b = a;
+    b.options.projection.m[0][3] = 7;  // another camera: batchable
+    EXPECT_TRUE(server::batchable(a, b));
+    b.options.hiddenLabels = {0};
+    EXPECT_FALSE(server::batchable(a, b)) << "other hidden labels";
+    b = a;
+    b.segmentTfs.clear();
+    EXPECT_FALSE(server::batchable(a, b)) << "no segment TF";
+    b.segmentTfs = {{6, liver}};
+    EXPECT_FALSE(server::batchable(a, b)) << "the TF on another label";
+    b.segmentTfs = {{5, std::make_shared<const TransferFunction>(*liver)}};
+    EXPECT_FALSE(server::batchable(a, b)) << "another TF object (the frontend shares one per content)";
+    b = a;
+    b.options.width = 32;
+    EXPECT_FALSE(server::batchable(a, b)) << "a launch renders one image size";
+    b = a;
+    b.options.skip = false;
+    EXPECT_FALSE(server::batchable(a, b)) << "a launch skips or not";
+}
+
+/// A server of protocol 1.1 on a bare ROUTER socket: answers Hello and counts the Renders it gets.
+struct OldServer {
+    zmq::context_t ctx{1};
+    zmq::socket_t sock{ctx, zmq::socket_type::router};
+    std::string endpoint;
+    std::atomic<int> renders{0};
+    std::atomic<bool> stop{false};
+    std::thread thread;
+    OldServer() {
+        sock.set(zmq::sockopt::linger, 0);
+        sock.bind("tcp://127.0.0.1:*");
+        endpoint = sock.get(zmq::sockopt::last_endpoint);
+        thread = std::thread([this] { serve(); });
+    }
+    ~OldServer() {
+        stop = true;
+        thread.join();
+    }
+    void serve() {
+        while (!stop) {
+            zmq::pollitem_t item{sock.handle(), 0, ZMQ_POLLIN, 0};
+            if (zmq::poll(&item, 1, std::chrono::milliseconds(50)) <= 0) continue;
+            std::vector<zmq::message_t> frames;
+            do {
+                frames.emplace_back();
+                (void)sock.recv(frames.back(), zmq::recv_flags::none);
+            } while (frames.back().more());
+            if (frames.size() != 3) continue;
+            v1::Request req;
+            if (!req.ParseFromArray(frames[2].data(), int(frames[2].size()))) continue;
+            v1::Reply reply;
+            reply.set_request_id(req.request_id());
+            if (req.has_hello()) {
+                reply.mutable_hello()->set_major(1);
+                reply.mutable_hello()->set_minor(1);
+            } else {
+                if (req.has_render()) ++renders;
+                reply.mutable_pong();
+            }
+            const std::uint8_t header[6] = {'V', 'X', 'C', 'P', 1, 1};
+            const std::string body = reply.SerializeAsString();
+            sock.send(frames[0], zmq::send_flags::sndmore);
+            sock.send(zmq::buffer(header, 6), zmq::send_flags::sndmore);
+            sock.send(zmq::buffer(body), zmq::send_flags::none);
+        }
+    }
+};
+
+TEST(ServerSegments, TheClientSendsNoSegmentsToAServerThatWouldIgnoreThem) {
+    OldServer old;
+    net::ClientOptions o;
+    o.address = old.endpoint;
+    o.timeoutMs = 20000;
+    net::Client c(o);
+    EXPECT_EQ(c.hello().minor, 1);
+    net::RenderRequest q;
+    q.seriesId = "s";
+    q.width = q.height = 8;
+    q.hiddenLabels = {5};
+    EXPECT_THROW(c.render(q), std::invalid_argument);
+    q.hiddenLabels.clear();
+    q.segmentTfs = {{5, 1}};
+    EXPECT_THROW(c.sendRender(q), std::invalid_argument);
+    EXPECT_EQ(old.renders.load(), 0) << "nothing reached the old server";
+}
+
+}  // namespace
+}  // namespace vx::test
