@@ -39,6 +39,7 @@ struct BenchArgs {
     std::vector<std::string> gradient{"on-the-fly"};  ///< CUDA gradient sources (hardware sampler)
     std::vector<std::string> tileOrder{"row-major"};  ///< CUDA tile orders
     std::vector<std::string> sampleBatching{"single"};  ///< CUDA composite sample evaluation
+    std::vector<int> raySegments{1};  ///< CUDA breadth-first integration: pieces per ray (0: by frames)
     int device = 0;
     int views = 24, sweepViews = 2, resampleZ = 0, threads = 0, warmup = 1;
     std::string sweepSize = "256x256";
@@ -274,6 +275,7 @@ json peerCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene>
     renderer.setGradient(gradientNamed(a.gradient.front()));
     renderer.setTileOrder(tileOrderNamed(a.tileOrder.front()));
     renderer.setSampleBatching(sampleBatchingNamed(a.sampleBatching.front()));
+    renderer.setRaySegments(a.raySegments.front());
     json scenesOut = json::array();
     std::vector<float> frame;
     Image8 montage;
@@ -349,7 +351,7 @@ json peerCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene>
     if (!a.peerPng.empty() && !montage.pixels.empty()) writePng(a.peerPng, montage);
     return json{{"cameras", int(cams.size())}, {"size", {w, h}}, {"sampler", a.sampler},
                 {"skipScheme", a.gpuSkip.front()}, {"gradient", a.gradient.front()}, {"tileOrder", a.tileOrder.front()},
-                {"sampleBatching", a.sampleBatching.front()},
+                {"sampleBatching", a.sampleBatching.front()}, {"raySegments", a.raySegments.front()},
                 {"frame", "VTK world: voxel (i, j, k) at (i·sx, j·sy, k·sz)"}, {"scenes", scenesOut},
                 {"montage", {{"cols", cols}, {"rows", rows}, {"tf", scenes.front().tfName}, {"step", 0.5}, {"preintegrate", true}}}};
 }
@@ -379,6 +381,7 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
     std::vector<float> frame;
     struct Variant {
         std::string skip, gradient, tiles, batching;
+        int segments = 1;
     };
     std::vector<Variant> variants;
     for (const std::string& k : a.gpuSkip) {
@@ -386,11 +389,17 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
             // The software sampler always differentiates on the fly.
             if (sampler == GpuSampler::Software && g != "on-the-fly") continue;
             for (const std::string& t : a.tileOrder)
-                for (const std::string& b : a.sampleBatching) variants.push_back({k, g, t, b});
+                for (const std::string& b : a.sampleBatching)
+                    for (const int r : a.raySegments) {
+                        // Pieces of rays apply to the breadth-first integration pass only.
+                        if (k != "breadth-first" && r != a.raySegments.front()) continue;
+                        variants.push_back({k, g, t, b, r});
+                    }
         }
     }
     if (variants.empty())
-        variants.push_back({a.gpuSkip.front(), "on-the-fly", a.tileOrder.front(), a.sampleBatching.front()});
+        variants.push_back({a.gpuSkip.front(), "on-the-fly", a.tileOrder.front(), a.sampleBatching.front(),
+                            a.raySegments.front()});
     for (std::size_t si = 0; si < scenes.size() * variants.size(); ++si) {
         const Scene& s = scenes[si / variants.size()];
         const Variant& variant = variants[si % variants.size()];
@@ -398,6 +407,7 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
         renderer.setGradient(gradientNamed(variant.gradient));
         renderer.setTileOrder(tileOrderNamed(variant.tiles));
         renderer.setSampleBatching(sampleBatchingNamed(variant.batching));
+        renderer.setRaySegments(variant.segments);
         auto measure = [&](bool skip) {
             BenchArgs b = a;
             b.skip = skip;
@@ -423,7 +433,7 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
         json entry{{"tf", s.tfName}, {"shade", s.shade}, {"mode", a.mode}, {"size", {w, h}}, {"step", a.step},
                    {"ert", a.ert}, {"preintegrate", a.preintegrate}, {"views", a.views},
                    {"skipScheme", variant.skip}, {"gradient", variant.gradient}, {"tileOrder", variant.tiles},
-                   {"sampleBatching", variant.batching}};
+                   {"sampleBatching", variant.batching}, {"raySegments", variant.segments}};
         entry["skip"] = measure(true);
         entry["noSkip"] = measure(false);
         entry["skipSpeedup"] = entry["noSkip"]["kernelMedianMs"].get<double>() / entry["skip"]["kernelMedianMs"].get<double>();
@@ -524,6 +534,10 @@ Command addBenchCommand(CLI::App& app) {
     cmd->add_option("--sample-batching", a->sampleBatching,
                     "CUDA composite samples to measure: single (one at a time), batched (2 or 4 fetches in flight)")
         ->capture_default_str();
+    cmd->add_option("--ray-segments", a->raySegments,
+                    "CUDA breadth-first integration: pieces per ray to measure, 1, 2, 4 (0: 4 for one frame per "
+                    "launch, 2 for two or three, 1 for more)")
+        ->capture_default_str();
     cmd->add_option("--camera-json", a->cameraJson,
                     "CUDA peer run: render VTK's cameras (vtk_gpu_bench.py JSON) in VTK's world frame, against "
                     "our converged render, instead of the orbit");
@@ -544,6 +558,9 @@ Command addBenchCommand(CLI::App& app) {
         requireNames(a->gradient, kGradientNames, "--gradient");
         requireNames(a->tileOrder, kTileOrderNames, "--tile-order");
         requireNames(a->sampleBatching, kSampleBatchingNames, "--sample-batching");
+        for (const int r : a->raySegments)
+            if (r != 0 && r != 1 && r != 2 && r != 4)
+                throw std::invalid_argument("--ray-segments takes 0, 1, 2 or 4, not " + std::to_string(r));
         if (!a->cameraJson.empty() && a->backend != "cuda")
             throw std::invalid_argument("--camera-json needs --backend cuda");
         const IntegrationMode mode = parseMode(a->mode);

@@ -23,5 +23,6 @@ void CudaRenderer::setSkipScheme(GpuSkipScheme) {}
 void CudaRenderer::setGradient(GpuGradient) {}
 void CudaRenderer::setTileOrder(GpuTileOrder) {}
 void CudaRenderer::setSampleBatching(GpuSampleBatching) {}
+void CudaRenderer::setRaySegments(int) {}
 
 }  // namespace vx

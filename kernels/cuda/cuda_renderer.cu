@@ -35,13 +35,36 @@ constexpr int kTileX = 8, kTileY = 8;
 struct TileMap {
     const int* order = nullptr;
     int tilesX = 1;
-    __device__ void pixel(int& x, int& y) const {
+    /// The pixel of this thread; with kSegments pieces per ray (a block of kTileX · kSegments ×
+    /// kTileY threads), `segment` is the piece, and a ray's pieces are neighbouring lanes of a warp.
+    template <int kSegments = 1>
+    __device__ void pixel(int& x, int& y, int& segment) const {
         const int b = int(blockIdx.x);
         const int tile = order != nullptr ? order[b] : b;
-        x = (tile % tilesX) * kTileX + int(threadIdx.x);
+        x = (tile % tilesX) * kTileX + int(threadIdx.x) / kSegments;
         y = (tile / tilesX) * kTileY + int(threadIdx.y);
+        segment = int(threadIdx.x) % kSegments;
+    }
+    __device__ void pixel(int& x, int& y) const {
+        int segment;
+        pixel<1>(x, y, segment);
     }
 };
+
+/// Joins the pieces of each ray held by kSegments neighbouring lanes, front to back (lane
+/// `segment` 0 ends with the whole ray). Every lane of the warp must call it.
+template <int kSegments, class Real>
+__device__ inline Vec4<Real> composeSegments(Vec4<Real> c, int segment) {
+    for (int s = 1; s < kSegments; s <<= 1) {
+        Vec4<Real> back;
+        back.x = __shfl_down_sync(0xffffffffu, c.x, unsigned(s));
+        back.y = __shfl_down_sync(0xffffffffu, c.y, unsigned(s));
+        back.z = __shfl_down_sync(0xffffffffu, c.z, unsigned(s));
+        back.w = __shfl_down_sync(0xffffffffu, c.w, unsigned(s));
+        if (segment % (2 * s) == 0) c = composeOver(c, back);
+    }
+    return c;
+}
 
 /// Writes one pixel of frame-major output, RGBA8 (quantised as the server encodes) or float.
 template <bool kRgba8>
@@ -66,7 +89,7 @@ __device__ inline void addCounts(const PixelStats& ps, unsigned long long* count
         taken += __shfl_down_sync(0xffffffffu, taken, o);
         skipped += __shfl_down_sync(0xffffffffu, skipped, o);
     }
-    if ((threadIdx.y * kTileX + threadIdx.x) % 32 == 0) {
+    if ((threadIdx.y * blockDim.x + threadIdx.x) % 32 == 0) {
         atomicAdd(&counters[0], taken);
         atomicAdd(&counters[1], skipped);
     }
@@ -105,21 +128,28 @@ __global__ void tightenKernel(const FrameParams* __restrict__ frames, int level,
     intervals[pixel] = iv;
 }
 
-/// Breadth-first skipping: the integration pass over the tightened intervals (composite only).
-template <class Sampler, class Config, bool kRgba8>
+/// Breadth-first skipping: the integration pass over the tightened intervals (composite only),
+/// each ray in kSegments pieces on neighbouring lanes (integrateSegment).
+template <class Sampler, class Config, bool kRgba8, int kSegments>
 __global__ void integrateIntervalsKernel(const FrameParams* __restrict__ frames, Sampler sampler,
                                          TileMap tiles, const RayInterval<typename Config::Real>* __restrict__ intervals,
                                          void* out, unsigned long long* counters) {
+    using Real = typename Config::Real;
     const int frame = int(blockIdx.z);
     const FrameParams& fp = frames[frame];
-    int x, y;
-    tiles.pixel(x, y);
+    int x, y, segment;
+    tiles.pixel<kSegments>(x, y, segment);
     PixelStats ps;
-    if (x < fp.width && y < fp.height) {
-        const std::int64_t pixel = std::int64_t(frame) * fp.width * fp.height + y * fp.width + x;
+    const bool inside = x < fp.width && y < fp.height;
+    const std::int64_t pixel = std::int64_t(frame) * fp.width * fp.height + y * fp.width + x;
+    Vec4<Real> c{};
+    if (inside)
+        ps = integrateSegment<Sampler, typename Config::Tf, typename Config::Shade, Real>(
+            x, y, fp, sampler, intervals[pixel], segment, kSegments, c);
+    if constexpr (kSegments > 1) c = composeSegments<kSegments>(c, segment);
+    if (inside && segment == 0) {
         float rgba[4];
-        ps = integratePass<Sampler, typename Config::Tf, typename Config::Shade, typename Config::Real>(
-            x, y, fp, sampler, intervals[pixel], rgba);
+        storePixel(c, rgba);
         writePixel<kRgba8>(out, pixel, rgba);
     }
     addCounts(ps, counters);
@@ -170,6 +200,13 @@ struct CudaRenderer::Impl {
     GpuSkipScheme skipScheme = GpuSkipScheme::Fused;
     GpuTileOrder tileOrder = GpuTileOrder::RowMajor;
     GpuSampleBatching sampleBatching = GpuSampleBatching::Single;
+    int raySegments = 1;  // setRaySegments: 1, 2, 4, or 0 (by the launch's frame count)
+
+    /// Pieces per ray of the breadth-first integration pass for a launch of `frames` frames.
+    int raySegmentsFor(int frames) const {
+        if (raySegments > 0) return raySegments;
+        return frames == 1 ? 4 : frames <= 3 ? 2 : 1;
+    }
     DeviceBuffer tileOrderBuffer;                  ///< the centre-first permutation of the tiles
     std::array<int, 2> tileOrderFor{0, 0};        ///< the frame size it was built for
     bool usedBreadthFirst = false;  ///< the last launch ran the breadth-first passes
@@ -389,7 +426,13 @@ struct CudaRenderer::Impl {
                     VX_CUDA_CHECK_LAUNCH();
                 }
                 VX_CUDA_CHECK(cudaEventRecord(skipDone));
-                integrateIntervalsKernel<Sampler, C, kRgba8><<<grid, block>>>(df, s, tiles, iv, out, ctr);
+                const int segments = raySegmentsFor(count);
+                const dim3 pieces(unsigned(kTileX * segments), kTileY, 1);
+                switch (segments) {
+                    case 1: integrateIntervalsKernel<Sampler, C, kRgba8, 1><<<grid, block>>>(df, s, tiles, iv, out, ctr); break;
+                    case 2: integrateIntervalsKernel<Sampler, C, kRgba8, 2><<<grid, pieces>>>(df, s, tiles, iv, out, ctr); break;
+                    default: integrateIntervalsKernel<Sampler, C, kRgba8, 4><<<grid, pieces>>>(df, s, tiles, iv, out, ctr); break;
+                }
             }
         }
         if (!usedBreadthFirst) renderFramesKernel<Sampler, C, kRgba8><<<grid, block>>>(df, s, tiles, out, ctr);
@@ -533,6 +576,12 @@ void CudaRenderer::setSkipScheme(GpuSkipScheme scheme) { mImpl->skipScheme = sch
 void CudaRenderer::setGradient(GpuGradient gradient) { mImpl->gradientSource = gradient; }
 void CudaRenderer::setTileOrder(GpuTileOrder order) { mImpl->tileOrder = order; }
 void CudaRenderer::setSampleBatching(GpuSampleBatching batching) { mImpl->sampleBatching = batching; }
+void CudaRenderer::setRaySegments(int segments) {
+    if (segments != 0 && segments != 1 && segments != 2 && segments != 4)
+        throw std::invalid_argument("ray segments: 1, 2, 4, or 0 (by the launch's frame count), not " +
+                                    std::to_string(segments));
+    mImpl->raySegments = segments;
+}
 
 void CudaRenderer::render(const RenderOptions& o, const TransferFunction& tf, std::vector<float>& rgba,
                           GpuSampler sampler, GpuFrameTimes* times, RenderStats* stats) {

@@ -272,6 +272,53 @@ TEST(CudaRenderer, SampleBatchingDoesNotChangeTheImage) {
     }
 }
 
+// Rays in pieces (setRaySegments, breadth-first integration): every pixel written; with early ray
+// termination off the image is the uncut one up to rounding, with it on within 1 − ert per channel
+// (integrateSegment, breadth_first.h; the host-side composition is tested in breadth_first_test.cpp).
+// The fused walk and batches of four or more frames (segments 0) are left as they were.
+TEST(CudaRenderer, RaySegmentsKeepTheImageWithinTheirBound) {
+    VX_REQUIRE_GPU();
+    const Volume v = test::makeCtLikeVolume({96, 100, 80});
+    CudaRenderer gpu(v);
+    gpu.setPoisonOutput(true);
+    gpu.setSkipScheme(GpuSkipScheme::BreadthFirst);
+    for (const GpuCase& c : {GpuCase{"", IntegrationMode::Composite, true, true, true, false, false},
+                             GpuCase{"", IntegrationMode::Composite, false, false, true, true, false},
+                             GpuCase{"", IntegrationMode::Composite, true, true, true, false, true}}) {
+        const TransferFunction tf = tfFor(c.mode);
+        for (const float ert : {1.0f, 0.99f}) {
+            RenderOptions o = optionsFor(c, v, 100, 70, {35.0, 20, 1.3});
+            o.ertThreshold = ert;
+            for (GpuSampler sampler : {GpuSampler::Software, GpuSampler::Hardware}) {
+                if (c.float64 && sampler == GpuSampler::Hardware) continue;
+                std::vector<float> whole;
+                gpu.setRaySegments(1);
+                gpu.render(o, tf, whole, sampler);
+                for (const int segments : {2, 4, 0}) {
+                    std::vector<float> pieces;
+                    gpu.setRaySegments(segments);
+                    gpu.render(o, tf, pieces, sampler);
+                    ASSERT_TRUE(allFinite(pieces)) << "unwritten (poisoned) pixels, segments " << segments;
+                    const float bound = (ert < 1.0f ? 1.0f - ert : 0.0f) + (c.float64 ? 1e-9f : 1e-5f);
+                    EXPECT_LE(test::maxAbsDiff(whole, pieces), bound)
+                        << "segments " << segments << " ert " << ert << " shade " << c.shade << " float64 " << c.float64;
+                }
+                // Four frames per launch: segments 0 takes whole rays, the same bits as segments 1.
+                std::vector<RenderOptions> frames(4, o);
+                std::vector<std::vector<std::uint8_t>> one, automatic;
+                if (c.float64) continue;
+                gpu.setRaySegments(1);
+                gpu.renderBatch(frames, tf, one, sampler);
+                gpu.setRaySegments(0);
+                gpu.renderBatch(frames, tf, automatic, sampler);
+                EXPECT_EQ(one, automatic);
+            }
+        }
+    }
+    gpu.setRaySegments(1);
+    EXPECT_THROW(gpu.setRaySegments(3), std::invalid_argument);
+}
+
 TEST(CudaRenderer, BatchEqualsSingleFramesAndWritesEveryPixel) {
     VX_REQUIRE_GPU();
     const Volume v = test::makeCtLikeVolume({96, 100, 80});

@@ -77,6 +77,55 @@ INSTANTIATE_TEST_SUITE_P(
                        ::testing::Range(0, int(std::size(kCases)))),
     [](const auto& p) { return std::get<0>(p.param) + "_" + kCases[std::get<1>(p.param)].name; });
 
+// Rays cut into pieces (integrateSegment, the CUDA backend's setRaySegments): with early ray
+// termination off, the pieces composited front to back are the whole ray up to rounding (the same
+// samples, another order of sums); with it on, a piece behind an opaque front still integrates,
+// which moves a channel by at most 1 − ert.
+TEST(BreadthFirst, RayPiecesComposeToTheWholeRay) {
+    static const Volume v = test::makeCtLikeVolume({72, 76, 60});
+    CpuRenderer r(v, 2);
+    for (const std::string name : {"internal", "bones"}) {
+        if (!std::filesystem::exists(test::presetPath(name)))
+            GTEST_SKIP() << "Preset " << name << " not found at " << test::presetPath(name)
+                         << "; set VOXCAST_SHARED_DIR to the shared/ folder.";
+        const TransferFunction tf = TransferFunction::load(test::presetPath(name));
+        for (const bool float64 : {false, true}) {
+            for (const float ert : {1.0f, 0.99f}) {
+                RenderOptions o;
+                o.width = o.height = 40;
+                o.projection = projectionForNamedView({60, 25, 1.3}, v.dims, v.indexToPatient, 40, 40);
+                o.preintegrate = true;
+                o.shade = true;
+                o.float64 = float64;
+                o.ertThreshold = ert;
+                const FrameParams fp = r.prepareFrame(o, tf);
+                ASSERT_EQ(fp.numSkipLevels, 2);
+                std::vector<float> whole;
+                const RenderStats sWhole = test::renderBreadthFirst(v, fp, float64, whole);
+                for (const int segments : {2, 4}) {
+                    std::vector<float> pieces;
+                    const RenderStats sPieces = test::renderBreadthFirst(v, fp, float64, pieces, segments);
+                    for (float f : pieces) ASSERT_GE(f, 0.0f) << "a pixel was not written";
+                    const float rounding = float64 ? 1e-12f : 1e-5f;
+                    const float bound = (ert < 1.0f ? 1.0f - ert : 0.0f) + rounding;
+                    SCOPED_TRACE(name + (float64 ? " float64" : " float32") + " ert " + std::to_string(ert) +
+                                 " segments " + std::to_string(segments));
+                    const float diff = test::maxAbsDiff(pieces, whole);
+                    EXPECT_LE(diff, bound);
+                    // A piece stops no earlier than the whole ray within its run (its own α is the
+                    // smaller); each piece after the first fetches pre-integration's previous
+                    // sample anew.
+                    EXPECT_GE(sPieces.samplesTaken, sWhole.samplesTaken);
+                    const std::uint64_t extra = std::uint64_t(segments - 1) * std::uint64_t(o.width * o.height);
+                    if (ert >= 1.0f) {
+                        EXPECT_LE(sPieces.samplesTaken, sWhole.samplesTaken + extra);
+                    }
+                }
+            }
+        }
+    }
+}
+
 TEST(BreadthFirst, ScalarModesFallBackToTheFusedWalk) {
     static const Volume v = test::makeCtLikeVolume({40, 44, 36});
     CpuRenderer r(v, 2);

@@ -92,6 +92,13 @@ public:
     void setTileOrder(GpuTileOrder order);
     /// Chooses how rays evaluate their composite samples for later frames (default Single).
     void setSampleBatching(GpuSampleBatching batching);
+    /// Cuts each ray of the breadth-first integration pass into this many pieces (1, 2 or 4),
+    /// integrated by neighbouring threads and composited front to back at the end, so that a lone
+    /// frame's longest rays take a fraction of the time; 0: by the launch's frame count (4 for one
+    /// frame, 2 for two or three, 1 for more, which fill the GPU without). Default 1. With early
+    /// ray termination on, pieces behind an opaque front still integrate: the image moves by at
+    /// most 1 − ert per channel (breadth_first.h, integrateSegment). The fused walk ignores it.
+    void setRaySegments(int segments);
 
     /// Sets the label volume for later composite frames, as CpuRenderer::setLabels: its segment
     /// indices go to the device as a linear copy (read nearest, 8 labels per sample, TfSegmented),
