@@ -9,12 +9,15 @@ namespace vx::server {
 
 inline bool batchable(const RenderJob& a, const RenderJob& b) {
     const RenderOptions &x = a.options, &y = b.options;
-    const bool rawA = a.codec == voxcast::v1::CODEC_RAW_FLOAT, rawB = b.codec == voxcast::v1::CODEC_RAW_FLOAT;
-    return rawA == rawB && a.seriesId == b.seriesId && a.tf == b.tf && x.mode == y.mode && x.shade == y.shade &&
-           x.preintegrate == y.preintegrate && x.float64 == y.float64 && a.hardwareSampler == b.hardwareSampler &&
-           x.width == y.width && x.height == y.height && x.skip == y.skip &&
-           // Hidden labels sorted by the frontend, segment TFs by label and shared per content: equal
-           // visibility and TFs compare equal here, and any difference keeps the frames apart.
+    const bool rawA = a.codec == voxcast::v1::CODEC_RAW_FLOAT,
+               rawB = b.codec == voxcast::v1::CODEC_RAW_FLOAT;
+    return rawA == rawB && a.seriesId == b.seriesId && a.tf == b.tf && x.mode == y.mode &&
+           x.shade == y.shade && x.preintegrate == y.preintegrate && x.float64 == y.float64 &&
+           a.hardwareSampler == b.hardwareSampler && x.width == y.width && x.height == y.height &&
+           x.skip == y.skip &&
+           // Hidden labels sorted by the frontend, segment TFs by label and shared per content:
+           // equal visibility and TFs compare equal here, and any difference keeps the frames
+           // apart.
            x.hiddenLabels == y.hiddenLabels && a.segmentTfs == b.segmentTfs;
 }
 

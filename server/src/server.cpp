@@ -689,8 +689,8 @@ private:
             batch.push_back(std::move(std::get<RenderJob>(dev.queue.front())));
             dev.queue.pop_front();
             // The frames further back that can share the launch (batchable: same series, TF, kernel
-            // configuration, size and segments), up to the next load; a session's frames keep their order (none is
-            // taken past one of its own left waiting), and what stays keeps its place.
+            // configuration, size and segments), up to the next load; a session's frames keep their
+            // order (none is taken past one of its own left waiting), and what stays keeps its place.
             std::set<std::pair<std::uint64_t, std::string>> passedOver;  // (session, routing id)
             for (auto it = dev.queue.begin(); int(batch.size()) < dev.maxBatch && it != dev.queue.end();) {
                 auto* next = std::get_if<RenderJob>(&*it);

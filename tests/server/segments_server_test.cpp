@@ -9,7 +9,6 @@
 #include <map>
 #include <sstream>
 #include <thread>
-
 #include <zmq.hpp>
 
 #include "batching.h"
@@ -39,7 +38,8 @@ const Abdomen& abdomen() {
     return a;
 }
 
-/// label → name, read from labels.csv here (label,name,voxels,mean_HU), nothing shared with the server.
+/// label → name, read from labels.csv here (label,name,voxels,mean_HU), nothing shared with the
+/// server.
 std::map<int, std::string> namesOfTheTable() {
     std::ifstream in(abdomenLabelTable());
     std::string line;
@@ -60,7 +60,8 @@ const nlohmann::json& cpu0(const nlohmann::json& stats) { return stats["devices"
 /// A frame TF, a liver TF of its own, and the request that uses them (stored as 7 and 8).
 struct SegmentFrame {
     TransferFunction tf = TransferFunction::load(findPreset("ct-soft-tissue"));
-    TransferFunction liver{{{-100, 0, 0, 0, 0}, {60, 0.08, 0.08, 0.02, 0.0}, {200, 0.3, 0.3, 0.1, 0.0}}, 1.0, "liver"};
+    TransferFunction liver{
+        {{-100, 0, 0, 0, 0}, {60, 0.08, 0.08, 0.02, 0.0}, {200, 0.3, 0.3, 0.1, 0.0}}, 1.0, "liver"};
     net::RenderRequest request(const net::VolumeMeta& meta) const {
         net::RenderRequest q = viewRequest(meta, 96, 80);
         q.tfId = 7;
@@ -125,8 +126,10 @@ TEST(ServerSegments, OpenVolumeReportsTheLabelMapsStatisticsAndTheTablesNames) {
     ASSERT_EQ(again.segments.size(), meta.segments.size());
     EXPECT_EQ(again.segments.back().voxels, meta.segments.back().voxels);
     const auto st = c.stats();
-    EXPECT_GE(cpu0(st)["usedBytes"].get<std::uint64_t>(), abdomen().ct.sizeBytes() + abdomen().labels.voxelCount());
-    EXPECT_TRUE(ts.log.contains("has the label map labels.nrrd (names from labels.csv)")) << ts.log.dump();
+    EXPECT_GE(cpu0(st)["usedBytes"].get<std::uint64_t>(),
+              abdomen().ct.sizeBytes() + abdomen().labels.voxelCount());
+    EXPECT_TRUE(ts.log.contains("has the label map labels.nrrd (names from labels.csv)"))
+        << ts.log.dump();
 }
 
 TEST(ServerSegments, HiddenLabelsAndASegmentTfRenderExactlyAsTheLocalCpuRenderer) {
@@ -141,7 +144,8 @@ TEST(ServerSegments, HiddenLabelsAndASegmentTfRenderExactlyAsTheLocalCpuRenderer
     const net::RenderResult got = c.render(q);
     ASSERT_FALSE(got.superseded);
     const std::vector<float> expected = frame.local(q);
-    EXPECT_TRUE(sameFloats(got.rgba, expected)) << "the server's float frame differs from the local CpuRenderer's";
+    EXPECT_TRUE(sameFloats(got.rgba, expected))
+        << "the server's float frame differs from the local CpuRenderer's";
 
     // The segment fields were applied, not ignored: without them the frame differs.
     net::RenderRequest plain = q;
@@ -149,13 +153,15 @@ TEST(ServerSegments, HiddenLabelsAndASegmentTfRenderExactlyAsTheLocalCpuRenderer
     plain.segmentTfs.clear();
     const net::RenderResult all = c.render(plain);
     EXPECT_TRUE(sameFloats(all.rgba, frame.local(plain)));
-    EXPECT_FALSE(sameFloats(all.rgba, got.rgba)) << "hiding organs and a liver TF must change the frame";
+    EXPECT_FALSE(sameFloats(all.rgba, got.rgba))
+        << "hiding organs and a liver TF must change the frame";
     // The background too may be hidden: with label 0 and every organ but the liver hidden, only the
     // liver's own TF draws.
     net::RenderRequest liverOnly = q;
     liverOnly.hiddenLabels = {0};
     for (const SegmentStats& s : meta.segments)
-        if (std::uint32_t(s.label) != kLiver) liverOnly.hiddenLabels.push_back(std::uint32_t(s.label));
+        if (std::uint32_t(s.label) != kLiver)
+            liverOnly.hiddenLabels.push_back(std::uint32_t(s.label));
     const net::RenderResult liver = c.render(liverOnly);
     EXPECT_TRUE(sameFloats(liver.rgba, frame.local(liverOnly)));
     double sum = 0;
@@ -171,7 +177,8 @@ TEST(ServerSegments, EachBadSegmentFieldGetsAnErrorAndTheSessionKeepsWorking) {
     TestServer& ts = f.serve();
     net::Client c(ts.clientOptions("bad"));
     std::string abdomenId, plainId;
-    for (const auto& s : c.listSeries()) (s.modality == "CT" && s.dims[2] == 20 ? abdomenId : plainId) = s.id;
+    for (const auto& s : c.listSeries())
+        (s.modality == "CT" && s.dims[2] == 20 ? abdomenId : plainId) = s.id;
     ASSERT_FALSE(abdomenId.empty());
     ASSERT_FALSE(plainId.empty());
     const net::VolumeMeta meta = c.openVolume(abdomenId);
@@ -179,7 +186,8 @@ TEST(ServerSegments, EachBadSegmentFieldGetsAnErrorAndTheSessionKeepsWorking) {
     EXPECT_TRUE(plainMeta.segments.empty());
     const SegmentFrame frame;
     frame.store(c);
-    c.setTransferFunction(9, TransferFunction({{-1000, 0, 0, 0, 0}, {1000, 0.2, 0.2, 0.2, 0.2}}, 2.0, "2 mm"));
+    c.setTransferFunction(
+        9, TransferFunction({{-1000, 0, 0, 0, 0}, {1000, 0.2, 0.2, 0.2, 0.2}}, 2.0, "2 mm"));
     net::RenderRequest good = frame.request(meta);
     good.codec = net::Codec::Png;
     good.width = good.height = 24;
@@ -191,28 +199,50 @@ TEST(ServerSegments, EachBadSegmentFieldGetsAnErrorAndTheSessionKeepsWorking) {
         const char* says;
     };
     const std::vector<Case> cases = {
-        {"a label not in the map", [](auto& q) { q.hiddenLabels = {200}; }, "ERROR_INVALID_ARGUMENT", "label 200 is not in"},
-        {"a segment TF for a label not in the map", [](auto& q) { q.segmentTfs = {{3, 8}}; }, "ERROR_INVALID_ARGUMENT",
-         "label 3 is not in"},
-        {"a label hidden twice", [](auto& q) { q.hiddenLabels = {kLiver, kSpleen, kLiver}; }, "ERROR_INVALID_ARGUMENT",
-         "twice"},
-        {"a label with two TFs", [](auto& q) { q.segmentTfs = {{kLiver, 8}, {kLiver, 7}}; }, "ERROR_INVALID_ARGUMENT",
-         "two transfer functions"},
-        {"an unknown tf id", [](auto& q) { q.segmentTfs = {{kLiver, 99}}; }, "ERROR_UNKNOWN_TF", "id 99"},
-        {"another unit distance", [](auto& q) { q.segmentTfs = {{kLiver, 9}}; }, "ERROR_INVALID_ARGUMENT",
-         "unit_distance"},
-        {"segments in a MIP", [](auto& q) { q.mode = net::Mode::Maximum; }, "ERROR_INVALID_ARGUMENT", "MODE_COMPOSITE"},
+        {"a label not in the map", [](auto& q) { q.hiddenLabels = {200}; },
+         "ERROR_INVALID_ARGUMENT", "label 200 is not in"},
+        {"a segment TF for a label not in the map",
+         [](auto& q) {
+             q.segmentTfs = {{3, 8}};
+         },
+         "ERROR_INVALID_ARGUMENT", "label 3 is not in"},
+        {"a label hidden twice",
+         [](auto& q) {
+             q.hiddenLabels = {kLiver, kSpleen, kLiver};
+         },
+         "ERROR_INVALID_ARGUMENT", "twice"},
+        {"a label with two TFs",
+         [](auto& q) {
+             q.segmentTfs = {{kLiver, 8}, {kLiver, 7}};
+         },
+         "ERROR_INVALID_ARGUMENT", "two transfer functions"},
+        {"an unknown tf id",
+         [](auto& q) {
+             q.segmentTfs = {{kLiver, 99}};
+         },
+         "ERROR_UNKNOWN_TF", "id 99"},
+        {"another unit distance",
+         [](auto& q) {
+             q.segmentTfs = {{kLiver, 9}};
+         },
+         "ERROR_INVALID_ARGUMENT", "unit_distance"},
+        {"segments in a MIP", [](auto& q) { q.mode = net::Mode::Maximum; },
+         "ERROR_INVALID_ARGUMENT", "MODE_COMPOSITE"},
         {"too many hidden labels",
          [](auto& q) {
              q.hiddenLabels.clear();
-             for (std::uint32_t i = 0; i <= std::uint32_t(net::kMaxSegmentEntries); ++i) q.hiddenLabels.push_back(i);
+             for (std::uint32_t i = 0; i <= std::uint32_t(net::kMaxSegmentEntries); ++i)
+                 q.hiddenLabels.push_back(i);
          },
          "ERROR_INVALID_ARGUMENT", "At most 256"},
         {"too many segment TFs",
-         [](auto& q) { q.segmentTfs.assign(std::size_t(net::kMaxSegmentEntries) + 1, net::SegmentTfId{kLiver, 8}); },
+         [](auto& q) {
+             q.segmentTfs.assign(std::size_t(net::kMaxSegmentEntries) + 1,
+                                 net::SegmentTfId{kLiver, 8});
+         },
          "ERROR_INVALID_ARGUMENT", "At most 256"},
-        {"segments of a series without a label map", [&](auto& q) { q.seriesId = plainId; }, "ERROR_INVALID_ARGUMENT",
-         "has no label map"},
+        {"segments of a series without a label map", [&](auto& q) { q.seriesId = plainId; },
+         "ERROR_INVALID_ARGUMENT", "has no label map"},
     };
     for (const Case& k : cases) {
         net::RenderRequest q = good;
@@ -222,7 +252,8 @@ TEST(ServerSegments, EachBadSegmentFieldGetsAnErrorAndTheSessionKeepsWorking) {
             ADD_FAILURE() << k.what << ": rendered instead of an Error";
         } catch (const net::ServerError& e) {
             EXPECT_EQ(e.codeName(), k.code) << k.what << ": " << e.what();
-            EXPECT_NE(std::string(e.what()).find(k.says), std::string::npos) << k.what << ": " << e.what();
+            EXPECT_NE(std::string(e.what()).find(k.says), std::string::npos)
+                << k.what << ": " << e.what();
         }
         const net::RenderResult ok = c.render(good);  // the session goes on
         EXPECT_EQ(ok.rgba8.size(), 24u * 24u * 4u) << "after " << k.what;
@@ -243,7 +274,8 @@ TEST(ServerSegments, TwoSessionsOfDifferentVisibilityShareOneCopyAndGetTheirOwnI
     const SegmentFrame frame;
     frame.store(a);
     frame.store(b);
-    const net::RenderRequest qa = frame.request(ma);  // spleen and stomach hidden, the liver its own TF
+    const net::RenderRequest qa =
+        frame.request(ma);  // spleen and stomach hidden, the liver its own TF
     net::RenderRequest qb = frame.request(mb);
     qb.hiddenLabels = {kLiver};  // the liver hidden, the rest as the frame TF draws it
     qb.segmentTfs.clear();
@@ -257,7 +289,8 @@ TEST(ServerSegments, TwoSessionsOfDifferentVisibilityShareOneCopyAndGetTheirOwnI
     const auto after = b.stats();
     EXPECT_EQ(cpu0(after)["loads"], 1);
     EXPECT_EQ(cpu0(after)["resident"].size(), 1u);
-    EXPECT_EQ(cpu0(after)["usedBytes"], cpu0(before)["usedBytes"]) << "the second session adds no copy";
+    EXPECT_EQ(cpu0(after)["usedBytes"], cpu0(before)["usedBytes"])
+        << "the second session adds no copy";
     EXPECT_EQ(after["seriesSessions"][id], 2);
 }
 
@@ -276,21 +309,25 @@ TEST(ServerSegments, TheOrderIsSortedSoThatEqualRequestsCompareEqual) {
         t->set_tf_id(id);
     }
     const auto order = server::toSegmentOrder(r, &segments);
-    ASSERT_TRUE(std::holds_alternative<server::SegmentOrder>(order)) << std::get<server::Invalid>(order).message;
+    ASSERT_TRUE(std::holds_alternative<server::SegmentOrder>(order))
+        << std::get<server::Invalid>(order).message;
     const auto& o = std::get<server::SegmentOrder>(order);
     EXPECT_EQ(o.hiddenLabels, (std::vector<int>{0, 2, 9}));
     EXPECT_EQ(o.tfIds, (std::vector<std::pair<int, std::uint32_t>>{{2, 5}, {4, 3}}));
     // Nothing asked: nothing to check, whatever the series.
-    EXPECT_TRUE(std::holds_alternative<server::SegmentOrder>(server::toSegmentOrder(v1::Render{}, nullptr)));
+    EXPECT_TRUE(std::holds_alternative<server::SegmentOrder>(
+        server::toSegmentOrder(v1::Render{}, nullptr)));
 }
 
 TEST(ServerSegments, FramesOfDifferentSegmentsNeverShareALaunch) {
     server::RenderJob a;
     a.seriesId = "s";
-    a.tf = std::make_shared<const TransferFunction>(std::vector<TfPoint>{{0, 0, 0, 0, 0}, {1, 1, 1, 1, 1}});
+    a.tf = std::make_shared<const TransferFunction>(
+        std::vector<TfPoint>{{0, 0, 0, 0, 0}, {1, 1, 1, 1, 1}});
     a.options.width = a.options.height = 64;
     a.options.hiddenLabels = {0, 3};
-    const auto liver = std::make_shared<const TransferFunction>(std::vector<TfPoint>{{0, 0.5, 0.5, 0, 0}, {1, 0.5, 0.5, 0, 0}});
+    const auto liver = std::make_shared<const TransferFunction>(
+        std::vector<TfPoint>{{0, 0.5, 0.5, 0, 0}, {1, 0.5, 0.5, 0, 0}});
     a.segmentTfs = {{5, liver}};
     server::RenderJob b = a;
     b.options.projection.m[0][3] = 7;  // another camera: batchable
@@ -303,7 +340,8 @@ TEST(ServerSegments, FramesOfDifferentSegmentsNeverShareALaunch) {
     b.segmentTfs = {{6, liver}};
     EXPECT_FALSE(server::batchable(a, b)) << "the TF on another label";
     b.segmentTfs = {{5, std::make_shared<const TransferFunction>(*liver)}};
-    EXPECT_FALSE(server::batchable(a, b)) << "another TF object (the frontend shares one per content)";
+    EXPECT_FALSE(server::batchable(a, b))
+        << "another TF object (the frontend shares one per content)";
     b = a;
     b.options.width = 32;
     EXPECT_FALSE(server::batchable(a, b)) << "a launch renders one image size";
