@@ -202,10 +202,10 @@ struct CudaRenderer::Impl {
     GpuSampleBatching sampleBatching = GpuSampleBatching::Single;
     int raySegments = 1;  // setRaySegments: 1, 2, 4, or 0 (by the launch's frame count)
 
-    /// Pieces per ray of the breadth-first integration pass for a launch of `frames` frames.
-    int raySegmentsFor(int frames) const {
+    /// Pieces per ray of the breadth-first integration pass for a launch of `frameCount` frames.
+    int raySegmentsFor(int frameCount) const {
         if (raySegments > 0) return raySegments;
-        return frames == 1 ? 4 : frames <= 3 ? 2 : 1;
+        return frameCount == 1 ? 4 : frameCount <= 3 ? 2 : 1;
     }
     DeviceBuffer tileOrderBuffer;                  ///< the centre-first permutation of the tiles
     std::array<int, 2> tileOrderFor{0, 0};        ///< the frame size it was built for
