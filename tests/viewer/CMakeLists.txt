@@ -8,13 +8,14 @@ find_package(VTK 9.1 REQUIRED COMPONENTS GUISupportQt RenderingOpenGL2 Rendering
 
 # Test names start with "viewer." so that `ctest -R viewer` selects this suite.
 add_executable(vx_viewer_tests view_state_test.cpp render_client_test.cpp)
-target_link_libraries(vx_viewer_tests PRIVATE vx_test_support vx_viewer_logic vx_server Qt5::Core)
+# vx_kernels: the server tests' helpers (server_test_util.h) build local CpuRenderer options.
+target_link_libraries(vx_viewer_tests PRIVATE vx_test_support vx_viewer_logic vx_server vx_kernels Qt5::Core)
 set_target_properties(vx_viewer_tests PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 gtest_discover_tests(vx_viewer_tests TEST_PREFIX "viewer." DISCOVERY_TIMEOUT 60
                      PROPERTIES FIXTURES_REQUIRED test_data TIMEOUT 300 LABELS viewer)
 
 add_executable(vx_viewer_gui_tests viewer_gui_test.cpp)
-target_link_libraries(vx_viewer_gui_tests PRIVATE vx_test_support vx_viewer_widgets vx_server Qt5::Test)
+target_link_libraries(vx_viewer_gui_tests PRIVATE vx_test_support vx_viewer_widgets vx_server vx_kernels Qt5::Test)
 target_compile_definitions(vx_viewer_gui_tests PRIVATE
   VX_VIEWER_BINARY="$<TARGET_FILE:voxcast-viewer>"
   VX_TEST_OUTPUT_DIR="${CMAKE_BINARY_DIR}/test-output/viewer")
