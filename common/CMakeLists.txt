@@ -14,10 +14,11 @@ add_library(vx_common STATIC
   src/codec/png.cpp
   src/tf/transfer_function.cpp
   src/geometry/camera.cpp
-  src/geometry/navigate.cpp)
+  src/geometry/navigate.cpp
+  src/core/thread_pool.cpp)
 target_include_directories(vx_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(vx_common
-  PUBLIC nlohmann_json::nlohmann_json
+  PUBLIC nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE vx_warnings DCMTK::dcmdata DCMTK::dcmimgle DCMTK::dcmjpeg DCMTK::dcmjpls DCMTK::dcmseg DCMTK::dcmfg
           DCMTK::dcmiod vx_nifti vx_teem PNG::PNG)
 target_compile_definitions(vx_common PRIVATE

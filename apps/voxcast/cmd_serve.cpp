@@ -21,6 +21,9 @@ struct ServeArgs {
     double cacheBudgetMb = 0;
     double sessionTimeout = net::kDefaultSessionTimeoutS;
     int encoders = 2;
+    int jpegStripThreads = 4;
+    std::string gpuSkip = "fused";
+    int raySegments = 1;
     bool insecure = false;
 };
 }  // namespace
@@ -48,6 +51,16 @@ Command addServeCommand(CLI::App& app) {
     cmd->add_option("--session-timeout", a->sessionTimeout, "Seconds after which a silent client's session is freed")
         ->capture_default_str();
     cmd->add_option("--encoders", a->encoders, "Encoder threads (JPEG/PNG/zstd)")->capture_default_str();
+    cmd->add_option("--jpeg-strip-threads", a->jpegStripThreads,
+                    "Threads each encoder gives the strips of one JPEG frame, for clients that ask for "
+                    "strips (Render.jpeg_strips)")
+        ->capture_default_str();
+    cmd->add_option("--gpu-skip", a->gpuSkip, "CUDA devices' empty-space skipping: fused or breadth-first (TR §4.2)")
+        ->capture_default_str();
+    cmd->add_option("--ray-segments", a->raySegments,
+                    "CUDA devices with --gpu-skip breadth-first: pieces per ray, 1, 2, 4, or 0 (4 for a lone "
+                    "frame, fewer for batches)")
+        ->capture_default_str();
     cmd->add_option("--curve-secret", a->curveSecret,
                     "CurveZMQ: the server's secret-key file (voxcast keygen); clients need its .pub");
     cmd->add_option("--curve-allow", a->curveAllow,
@@ -67,6 +80,11 @@ Command addServeCommand(CLI::App& app) {
         cfg.cacheBudgetBytes = std::uint64_t(a->cacheBudgetMb * 1024.0 * 1024.0);
         cfg.sessionTimeoutS = a->sessionTimeout;
         cfg.encoderThreads = a->encoders;
+        cfg.jpegStripThreads = a->jpegStripThreads;
+        if (a->gpuSkip != "fused" && a->gpuSkip != "breadth-first")
+            throw std::invalid_argument("--gpu-skip must be fused or breadth-first");
+        cfg.gpuBreadthFirst = a->gpuSkip == "breadth-first";
+        cfg.gpuRaySegments = a->raySegments;
         cfg.allowInsecureRemote = a->insecure;
         cfg.commandLogDir = a->logCommands;
         if (!a->curveSecret.empty()) {

@@ -9,7 +9,7 @@
 #include <variant>
 
 #include "skip_pyramid.h"
-#include "thread_pool.h"
+#include "vx/core/thread_pool.h"
 #include "vx/kernels/dispatch.h"
 #include "vx/kernels/march.h"
 #include "vx/kernels/samplers.h"

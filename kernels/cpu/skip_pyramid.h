@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "thread_pool.h"
+#include "vx/core/thread_pool.h"
 #include "vx/kernels/frame_params.h"
 #include "vx/tf/transfer_function.h"
 #include "vx/volume/volume.h"

@@ -65,8 +65,16 @@ if has latency; then
   if [ -x "$vx/bin/vx_server_latency" ]; then
     echo "== server latency on the CUDA device (loopback, one client, 512² interactive JPEG)"
     mkdir -p "$work/data" && ln -sf "$torso" "$work/data/torso.nrrd"
-    timeout 120 "$vx/bin/vx_server_latency" --data "$work/data" --devices cuda:0 --size 512 --frames 500 \
-      --out "$OUT/server_latency_cuda.json" 2>&1 | tail -12
+    # One JPEG per frame, then the viewer's default of four strips encoded and decoded in parallel;
+    # the fused walk, then breadth-first skipping with each ray in pieces (0: four for a lone frame).
+    for v in "1 fused 1" "4 fused 1" "4 breadth-first 0"; do
+      read -r strips skip segs <<<"$v"
+      name="server_latency_cuda_s${strips}_${skip}_r${segs}"
+      timeout 100 "$vx/bin/vx_server_latency" --data "$work/data" --devices cuda:0 --size 512 --frames 500 \
+        --jpeg-strips "$strips" --gpu-skip "$skip" --ray-segments "$segs" --out "$OUT/$name.json" >/dev/null 2>&1
+      python3 -c "import json,sys; d=json.load(open(sys.argv[1]))['ms']; print(sys.argv[2], ' '.join(f\"{k} {v['p50']:.2f}/{v['p99']:.2f}\" for k,v in d.items()))" \
+        "$OUT/$name.json" "$name" || echo "$name: failed"
+    done
   fi
 fi
 
@@ -96,7 +104,7 @@ if has ab; then
   timeout 240 "$vx/bin/voxcast" bench "$work/torso512.nrrd" --backend cuda --views 24 --shade --preintegrate --step 0.5 \
     --sampler hardware --size 512x512 --tf "$vx/presets/internal.json" --tf "$vx/presets/muscle.json" \
     --tf "$vx/presets/bones.json" --tf "$vx/presets/native.json" --gpu-skip fused breadth-first --gradient volume \
-    --sample-batching single batched --batch 1 8 --json "$OUT/cuda_ab_512_hardware.json" 2>&1 | tail -1
+    --ray-segments 1 2 4 --batch 1 8 --json "$OUT/cuda_ab_512_hardware.json" 2>&1 | tail -1
 fi
 
 if has bench || has ab; then
@@ -107,7 +115,7 @@ for f in sorted(glob.glob(os.path.join(sys.argv[1], "cuda_*.json"))):
     for e in d.get("orbit", []):
         b = {x["frames"]: x for x in e["batches"]}
         sk = e["skip"]
-        print(f"{os.path.basename(f):24s} {os.path.basename(e['tf']):14s} {e.get('skipScheme',''):13s} {e.get('gradient',''):10s} {e.get('tileOrder',''):12s} {e.get('sampleBatching',''):7s} "
+        print(f"{os.path.basename(f):24s} {os.path.basename(e['tf']):14s} {e.get('skipScheme',''):13s} {e.get('gradient',''):10s} {e.get('tileOrder',''):12s} {e.get('sampleBatching',''):7s} seg{e.get('raySegments',1)} "
               f"kernel {sk['kernelMedianMs']:.3f} p95 {sk['kernelP95Ms']:.3f} total {sk['totalMedianMs']:.3f} "
               f"pass {sk.get('skipPassMedianMs', 0):.3f} | noskip {e['noSkip']['kernelMedianMs']:.3f} (x{e['skipSpeedup']:.2f}) | "
               + " ".join(f"B{k}: {v['kernelPerFrameMedianMs']:.3f}ms {v['framesPerSecond']:.0f}fps" for k, v in b.items())

@@ -4,8 +4,8 @@
 // not a test: its figures go to docs/BENCHMARKS.md with the machine and the command.
 //
 //   vx_server_latency --data DIR [--series ID] [--devices cpu|cuda:0] [--size 512] [--frames 200]
-//                     [--codec jpeg|png|raw] [--quality 90] [--sampler hardware|software]
-//                     [--no-shade] [--no-preintegrate]
+//                     [--codec jpeg|png|raw] [--quality 85] [--jpeg-strips 4] [--sampler hardware|software]
+//                     [--gpu-skip fused|breadth-first] [--ray-segments 0|1|2|4] [--no-shade] [--no-preintegrate]
 //                     [--server ADDR (an external server instead of an in-process one)] [--out F.json]
 #include <algorithm>
 #include <chrono>
@@ -26,8 +26,9 @@ using vx::latencySummary;
 
 int main(int argc, char** argv) {
     CLI::App app{"End-to-end latency of interactive frames from a voxcast server on loopback, as JSON."};
-    std::string data, series, devices = "cpu", server, codec = "jpeg", sampler = "hardware", out;
-    int size = 512, frames = 200, warmup = 10, quality = 85;
+    std::string data, series, devices = "cpu", server, codec = "jpeg", sampler = "hardware", gpuSkip = "fused", out;
+    int raySegments = 1;
+    int size = 512, frames = 200, warmup = 10, quality = 85, jpegStrips = 4;
     bool shade = true, preintegrate = true;
     app.add_option("--data", data, "Data root for the in-process server");
     app.add_option("--series", series, "Series id [default: the catalog's first]");
@@ -38,8 +39,17 @@ int main(int argc, char** argv) {
     app.add_option("--warmup", warmup, "Untimed frames first")->capture_default_str();
     app.add_option("--codec", codec, "jpeg | png | raw")->capture_default_str();
     app.add_option("--quality", quality, "JPEG quality (below 90: 4:2:0 chroma)")->capture_default_str();
+    app.add_option("--jpeg-strips", jpegStrips,
+                   "JPEG frames in up to this many strips, encoded and decoded in parallel (the viewer's "
+                   "default); 1: one JPEG")
+        ->capture_default_str();
     app.add_option("--sampler", sampler, "CUDA sampler: hardware (the viewer's interactive frames) or software")
         ->check(CLI::IsMember({"hardware", "software"}))
+        ->capture_default_str();
+    app.add_option("--gpu-skip", gpuSkip, "In-process server's CUDA skipping: fused or breadth-first")
+        ->check(CLI::IsMember({"fused", "breadth-first"}))
+        ->capture_default_str();
+    app.add_option("--ray-segments", raySegments, "In-process server's pieces per ray (breadth-first): 0, 1, 2, 4")
         ->capture_default_str();
     app.add_flag("--shade,!--no-shade", shade, "Gradient shading [default: on]");
     app.add_flag("--preintegrate,!--no-preintegrate", preintegrate, "Pre-integration [default: on]");
@@ -53,6 +63,8 @@ int main(int argc, char** argv) {
             cfg.listen = {"tcp://127.0.0.1:0"};
             cfg.dataDir = data;
             cfg.devices = vx::server::parseDeviceList(devices);
+            cfg.gpuBreadthFirst = gpuSkip == "breadth-first";
+            cfg.gpuRaySegments = raySegments;
             cfg.log = [](const std::string& l) { std::fprintf(stderr, "server: %s\n", l.c_str()); };
             srv = std::make_unique<vx::server::Server>(cfg);
             server = srv->endpoints().front();
@@ -60,6 +72,7 @@ int main(int argc, char** argv) {
         vx::net::ClientOptions co;
         co.address = server;
         co.clientName = "vx_server_latency";
+        co.jpegStrips = jpegStrips;
         vx::net::Client client(co);
         const auto hello = client.hello();
         if (series.empty()) series = client.listSeries().at(0).id;
@@ -105,9 +118,12 @@ int main(int argc, char** argv) {
                          {"size", {size, size}},
                          {"codec", codec},
                          {"quality", q.quality},
+                         {"jpegStrips", jpegStrips},
                          {"shade", shade},
                          {"preintegrate", preintegrate},
                          {"sampler", sampler},
+                         {"gpuSkip", gpuSkip},
+                         {"raySegments", raySegments},
                          {"frames", frames},
                          {"meanEncodedBytes", frames ? double(bytes) / frames : 0.0},
                          {"ms",

@@ -147,6 +147,8 @@ void deviceLoop(zmq::context_t& ctx, DeviceWorkerConfig& cfg) {
                     progress(kReadShareOfLoad, "preparing " + cfg.name);
                     if (cfg.spec.kind == DeviceKind::Cuda) {
                         r->cuda = std::make_unique<CudaRenderer>(r->volume, cfg.spec.index);
+                        if (cfg.gpuBreadthFirst) r->cuda->setSkipScheme(GpuSkipScheme::BreadthFirst);
+                        r->cuda->setRaySegments(cfg.gpuRaySegments);
                         if (loaded.labels) r->cuda->setLabels(*loaded.labels);
                         r->bytes = r->cuda->deviceBytes();
                     } else {

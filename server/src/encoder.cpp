@@ -1,6 +1,7 @@
 #include "encoder.h"
 
 #include "messages.h"
+#include "vx/core/thread_pool.h"
 #include "vx/net/image_codec.h"
 
 namespace vx::server {
@@ -12,7 +13,10 @@ namespace v1 = voxcast::v1;
 /// smaller and encode + decode take 1.2 ms less (1.7 + 1.5 → 0.9 + 1.0 ms).
 constexpr int kDefaultInteractiveJpegQuality = 85;
 
-void runEncoder(zmq::context_t& ctx, const std::string& inEndpoint, const std::string& eventEndpoint) {
+void runEncoder(zmq::context_t& ctx, const std::string& inEndpoint, const std::string& eventEndpoint,
+                int stripThreads) {
+    // This encoder's own helpers for one frame's strips, so encoders never wait for each other.
+    ThreadPool strips(stripThreads);
     try {
         zmq::socket_t in(ctx, zmq::socket_type::pull);
         zmq::socket_t events(ctx, zmq::socket_type::push);
@@ -31,14 +35,21 @@ void runEncoder(zmq::context_t& ctx, const std::string& inEndpoint, const std::s
             o.renderedOn = e.device;
             o.reply.set_request_id(j.to.requestId);
             const auto t0 = Clock::now();
+            net::JpegStrips layout;
             try {
                 if (j.codec == v1::CODEC_RAW_FLOAT) {
                     o.image = net::encodeRawFloat(e.rgba, j.quality == 0 ? 3 : j.quality);
                 } else {
                     if (e.rgba8.empty()) e.rgba8 = net::quantizeRgba8(e.rgba);
-                    o.image = j.codec == v1::CODEC_PNG
-                                  ? net::encodePngRgba(e.rgba8, w, h)
-                                  : net::encodeJpeg(e.rgba8, w, h, j.quality == 0 ? kDefaultInteractiveJpegQuality : j.quality);
+                    const int quality = j.quality == 0 ? kDefaultInteractiveJpegQuality : j.quality;
+                    if (j.codec == v1::CODEC_PNG) {
+                        o.image = net::encodePngRgba(e.rgba8, w, h);
+                    } else if (net::jpegStripRows(h, j.jpegStrips, quality).size() > 1) {
+                        layout = net::encodeJpegStrips(e.rgba8, w, h, quality, j.jpegStrips, &strips);
+                        o.image = std::move(layout.bytes);
+                    } else {
+                        o.image = net::encodeJpeg(e.rgba8, w, h, quality);
+                    }
                 }
             } catch (const std::exception& ex) {
                 o.image.clear();
@@ -57,6 +68,10 @@ void runEncoder(zmq::context_t& ctx, const std::string& inEndpoint, const std::s
             f.set_encode_ms(msBetween(t0, Clock::now()));
             f.set_device(e.deviceName);
             f.set_samples(e.samples);
+            for (std::size_t i = 0; i < layout.stripRows.size(); ++i) {
+                f.add_strip_bytes(layout.stripBytes[i]);
+                f.add_strip_rows(layout.stripRows[i]);
+            }
             sendObject(events, Event{std::move(o)});
         }
     } catch (const zmq::error_t&) {

@@ -10,6 +10,7 @@ namespace vx::server {
 
 /// Runs one encoder until the context terminates. Binds `inEndpoint`, pushes Events to
 /// `eventEndpoint`. `bound` is called once the PULL socket is bound.
-void runEncoder(zmq::context_t& ctx, const std::string& inEndpoint, const std::string& eventEndpoint);
+void runEncoder(zmq::context_t& ctx, const std::string& inEndpoint, const std::string& eventEndpoint,
+                int stripThreads);
 
 }  // namespace vx::server

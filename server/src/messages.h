@@ -49,6 +49,7 @@ struct RenderJob {
     bool hardwareSampler = false;
     voxcast::v1::Codec codec = voxcast::v1::CODEC_JPEG;
     int quality = 0;
+    int jpegStrips = 1;  ///< JPEG frames: the most strips the client decodes (Render.jpeg_strips)
 };
 
 /// Load a series (after dropping `evict`), then answer the OpenVolume requests waiting for it.

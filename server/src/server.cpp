@@ -22,6 +22,7 @@
 #include "vx/core/utc_time.h"
 #include "vx/io/presets.h"
 #include "vx/kernels/gpu_devices.h"
+#include "vx/net/image_codec.h"
 #include "vx/net/protocol.h"
 #include "wire.h"
 
@@ -620,6 +621,7 @@ private:
         job.hardwareSampler = r.hardware_sampler();
         job.codec = r.codec();
         job.quality = int(r.quality());
+        job.jpegStrips = int(std::min<std::uint32_t>(r.jpeg_strips(), net::kMaxJpegStrips));
         enqueueRender(d, std::move(job));
     }
 
@@ -964,6 +966,10 @@ Server::Server(ServerConfig config) : mImpl(std::make_unique<Impl>()) {
     if (!(cfg.sessionTimeoutS > 0)) throw std::invalid_argument("--session-timeout must be positive");
     if (cfg.encoderThreads < 1 || cfg.encoderThreads > 64)
         throw std::invalid_argument("the encoder pool takes 1 … 64 threads");
+    if (cfg.gpuRaySegments != 0 && cfg.gpuRaySegments != 1 && cfg.gpuRaySegments != 2 && cfg.gpuRaySegments != 4)
+        throw std::invalid_argument("--ray-segments takes 0, 1, 2 or 4");
+    if (cfg.jpegStripThreads < 1 || cfg.jpegStripThreads > net::kMaxJpegStrips)
+        throw std::invalid_argument("--jpeg-strip-threads must lie in 1 … " + std::to_string(net::kMaxJpegStrips));
     for (const auto& ep : cfg.listen)
         if (cfg.curveSecretKey.empty() && !isLocalEndpoint(ep) && !cfg.allowInsecureRemote)
             throw std::invalid_argument("refusing to listen on " + ep +
@@ -1026,7 +1032,9 @@ Server::Server(ServerConfig config) : mImpl(std::make_unique<Impl>()) {
     std::vector<std::string> encoderEndpoints;
     for (int i = 0; i < cfg.encoderThreads; ++i) {
         encoderEndpoints.push_back("inproc://vx-encoder-" + std::to_string(i));
-        s.threads.emplace_back([&s, ep = encoderEndpoints.back()] { runEncoder(s.ctx, ep, "inproc://vx-events"); });
+        s.threads.emplace_back([&s, ep = encoderEndpoints.back(), n = cfg.jpegStripThreads] {
+            runEncoder(s.ctx, ep, "inproc://vx-events", n);
+        });
     }
     std::vector<DeviceWorkerConfig> workers;
     for (std::size_t d = 0; d < states.size(); ++d) {
@@ -1038,6 +1046,8 @@ Server::Server(ServerConfig config) : mImpl(std::make_unique<Impl>()) {
         w.eventEndpoint = "inproc://vx-events";
         w.encoderEndpoints = encoderEndpoints;
         w.testRenderDelayMs = cfg.testRenderDelayMs;
+        w.gpuBreadthFirst = cfg.gpuBreadthFirst;
+        w.gpuRaySegments = cfg.gpuRaySegments;
         w.log = s.log;
         workers.push_back(std::move(w));
     }

@@ -48,7 +48,7 @@ std::variant<RenderOptions, Invalid> toRenderOptions(const v1::Render& r, const 
     o.mode = static_cast<IntegrationMode>(int(r.mode()));
     if (!v1::Codec_IsValid(r.codec())) return invalid("Unknown codec " + std::to_string(r.codec()) + ".");
     if (r.codec() == v1::CODEC_JPEG && r.quality() > 100)
-        return invalid("JPEG quality must lie in 1 … 100 (0: the default, 90).");
+        return invalid("JPEG quality must lie in 1 … 100 (0: the server's default).");
     if (r.codec() == v1::CODEC_RAW_FLOAT && r.quality() > 19)
         return invalid("The zstd level of a raw-float frame must lie in 1 … 19 (0: the default, 3).");
     o.step = r.step() == 0.0f ? 0.5f : r.step();

@@ -6,6 +6,7 @@
 
 #include "placement.h"
 #include "validate.h"
+#include "vx/core/thread_pool.h"
 #include "vx/net/image_codec.h"
 #include "vx/net/protocol.h"
 #include "vx/server/server.h"
@@ -204,6 +205,85 @@ TEST(Codecs, RoundTrips) {
     ASSERT_EQ(dj.size(), q.size());
     EXPECT_EQ(dj[3], 255);
     EXPECT_THROW(net::decodeJpeg(std::vector<std::uint8_t>{1, 2, 3}, w, h), std::runtime_error);
+}
+
+// JPEG strips (Render.jpeg_strips): 4:4:4 strips decode to exactly the one-JPEG frame; at 4:2:0
+// only the two rows at each strip edge differ (the decoder's chroma upsampling reads the
+// neighbouring chroma row, which a strip does not have), and the error against the source does not
+// grow by more than 0.05 dB of PSNR.
+TEST(Codecs, JpegStripsDecodeToTheOneJpegFrame) {
+    const int w = 512, h = 300;
+    std::vector<std::uint8_t> img(std::size_t(w * h * 4));
+    std::mt19937 rng(5);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            std::uint8_t* p = &img[std::size_t((y * w + x) * 4)];
+            const double v = 0.5 + 0.4 * std::sin(x * 0.05) * std::cos(y * 0.07);
+            p[0] = std::uint8_t(255 * v);
+            p[1] = std::uint8_t(255 * v * v);
+            p[2] = std::uint8_t((x * y) % 200 + int(rng() % 40));
+            p[3] = 255;
+        }
+    ThreadPool pool(3);
+    for (const int quality : {85, 95}) {
+        SCOPED_TRACE("quality " + std::to_string(quality));
+        const auto one = net::decodeJpeg(net::encodeJpeg(img, w, h, quality), w, h);
+        const auto strips = net::encodeJpegStrips(img, w, h, quality, 4, &pool);
+        EXPECT_EQ(strips.stripRows, (std::vector<std::uint32_t>{80, 80, 80, 60}));
+        const auto back = net::decodeJpegStrips(strips.bytes, strips.stripBytes, strips.stripRows, w, h, &pool);
+        const auto serial = net::decodeJpegStrips(strips.bytes, strips.stripBytes, strips.stripRows, w, h, nullptr);
+        EXPECT_EQ(back, serial);
+        ASSERT_EQ(back.size(), one.size());
+        double seOne = 0, seStrips = 0;
+        for (int y = 0; y < h; ++y) {
+            const bool edge = y == 79 || y == 80 || y == 159 || y == 160 || y == 239 || y == 240;
+            for (int x = 0; x < w; ++x)
+                for (int c = 0; c < 4; ++c) {
+                    const std::size_t i = std::size_t((y * w + x) * 4 + c);
+                    if (quality >= 90 || !edge) {
+                        ASSERT_EQ(back[i], one[i]) << "row " << y << " column " << x;
+                    }
+                    if (c == 3) continue;
+                    seOne += std::pow(double(one[i]) - img[i], 2);
+                    seStrips += std::pow(double(back[i]) - img[i], 2);
+                }
+        }
+        EXPECT_LE(10 * std::log10(seStrips / seOne), 0.05);
+    }
+    // Strips are whole MCU rows, ≥ 64 rows each, at most kMaxJpegStrips.
+    EXPECT_EQ(net::jpegStripRows(100, 4, 85), (std::vector<std::uint32_t>{100}));
+    EXPECT_EQ(net::jpegStripRows(512, 4, 85), (std::vector<std::uint32_t>{128, 128, 128, 128}));
+    EXPECT_EQ(net::jpegStripRows(200, 3, 95), (std::vector<std::uint32_t>{72, 72, 56}));
+    EXPECT_EQ(net::jpegStripRows(4096, 1000, 85).size(), std::size_t(net::kMaxJpegStrips));
+}
+
+// The strips' layout comes from the other end of the wire: every inconsistency is an error.
+TEST(Codecs, JpegStripsRejectABadLayout) {
+    const int w = 64, h = 256;
+    std::vector<std::uint8_t> img(std::size_t(w * h * 4), 128);
+    const auto s = net::encodeJpegStrips(img, w, h, 85, 4, nullptr);
+    ASSERT_EQ(s.stripRows.size(), 4u);
+    using V = std::vector<std::uint32_t>;
+    auto decode = [&](const std::vector<std::uint8_t>& bytes, const V& lengths, const V& rows) {
+        return net::decodeJpegStrips(bytes, lengths, rows, w, h, nullptr);
+    };
+    EXPECT_NO_THROW(decode(s.bytes, s.stripBytes, s.stripRows));
+    V longer = s.stripBytes;
+    longer[1] += 1;
+    EXPECT_THROW(decode(s.bytes, longer, s.stripRows), std::runtime_error);  // lengths ≠ data
+    V swapped = s.stripBytes;
+    std::swap(swapped[0], swapped[1]);
+    swapped[0] += 5;
+    swapped[1] -= 5;  // same total, strips cut in the wrong places
+    EXPECT_THROW(decode(s.bytes, swapped, s.stripRows), std::runtime_error);
+    EXPECT_THROW(decode(s.bytes, s.stripBytes, V{64, 64, 64, 63}), std::runtime_error);  // rows ≠ height
+    EXPECT_THROW(decode(s.bytes, s.stripBytes, V{128, 64, 64, 0}), std::runtime_error);  // a strip of no rows
+    EXPECT_THROW(decode(s.bytes, s.stripBytes, V{64, 64, 64}), std::runtime_error);  // counts differ
+    EXPECT_THROW(decode(s.bytes, V{}, V{}), std::runtime_error);
+    EXPECT_THROW(decode(s.bytes, V(100, 1), V(100, 1)), std::runtime_error);  // too many strips
+    auto corrupt = s.bytes;
+    for (std::size_t i = s.stripBytes[0]; i < s.stripBytes[0] + 20; ++i) corrupt[i] = 0;
+    EXPECT_THROW(decode(corrupt, s.stripBytes, s.stripRows), std::runtime_error);
 }
 
 }  // namespace

@@ -123,6 +123,7 @@ int main(int argc, char** argv) {
     vx::net::ClientOptions options;
     options.clientName = "voxcast-viewer";
     options.timeoutMs = timeoutS * 1000;
+    options.jpegStrips = 4;  // interactive frames decoded on 4 threads (docs/BENCHMARKS.md)
     if (!serverKey.empty()) {
         options.serverPublicKey = vx::net::publicKeyArgument(serverKey);
         if (!clientKey.empty()) options.clientSecretKey = vx::net::readSecretKeyFile(clientKey);

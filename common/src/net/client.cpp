@@ -9,6 +9,7 @@
 
 #include <zmq.hpp>
 
+#include "vx/core/thread_pool.h"
 #include "vx/net/image_codec.h"
 #include "vx/net/protocol.h"
 #include "wire.h"
@@ -83,6 +84,7 @@ struct Client::Impl {
     std::map<std::uint64_t, Clock::time_point> renderSent;
     std::array<std::uint8_t, 32> pub{}, sec{};
     int serverMinor = -1;  ///< HelloReply.minor of the session's server (−1 before the first Hello)
+    std::unique_ptr<ThreadPool> stripPool;  // decodes JPEG strips; made at the first striped frame
 
     explicit Impl(ClientOptions o) : opts(std::move(o)) {
         if (opts.address.rfind("tcp://", 0) != 0 && opts.address.rfind("ipc://", 0) != 0 &&
@@ -311,6 +313,7 @@ struct Client::Impl {
         r.set_interactive(q.interactive);
         r.set_codec(toProto(q.codec));
         r.set_quality(static_cast<std::uint32_t>(std::max(0, q.quality)));
+        if (q.codec == Codec::Jpeg && opts.jpegStrips > 1) r.set_jpeg_strips(std::uint32_t(opts.jpegStrips));
         return req;
     }
 
@@ -351,7 +354,15 @@ struct Client::Impl {
                 break;
             default:
                 out.codec = Codec::Jpeg;
-                out.rgba8 = decodeJpeg(d.image, out.width, out.height);
+                if (f.strip_rows_size() > 0 || f.strip_bytes_size() > 0) {
+                    if (!stripPool) stripPool = std::make_unique<ThreadPool>(std::clamp(opts.jpegStrips, 1, kMaxJpegStrips));
+                    const std::span<const std::uint32_t> bytes(f.strip_bytes().data(), std::size_t(f.strip_bytes_size()));
+                    const std::span<const std::uint32_t> rows(f.strip_rows().data(), std::size_t(f.strip_rows_size()));
+                    out.rgba8 = decodeJpegStrips(d.image, bytes, rows, out.width, out.height, stripPool.get());
+                    out.jpegStrips = int(rows.size());
+                } else {
+                    out.rgba8 = decodeJpeg(d.image, out.width, out.height);
+                }
                 break;
         }
         out.times.decodeMs = msSince(t0);

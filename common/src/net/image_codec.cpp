@@ -1,14 +1,20 @@
 #include "vx/net/image_codec.h"
 
+#include <algorithm>
 #include <cmath>
 #include <csetjmp>
 #include <cstring>
+#include <exception>
+#include <functional>
+#include <mutex>
 #include <stdexcept>
 #include <string>
 
 #include <png.h>
 #include <turbojpeg.h>
 #include <zstd.h>
+
+#include "vx/core/thread_pool.h"
 
 namespace vx::net {
 
@@ -46,17 +52,18 @@ struct TjHandle {
 
 }  // namespace
 
-std::vector<std::uint8_t> encodeJpeg(const std::vector<std::uint8_t>& rgba8, int width, int height,
-                                     int quality) {
-    if (rgba8.size() != std::size_t(width) * std::size_t(height) * 4)
-        throw std::invalid_argument("RGBA8 size does not match width × height");
+namespace {
+
+int jpegSubsampling(int quality) { return quality >= 90 ? TJSAMP_444 : TJSAMP_420; }
+
+/// JPEG of `rows` rows of an RGBA8 frame `width` pixels wide starting at `first`.
+std::vector<std::uint8_t> compressRows(const std::uint8_t* first, int width, int rows, int quality) {
     thread_local TjHandle tj(true);
     unsigned char* buf = nullptr;
     unsigned long size = 0;
     // Pre-multiplied RGB is the image over black; TJPF_RGBX ignores the α byte.
-    const int subsamp = quality >= 90 ? TJSAMP_444 : TJSAMP_420;
-    if (tjCompress2(tj.h, rgba8.data(), width, 0, height, TJPF_RGBX, &buf, &size, subsamp, quality,
-                    TJFLAG_FASTDCT) != 0) {
+    if (tjCompress2(tj.h, first, width, width * 4, rows, TJPF_RGBX, &buf, &size, jpegSubsampling(quality),
+                    quality, TJFLAG_FASTDCT) != 0) {
         const std::string why = tjGetErrorStr2(tj.h);
         tjFree(buf);
         throw std::runtime_error("JPEG encoding failed: " + why);
@@ -66,20 +73,122 @@ std::vector<std::uint8_t> encodeJpeg(const std::vector<std::uint8_t>& rgba8, int
     return out;
 }
 
-std::vector<std::uint8_t> decodeJpeg(std::span<const std::uint8_t> data, int width, int height) {
+/// Decodes a JPEG of exactly width × rows into `dst` (RGBA8, pitch width · 4).
+void decompressRows(std::span<const std::uint8_t> data, std::uint8_t* dst, int width, int rows) {
     thread_local TjHandle tj(false);
     int w = 0, h = 0, subsamp = 0, colorspace = 0;
     if (tjDecompressHeader3(tj.h, data.data(), static_cast<unsigned long>(data.size()), &w, &h,
                             &subsamp, &colorspace) != 0)
         throw std::runtime_error(std::string("not a JPEG image: ") + tjGetErrorStr2(tj.h));
-    if (w != width || h != height)
+    if (w != width || h != rows)
         throw std::runtime_error("the JPEG is " + std::to_string(w) + "x" + std::to_string(h) +
-                                 ", expected " + std::to_string(width) + "x" +
-                                 std::to_string(height));
-    std::vector<std::uint8_t> out(std::size_t(w) * std::size_t(h) * 4);
-    if (tjDecompress2(tj.h, data.data(), static_cast<unsigned long>(data.size()), out.data(), w, 0,
-                      h, TJPF_RGBA, TJFLAG_FASTDCT) != 0)
+                                 ", expected " + std::to_string(width) + "x" + std::to_string(rows));
+    if (tjDecompress2(tj.h, data.data(), static_cast<unsigned long>(data.size()), dst, w, w * 4, h,
+                      TJPF_RGBA, TJFLAG_FASTDCT) != 0)
         throw std::runtime_error(std::string("JPEG decoding failed: ") + tjGetErrorStr2(tj.h));
+}
+
+/// Runs fn(0 … count − 1) on the pool, or in this thread without one; rethrows the first error.
+void forEachStrip(ThreadPool* pool, int count, const std::function<void(int)>& fn) {
+    if (!pool || count <= 1) {
+        for (int i = 0; i < count; ++i) fn(i);
+        return;
+    }
+    std::mutex m;
+    std::exception_ptr error;
+    pool->parallelFor(count, [&](int i) {
+        try {
+            fn(i);
+        } catch (...) {
+            std::lock_guard<std::mutex> lock(m);
+            if (!error) error = std::current_exception();
+        }
+    });
+    if (error) std::rethrow_exception(error);
+}
+
+}  // namespace
+
+std::vector<std::uint8_t> encodeJpeg(const std::vector<std::uint8_t>& rgba8, int width, int height,
+                                     int quality) {
+    if (rgba8.size() != std::size_t(width) * std::size_t(height) * 4)
+        throw std::invalid_argument("RGBA8 size does not match width × height");
+    return compressRows(rgba8.data(), width, height, quality);
+}
+
+std::vector<std::uint8_t> decodeJpeg(std::span<const std::uint8_t> data, int width, int height) {
+    if (width <= 0 || height <= 0) throw std::runtime_error("a JPEG frame of no pixels");
+    std::vector<std::uint8_t> out(std::size_t(width) * std::size_t(height) * 4);
+    decompressRows(data, out.data(), width, height);
+    return out;
+}
+
+std::vector<std::uint32_t> jpegStripRows(int height, int strips, int quality) {
+    const int mcuRows = jpegSubsampling(quality) == TJSAMP_420 ? 16 : 8;
+    strips = std::clamp(strips, 1, kMaxJpegStrips);
+    strips = std::max(1, std::min(strips, height / kMinJpegStripRows));
+    // Equal strips rounded up to whole MCU rows; the last takes what is left.
+    const int rows = (height + strips - 1) / strips;
+    const int stripRows = (rows + mcuRows - 1) / mcuRows * mcuRows;
+    std::vector<std::uint32_t> out;
+    for (int y = 0; y < height; y += stripRows) out.push_back(std::uint32_t(std::min(stripRows, height - y)));
+    return out;
+}
+
+JpegStrips encodeJpegStrips(const std::vector<std::uint8_t>& rgba8, int width, int height,
+                            int quality, int strips, ThreadPool* pool) {
+    if (width <= 0 || height <= 0 || rgba8.size() != std::size_t(width) * std::size_t(height) * 4)
+        throw std::invalid_argument("RGBA8 size does not match width × height");
+    JpegStrips out;
+    out.stripRows = jpegStripRows(height, strips, quality);
+    const int n = int(out.stripRows.size());
+    std::vector<std::size_t> firstRow(std::size_t(n), 0);
+    for (int i = 1; i < n; ++i) firstRow[std::size_t(i)] = firstRow[std::size_t(i - 1)] + out.stripRows[std::size_t(i - 1)];
+    std::vector<std::vector<std::uint8_t>> parts(static_cast<std::size_t>(n));
+    forEachStrip(pool, n, [&](int i) {
+        parts[std::size_t(i)] = compressRows(rgba8.data() + firstRow[std::size_t(i)] * std::size_t(width) * 4, width,
+                                             int(out.stripRows[std::size_t(i)]), quality);
+    });
+    for (const auto& p : parts) {
+        out.stripBytes.push_back(std::uint32_t(p.size()));
+        out.bytes.insert(out.bytes.end(), p.begin(), p.end());
+    }
+    return out;
+}
+
+std::vector<std::uint8_t> decodeJpegStrips(std::span<const std::uint8_t> data,
+                                           std::span<const std::uint32_t> stripBytes,
+                                           std::span<const std::uint32_t> stripRows, int width,
+                                           int height, ThreadPool* pool) {
+    if (width <= 0 || height <= 0) throw std::runtime_error("a JPEG frame of no pixels");
+    if (stripBytes.empty() || stripBytes.size() != stripRows.size() || stripBytes.size() > std::size_t(kMaxJpegStrips))
+        throw std::runtime_error("the JPEG strips' lengths and rows do not match (" + std::to_string(stripBytes.size()) +
+                                 " and " + std::to_string(stripRows.size()) + " of at most " +
+                                 std::to_string(kMaxJpegStrips) + ")");
+    std::uint64_t bytes = 0, rows = 0;
+    for (std::size_t i = 0; i < stripBytes.size(); ++i) {
+        bytes += stripBytes[i];
+        rows += stripRows[i];
+        if (stripRows[i] == 0) throw std::runtime_error("a JPEG strip of no rows");
+    }
+    if (bytes != data.size())
+        throw std::runtime_error("the JPEG strips' lengths add up to " + std::to_string(bytes) + " bytes, not the " +
+                                 std::to_string(data.size()) + " sent");
+    if (rows != std::uint64_t(height))
+        throw std::runtime_error("the JPEG strips' rows add up to " + std::to_string(rows) + ", not the height " +
+                                 std::to_string(height));
+    const std::size_t n = stripBytes.size();
+    std::vector<std::size_t> offset(n, 0), firstRow(n, 0);
+    for (std::size_t i = 1; i < n; ++i) {
+        offset[i] = offset[i - 1] + stripBytes[i - 1];
+        firstRow[i] = firstRow[i - 1] + stripRows[i - 1];
+    }
+    std::vector<std::uint8_t> out(std::size_t(width) * std::size_t(height) * 4);
+    forEachStrip(pool, int(n), [&](int k) {
+        const std::size_t i = std::size_t(k);
+        decompressRows(data.subspan(offset[i], stripBytes[i]), out.data() + firstRow[i] * std::size_t(width) * 4,
+                       width, int(stripRows[i]));
+    });
     return out;
 }
 

@@ -58,6 +58,9 @@ struct ClientOptions {
     std::string serverPublicKey; ///< Z85 (40 characters); empty: no CurveZMQ
     std::string clientSecretKey; ///< Z85; empty with a server key: an ephemeral key pair
     std::string clientName = "voxcast";
+    /// Ask for interactive JPEG frames in up to this many strips, decoded on as many threads (the
+    /// server encodes them in parallel too): −1 ms or so end to end at 512². 1: one JPEG, no threads.
+    int jpegStrips = 1;
 };
 
 struct HelloInfo {
@@ -139,6 +142,7 @@ struct RenderResult {
     std::vector<std::uint8_t> rgba8;  ///< JPEG (α = 255) or PNG (pre-multiplied) frames
     std::vector<float> rgba;          ///< RawFloat frames: pre-multiplied float RGBA
     std::size_t encodedBytes = 0;
+    int jpegStrips = 1;               ///< JPEG frames: the strips it came in (ClientOptions::jpegStrips)
     FrameTimes times;
     std::string device;
     std::uint64_t samples = 0;

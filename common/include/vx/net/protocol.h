@@ -12,7 +12,7 @@ namespace vx::net {
 /// Frame 0 of every message: the magic, then the major and minor version, one byte each.
 inline constexpr char kMagic[4] = {'V', 'X', 'C', 'P'};
 inline constexpr std::uint8_t kProtocolMajor = 1;
-inline constexpr std::uint8_t kProtocolMinor = 2;  ///< 1.1: VolumeInfo.histogram, LoadProgress; 1.2: segments
+inline constexpr std::uint8_t kProtocolMinor = 2;  ///< 1.1: VolumeInfo.histogram, LoadProgress; 1.2: segments, JPEG strips
 inline constexpr std::size_t kHeaderBytes = 6;
 
 /// Frames of a message as the peer's socket sees them (a DEALER: no routing identity).

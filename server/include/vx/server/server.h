@@ -36,6 +36,13 @@ struct ServerConfig {
     std::uint64_t cacheBudgetBytes = 0;  ///< default per-device budget (0: see DeviceSpec)
     double sessionTimeoutS = 60;     ///< a session silent this long is freed
     int encoderThreads = 2;
+    /// Threads each encoder gives one frame's JPEG strips (Render.jpeg_strips), itself included:
+    /// strips cut a lone client's encode time, not the pool's throughput. 1: strips one by one.
+    int jpegStripThreads = 4;
+    /// CUDA devices: the skipping scheme and the pieces per ray of a lone frame
+    /// (CudaRenderer::setSkipScheme / setRaySegments; docs/BENCHMARKS.md has the figures).
+    bool gpuBreadthFirst = false;
+    int gpuRaySegments = 1;
     /// CurveZMQ: the server's secret key (Z85); empty: plain TCP, allowed on loopback and ipc only.
     std::string curveSecretKey;
     std::vector<std::string> curveAllowedClients;  ///< Z85 public keys the ZAP handler accepts

@@ -1,4 +1,4 @@
-#include "thread_pool.h"
+#include "vx/core/thread_pool.h"
 
 namespace vx {
 
@@ -43,6 +43,7 @@ void ThreadPool::workerLoop() {
 
 void ThreadPool::parallelFor(int count, const std::function<void(int)>& fn) {
     if (count <= 0) return;
+    std::lock_guard<std::mutex> call(mCallMutex);
     std::unique_lock<std::mutex> lock(mMutex);
     mFn = &fn;
     mCount = count;

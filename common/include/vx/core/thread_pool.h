@@ -1,7 +1,9 @@
 #pragma once
-// A small fixed thread pool with a blocking parallelFor. Work items are claimed through an atomic
-// counter, so which thread renders a tile varies; results must not depend on it (each tile writes
-// only its own pixels and its own stats slot).
+/// @file thread_pool.h
+/// A small fixed thread pool with a blocking parallelFor (the CPU renderer's tiles, the JPEG
+/// strips of the server's encoders and of the client). Work items are claimed one at a time, so
+/// which thread runs an item varies; results must not depend on it (each item writes only its own
+/// output). Host only.
 
 #include <condition_variable>
 #include <cstdint>
@@ -21,6 +23,7 @@ public:
     ThreadPool& operator=(const ThreadPool&) = delete;
 
     /// Runs fn(0) … fn(count − 1) across the pool and returns when all are done. fn must not throw.
+    /// Calls from several threads are served one after the other.
     void parallelFor(int count, const std::function<void(int)>& fn);
     int size() const { return int(mWorkers.size()) + 1; }
 
@@ -29,6 +32,7 @@ private:
     void runItems(std::unique_lock<std::mutex>& lock);
 
     std::vector<std::thread> mWorkers;
+    std::mutex mCallMutex;  // one parallelFor at a time: the fields below describe one call
     std::mutex mMutex;
     std::condition_variable mWake, mDoneCv;
     const std::function<void(int)>* mFn = nullptr;
