@@ -22,8 +22,8 @@ struct ServeArgs {
     double sessionTimeout = net::kDefaultSessionTimeoutS;
     int encoders = 2;
     int jpegStripThreads = 4;
-    std::string gpuSkip = "fused";
-    int raySegments = 1;
+    std::string gpuSkip = "breadth-first";
+    int raySegments = 0;
     bool insecure = false;
 };
 }  // namespace

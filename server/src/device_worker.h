@@ -23,8 +23,8 @@ struct DeviceWorkerConfig {
     std::string eventEndpoint;                 ///< PUSH: Events to the frontend
     std::vector<std::string> encoderEndpoints; ///< PUSH: EncodeJobs, round-robin over the pool
     int testRenderDelayMs = 0;
-    bool gpuBreadthFirst = false;  ///< ServerConfig::gpuBreadthFirst
-    int gpuRaySegments = 1;        ///< ServerConfig::gpuRaySegments
+    bool gpuBreadthFirst = true;  ///< ServerConfig::gpuBreadthFirst
+    int gpuRaySegments = 0;       ///< ServerConfig::gpuRaySegments
     std::function<void(const std::string&)> log;
 };
 
