@@ -183,6 +183,10 @@ TEST(CliRender, BadOptionsAreRefusedWithTheReason) {
              {"render " + vol + out + " --backend gpu", "--backend"},
              {"render " + vol + out + " --backend cuda --sampler magic", "--sampler"},
              {"render /nonexistent" + out, "no such file"},
+             // The server's rendering and encoding knobs, refused before it binds or scans.
+             {"serve --listen tcp://127.0.0.1:0 --data /nonexistent --gpu-skip sideways", "--gpu-skip"},
+             {"serve --listen tcp://127.0.0.1:0 --data /nonexistent --ray-segments 3", "--ray-segments"},
+             {"serve --listen tcp://127.0.0.1:0 --data /nonexistent --jpeg-strip-threads 0", "--jpeg-strip-threads"},
          }) {
         const RunResult r = runVoxcast(c.args);
         EXPECT_NE(r.exitCode, 0) << c.args;
@@ -196,7 +200,8 @@ TEST(CliRender, BadOptionsAreRefusedWithTheReason) {
 TEST(CliBench, BadCudaVariantsAreRefusedBeforeAnythingLoads) {
     // Checked while parsing: the volume (here a path that does not exist) is never opened.
     for (const std::string& opt : {std::string("--gpu-skip sideways"), std::string("--gradient guess"),
-                                   std::string("--tile-order random"), std::string("--sample-batching many")}) {
+                                   std::string("--tile-order random"), std::string("--sample-batching many"),
+                                   std::string("--ray-segments 3")}) {
         const RunResult r = runVoxcast("bench /nonexistent.nrrd --backend cuda " + opt);
         EXPECT_GE(r.exitCode, 1) << opt;
         EXPECT_LE(r.exitCode, 2) << opt << ": " << r.err;  // a clean error, not a signal or abort
