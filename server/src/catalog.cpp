@@ -1,12 +1,13 @@
 #include "catalog.h"
 
-#include <algorithm>
-
 #include <dcmtk/config/osconfig.h>  // must come first
 #include <dcmtk/dcmdata/dcdeftag.h>
 #include <dcmtk/dcmdata/dcfilefo.h>
 #include <dcmtk/oflog/oflog.h>
 
+#include <algorithm>
+
+#include "vx/io/dicom_seg.h"
 #include "vx/io/volume_info.h"
 #include "vx/io/volume_io.h"
 
@@ -67,7 +68,7 @@ Catalog Catalog::scan(const fs::path& root, const std::function<void(const std::
         throw std::invalid_argument("--data " + root.string() + ": not a folder");
     std::map<std::string, DicomSeriesEntry> dicom;
     std::map<std::string, fs::path> dicomFolder;  // the common folder of each series' first file
-    std::vector<fs::path> volumeFiles, labelFiles;
+    std::vector<fs::path> volumeFiles, labelFiles, segFiles;
     for (auto it = fs::recursive_directory_iterator(
              root, fs::directory_options::follow_directory_symlink | fs::directory_options::skip_permission_denied, ec);
          it != fs::recursive_directory_iterator(); it.increment(ec)) {
@@ -85,6 +86,10 @@ Catalog Catalog::scan(const fs::path& root, const std::function<void(const std::
         if (!readDicomHeader(p, h)) continue;
         if (h.uid.empty()) {
             log("catalog: " + p.string() + ": DICOM file without a SeriesInstanceUID; skipped");
+            continue;
+        }
+        if (h.modality == "SEG") {  // a segmentation: a label map of another series, not a series
+            segFiles.push_back(p);
             continue;
         }
         auto& e = dicom[h.uid];
@@ -146,6 +151,40 @@ Catalog Catalog::scan(const fs::path& root, const std::function<void(const std::
             "x" + std::to_string(e.dims[2]) + " from " + f.filename().string());
         add(std::move(e));
     }
+    // A DICOM SEG belongs to the DICOM series it references (loadDicomSeg checks the reference and
+    // the grid), wherever the two lie under the root.
+    std::sort(segFiles.begin(), segFiles.end());
+    for (const fs::path& sf : segFiles) {
+        const std::vector<std::string> refs = dicomSegReferencedSeries(sf);
+        CatalogEntry* target = nullptr;
+        for (CatalogEntry& e : cat.mEntries)
+            if (e.dicom && std::find(refs.begin(), refs.end(), e.seriesInstanceUid) != refs.end())
+                target = &e;
+        if (target == nullptr) {
+            log("catalog: DICOM SEG " + sf.string() +
+                " ignored: it references no DICOM series of the catalog");
+            continue;
+        }
+        if (!target->labelFile.empty()) {
+            log("catalog: DICOM SEG " + sf.string() + " ignored: " + target->id +
+                " has the segmentation " + target->labelFile.filename().string() + " already");
+            continue;
+        }
+        Volume grid(target->dims, ScalarType::UInt8);
+        grid.indexToPatient = target->indexToPatient;
+        grid.seriesInstanceUid = target->seriesInstanceUid;
+        try {
+            (void)loadDicomSeg(sf, grid);
+        } catch (const std::exception& err) {
+            log(std::string("catalog: DICOM SEG ignored: ") + err.what());
+            continue;
+        }
+        target->labelFile = sf;
+        target->labelVoxels = std::uint64_t(target->dims[0]) * std::uint64_t(target->dims[1]) *
+                              std::uint64_t(target->dims[2]);
+        log("catalog: " + target->id + " has the segmentation " + sf.filename().string() +
+            " (DICOM SEG)");
+    }
     // A label map belongs to a volume of its folder (or below it) on the same grid.
     for (const fs::path& lf : labelFiles) {
         const fs::path dir = lf.parent_path();
@@ -180,7 +219,9 @@ Catalog Catalog::scan(const fs::path& root, const std::function<void(const std::
             attached = true;
             break;
         }
-        if (!attached) log("catalog: label map " + lf.string() + " matches no volume's grid; ignored");
+        if (!attached)
+            log("catalog: label map " + lf.string() +
+                " matches the grid of no volume without one; ignored");
     }
     log("catalog: " + std::to_string(cat.mEntries.size()) + " series under " + root.string());
     return cat;
@@ -207,13 +248,14 @@ LoadedSeries Catalog::load(const CatalogEntry& e, const LoadCallbacks& callbacks
                 callbacks.progress(volumeShare + f * (1.0 - volumeShare), stage);
             };
         }
-        out.labels = loadLabelMap(e.labelFile, out.volume, labelCallbacks);
+        out.labels = loadLabelMap(e.labelFile, out.volume, labelCallbacks, &out.labelNames);
     }
     return out;
 }
 
-std::vector<SegmentStats> Catalog::segments(const CatalogEntry& e, const Volume& labels) {
-    std::vector<SegmentStats> stats = segmentStatistics(labels);
+std::vector<SegmentStats> Catalog::segments(const CatalogEntry& e, const LoadedSeries& loaded) {
+    std::vector<SegmentStats> stats = segmentStatistics(*loaded.labels);
+    applyLabelNames(loaded.labelNames, stats);
     if (!e.labelTable.empty()) readLabelNames(e.labelTable, stats);
     return stats;
 }

@@ -42,6 +42,7 @@ struct CatalogEntry {
 struct LoadedSeries {
     Volume volume;
     std::optional<Volume> labels;
+    std::vector<LabelName> labelNames;  ///< the names and colours a DICOM SEG carries (NRRD: none)
 };
 
 class Catalog {
@@ -49,9 +50,11 @@ public:
     Catalog() = default;
     /// Scans `root` recursively (following folder links): DICOM files grouped into series by
     /// SeriesInstanceUID, and NRRD/NIfTI files. Each series is loaded once to learn its geometry;
-    /// series that fail to load are logged and left out. Files whose name contains "label" are label
-    /// maps: attached to the volume of the same folder (or its sub-folders) on the same grid, with
-    /// the label table (labels.csv or label_names.csv) beside the map.
+    /// series that fail to load are logged and left out. Files whose name contains "label" are
+    /// label maps: attached to the volume of the same folder (or its sub-folders) on the same grid,
+    /// with the label table (labels.csv or label_names.csv) beside the map. A DICOM SEG (modality
+    /// SEG) is attached wherever it lies to the DICOM series its Referenced Series Sequence names,
+    /// on that series' grid; it names its segments itself, and takes precedence over a label file.
     static Catalog scan(const std::filesystem::path& root,
                         const std::function<void(const std::string&)>& log);
 
@@ -62,9 +65,11 @@ public:
     /// progress of both as one load to `callbacks`. Throws LoadError.
     static LoadedSeries load(const CatalogEntry& entry, const LoadCallbacks& callbacks = {});
 
-    /// The segments of an entry's label map: segmentStatistics, named (and coloured) from its label
-    /// table by readLabelNames. Throws std::invalid_argument for a table that no longer reads.
-    static std::vector<SegmentStats> segments(const CatalogEntry& entry, const Volume& labels);
+    /// The segments of a loaded entry's label map: segmentStatistics, named (and coloured) by the
+    /// SEG's own segments or from its label table by readLabelNames. Throws std::invalid_argument
+    /// for a table that no longer reads.
+    static std::vector<SegmentStats> segments(const CatalogEntry& entry,
+                                              const LoadedSeries& loaded);
 
 private:
     std::vector<CatalogEntry> mEntries;

@@ -143,7 +143,7 @@ void deviceLoop(zmq::context_t& ctx, DeviceWorkerConfig& cfg) {
                     r->volume = std::move(loaded.volume);
                     if (loaded.labels && load->wantSegments)
                         done.segments = std::make_shared<const std::vector<SegmentStats>>(
-                            Catalog::segments(*load->entry, *loaded.labels));
+                            Catalog::segments(*load->entry, loaded));
                     progress(kReadShareOfLoad, "preparing " + cfg.name);
                     if (cfg.spec.kind == DeviceKind::Cuda) {
                         r->cuda = std::make_unique<CudaRenderer>(r->volume, cfg.spec.index);

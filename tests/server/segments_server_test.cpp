@@ -2,6 +2,10 @@
 // reports its segments' statistics in VolumeInfo, renders hidden labels and segment TFs exactly as
 // the local CpuRenderer does, refuses every bad segment field with an Error, and keeps one copy for
 // sessions of different visibility. On the real abdomen CT and its 31-label map, over loopback.
+#include <dcmtk/config/osconfig.h>  // must come first among DCMTK's headers
+#include <dcmtk/dcmdata/dcdeftag.h>
+#include <dcmtk/dcmdata/dcfilefo.h>
+
 #include <atomic>
 #include <cstring>
 #include <fstream>
@@ -15,6 +19,7 @@
 #include "server_test_util.h"
 #include "validate.h"
 #include "voxcast.pb.h"
+#include "vx/io/dicom_seg.h"
 #include "vx/io/presets.h"
 #include "vx/net/protocol.h"
 #include "vx/volume/segment_stats.h"
@@ -130,6 +135,55 @@ TEST(ServerSegments, OpenVolumeReportsTheLabelMapsStatisticsAndTheTablesNames) {
               abdomen().ct.sizeBytes() + abdomen().labels.voxelCount());
     EXPECT_TRUE(ts.log.contains("has the label map labels.nrrd (names from labels.csv)"))
         << ts.log.dump();
+}
+
+TEST(ServerSegments, ADicomSegInItsOwnFolderIsTheSeriesLabelMapWithItsSegmentNames) {
+    VX_REQUIRE_ABDOMEN();
+    ServedFolder f("srv-seg-dicom");
+    // The CT and, in a folder of its own (as archives keep them), a SEG of its 31 labels whose
+    // names differ from labels.csv, so that the names seen can only have come from the SEG.
+    fs::create_directory_symlink(abdomenDicomDir(), f.dir.path / "ct");
+    std::vector<SegmentStats> segs = segmentStatistics(abdomen().labels);
+    for (SegmentStats& s : segs) s.name = "organ " + std::to_string(s.label);
+    fs::create_directories(f.dir.path / "seg");
+    saveDicomSeg(abdomen().labels, abdomenDicomDir(), f.dir.path / "seg" / "organs.dcm", segs);
+    // A SEG of another series is ignored with a reason, and never becomes a series itself.
+    fs::create_directories(f.dir.path / "other");
+    saveDicomSeg(abdomen().labels, abdomenDicomDir(), f.dir.path / "other" / "stranger.dcm", segs);
+    {
+        DcmFileFormat ff;
+        ASSERT_TRUE(ff.loadFile((f.dir.path / "other" / "stranger.dcm").c_str()).good());
+        DcmItem* ref = nullptr;
+        ASSERT_TRUE(
+            ff.getDataset()->findAndGetSequenceItem(DCM_ReferencedSeriesSequence, ref, 0).good());
+        ASSERT_TRUE(
+            ref->putAndInsertString(DCM_SeriesInstanceUID, "1.2.826.0.1.3680043.9.9999.1").good());
+        ASSERT_TRUE(ff.saveFile((f.dir.path / "other" / "stranger.dcm").c_str()).good());
+    }
+    TestServer& ts = f.serve();
+    net::Client c(ts.clientOptions("dicom-seg"));
+    const auto series = c.listSeries();
+    ASSERT_EQ(series.size(), 1u) << ts.log.dump();
+    const net::VolumeMeta meta = c.openVolume(series[0].id);
+    const std::vector<SegmentStats> expected = segmentStatistics(abdomen().labels);
+    ASSERT_EQ(meta.segments.size(), expected.size()) << ts.log.dump();
+    for (std::size_t i = 0; i < expected.size(); ++i) {
+        EXPECT_EQ(meta.segments[i].label, expected[i].label);
+        EXPECT_EQ(meta.segments[i].voxels, expected[i].voxels) << "the SEG holds the same voxels";
+        EXPECT_EQ(meta.segments[i].name, "organ " + std::to_string(expected[i].label))
+            << "the SEG's name";
+    }
+    EXPECT_TRUE(ts.log.contains("has the segmentation organs.dcm (DICOM SEG)")) << ts.log.dump();
+    EXPECT_TRUE(
+        ts.log.contains("stranger.dcm ignored: it references no DICOM series of the catalog"))
+        << ts.log.dump();
+    // Hiding a segment of the SEG renders as the local renderer does with the NRRD's labels.
+    SegmentFrame sf;
+    sf.store(c);
+    net::RenderRequest q = sf.request(meta);
+    q.segmentTfs.clear();
+    const net::RenderResult r = c.render(q);
+    EXPECT_TRUE(sameFloats(r.rgba, sf.local(q))) << "hidden labels of the SEG";
 }
 
 TEST(ServerSegments, HiddenLabelsAndASegmentTfRenderExactlyAsTheLocalCpuRenderer) {

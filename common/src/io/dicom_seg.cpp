@@ -97,6 +97,18 @@ FG* functionalGroup(DcmSegmentation& seg, std::size_t frame, DcmFGTypes::E_FGTyp
     return g && g->getType() == type ? static_cast<FG*>(g) : nullptr;
 }
 
+/// The series UIDs of the Referenced Series Sequence (Common Instance Reference module).
+std::vector<std::string> referencedSeries(DcmItem* ds) {
+    std::vector<std::string> referenced;
+    DcmSequenceOfItems* refs = nullptr;
+    if (ds->findAndGetSequence(DCM_ReferencedSeriesSequence, refs).good() && refs)
+        for (unsigned long i = 0; i < refs->card(); ++i) {
+            const std::string uid = getString(refs->getItem(i), DCM_SeriesInstanceUID);
+            if (!uid.empty()) referenced.push_back(uid);
+        }
+    return referenced;
+}
+
 }  // namespace
 
 bool isDicomSegFile(const fs::path& file) {
@@ -109,6 +121,17 @@ bool isDicomSegFile(const fs::path& file) {
                               DCM_SOPInstanceUID);
     return getString(ff.getDataset(), DCM_SOPClassUID) == kSegmentationStorageUid ||
            getString(ff.getMetaInfo(), DCM_MediaStorageSOPClassUID) == kSegmentationStorageUid;
+}
+
+std::vector<std::string> dicomSegReferencedSeries(const fs::path& file) {
+    quietDcmtk();
+    DcmFileFormat ff;
+    // The Referenced Series Sequence (0008,1115) comes before the per-frame groups and the pixels.
+    if (ff.loadFileUntilTag(file.c_str(), EXS_Unknown, EGL_noChange, 4096, ERM_autoDetect,
+                            DCM_PerFrameFunctionalGroupsSequence)
+            .bad())
+        return {};
+    return referencedSeries(ff.getDataset());
 }
 
 Volume loadDicomSeg(const fs::path& file, const Volume& grid, const LoadCallbacks& cb,
@@ -137,13 +160,7 @@ Volume loadDicomSeg(const fs::path& file, const Volume& grid, const LoadCallback
         throw LoadError(what + ": Segmentation Type '" + type + "' is not supported (BINARY only)");
 
     // The source series, from the Referenced Series Sequence (Common Instance Reference module).
-    std::vector<std::string> referenced;
-    DcmSequenceOfItems* refs = nullptr;
-    if (ds->findAndGetSequence(DCM_ReferencedSeriesSequence, refs).good() && refs)
-        for (unsigned long i = 0; i < refs->card(); ++i) {
-            const std::string uid = getString(refs->getItem(i), DCM_SeriesInstanceUID);
-            if (!uid.empty()) referenced.push_back(uid);
-        }
+    const std::vector<std::string> referenced = referencedSeries(ds);
     if (!grid.seriesInstanceUid.empty() && !referenced.empty() &&
         std::find(referenced.begin(), referenced.end(), grid.seriesInstanceUid) ==
             referenced.end()) {

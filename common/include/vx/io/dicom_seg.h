@@ -20,6 +20,10 @@ inline constexpr const char* kSegmentationStorageUid = "1.2.840.10008.5.1.4.1.1.
 /// false for anything else, unreadable files included).
 bool isDicomSegFile(const std::filesystem::path& file);
 
+/// The series a SEG segments: the Series Instance UIDs of its Referenced Series Sequence (reads the
+/// header only; empty for a file without one or that does not read).
+std::vector<std::string> dicomSegReferencedSeries(const std::filesystem::path& file);
+
 /// A binary SEG as a label map on the grid of `grid` (uint8, or uint16 past 255). Labels are the
 /// segment numbers, or the label values Voxcast wrote (Tracking ID "voxcast label N" on every
 /// segment, since segment numbers must run 1, 2, …). Frames are placed on slices by Image Position
