@@ -7,7 +7,7 @@ find_package(VTK 9.1 REQUIRED COMPONENTS GUISupportQt RenderingOpenGL2 Rendering
                                          InteractionStyle RenderingFreeType FiltersSources CommonCore)
 
 # Test names start with "viewer." so that `ctest -R viewer` selects this suite.
-add_executable(vx_viewer_tests view_state_test.cpp render_client_test.cpp)
+add_executable(vx_viewer_tests view_state_test.cpp segments_state_test.cpp render_client_test.cpp)
 # vx_kernels: the server tests' helpers (server_test_util.h) build local CpuRenderer options.
 target_link_libraries(vx_viewer_tests PRIVATE vx_test_support vx_viewer_logic vx_server vx_kernels Qt5::Core)
 set_target_properties(vx_viewer_tests PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)

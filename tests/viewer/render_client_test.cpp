@@ -1,6 +1,6 @@
 // RenderClient against a real server in process on loopback (no display): the catalog, opening
 // (with its load progress and the server's histogram), frames identical to the client library's own, stale orders replaced, stills kept, and the calling
-// (UI) thread never blocked by a slow server.
+// (UI) thread never blocked by a slow server; segment TFs stored before the frames that name them.
 #include <algorithm>
 #include <chrono>
 #include <thread>
@@ -284,6 +284,50 @@ TEST(RenderClient, OpeningReportsTheLoadProgressBeforeTheVolume) {
     client.openSeries(rec.catalog[0].id);
     ASSERT_TRUE(waitFor([&] { return rec.meta.has_value(); }));
     EXPECT_EQ(reports.size(), before);
+}
+
+TEST(RenderClient, SegmentTfsAreStoredBeforeTheFrameThatNamesThem) {
+    test::ServedFolder folder("viewer-segments");
+    folder.withLabelledBall("ball", {40, 36, 32}, 0);  // labels 3 (left half) and 7 (right half)
+    const test::TestServer& srv = folder.serve();
+    RenderClient client(srv.clientOptions("viewer-test"));
+    Recorder rec(client);
+    ViewState s = openBall(client, rec, 48, 40);
+    ASSERT_TRUE(rec.meta);
+    ASSERT_EQ(rec.meta->segments.size(), 2u);
+    s.segments = segmentsOf(rec.meta->segments);
+    auto order = [&](std::uint64_t sequence) {
+        FrameOrder o = orderOf(s, sequence, false, 48, 40);
+        o.segmentTfs = segmentTfPlan(s.segments, s.tf).tfs;
+        return o;
+    };
+    client.requestFrame(order(1));
+    ASSERT_TRUE(waitFor([&] { return rec.frames.size() == 1 || !rec.errors.empty(); }));
+    setSegmentVisible(s.segments, 3, false);
+    segmentLook(s.segments, 7).opacity = 0.5;
+    client.requestFrame(order(2));
+    ASSERT_TRUE(waitFor([&] { return rec.frames.size() == 2 || !rec.errors.empty(); }));
+    ASSERT_TRUE(rec.errors.empty()) << rec.errors[0].toStdString();
+    EXPECT_NE(rec.frames[0]->rgba8, rec.frames[1]->rgba8) << "hiding and fading changed the frame";
+
+    // The same frame through the client library, its TFs stored by hand.
+    net::Client direct(srv.clientOptions("direct"));
+    direct.openVolume(s.volume.seriesId);
+    direct.setTransferFunction(kFrameTfId, s.tf);
+    direct.setTransferFunction(kFirstSegmentTfId, withOpacityScaled(s.tf, 0.5));
+    net::RenderRequest q = order(2).request;
+    q.tfId = kFrameTfId;
+    EXPECT_EQ(q.hiddenLabels, (std::vector<std::uint32_t>{3}));
+    ASSERT_EQ(q.segmentTfs.size(), 1u);
+    EXPECT_EQ(direct.render(q).rgba8, rec.frames[1]->rgba8);
+
+    // Another opacity re-stores that id before the next frame.
+    segmentLook(s.segments, 7).opacity = 0.2;
+    client.requestFrame(order(3));
+    ASSERT_TRUE(waitFor([&] { return rec.frames.size() == 3 || !rec.errors.empty(); }));
+    ASSERT_TRUE(rec.errors.empty()) << rec.errors[0].toStdString();
+    direct.setTransferFunction(kFirstSegmentTfId, withOpacityScaled(s.tf, 0.2));
+    EXPECT_EQ(direct.render(q).rgba8, rec.frames[2]->rgba8);
 }
 
 TEST(RenderClient, ReportsAnUnknownSeries) {

@@ -2,14 +2,14 @@
 
 #include <QMetaType>
 
+#include "state/view_state.h"
+
 namespace vx::viewer {
 
 namespace {
 /// How long the worker waits for a reply before it looks at new orders again, ms. Short, so a new
 /// order is taken within a frame; the wait is in zmq_poll, not a spin.
 constexpr int kPollMs = 5;
-/// The one TF id the viewer's frames use: every edit re-stores it before the next frame.
-constexpr std::uint32_t kTfId = 1;
 
 void registerTypes() {
     static const bool once = [] {
@@ -136,14 +136,22 @@ bool RenderClient::sendNext(net::Client& client) {
     }
     try {
         if (order.tf) {
+            // Every edit re-stores the frame's TF before the next frame.
             if (!mTfStored || order.tfVersion != mStoredTfVersion) {
-                client.setTransferFunction(kTfId, *order.tf);
+                client.setTransferFunction(kFrameTfId, *order.tf);
                 mStoredTfVersion = order.tfVersion;
                 mTfStored = true;
             }
-            order.request.tfId = kTfId;
+            order.request.tfId = kFrameTfId;
         } else {
             order.request.tfId = 0;
+        }
+        for (std::size_t i = 0; i < order.segmentTfs.size(); ++i) {
+            if (i < mStoredSegmentTfs.size() && mStoredSegmentTfs[i] == order.segmentTfs[i])
+                continue;
+            client.setTransferFunction(kFirstSegmentTfId + std::uint32_t(i), order.segmentTfs[i]);
+            if (i >= mStoredSegmentTfs.size()) mStoredSegmentTfs.resize(i + 1);
+            mStoredSegmentTfs[i] = order.segmentTfs[i];
         }
         const auto sentAt = std::chrono::steady_clock::now();
         client.sendRender(order.request);

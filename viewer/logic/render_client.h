@@ -29,6 +29,9 @@ struct FrameOrder {
     net::RenderRequest request;
     std::shared_ptr<const TransferFunction> tf;  ///< null: the server's default
     std::uint64_t tfVersion = 0;
+    /// The segments' TFs the request names (segmentTfPlan): stored under kFirstSegmentTfId + i
+    /// first, each only when it differs from what that id holds.
+    std::vector<TransferFunction> segmentTfs;
 };
 
 /// A decoded frame, ready to show.
@@ -96,6 +99,7 @@ private:
     std::optional<InFlight> mInFlight;
     std::uint64_t mStoredTfVersion = 0;
     bool mTfStored = false;
+    std::vector<TransferFunction> mStoredSegmentTfs;  ///< what kFirstSegmentTfId + i holds
     std::thread mThread;  ///< last: starts after every member above exists
 };
 

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <string>
+#include <utility>
 
 namespace vx::viewer {
 
@@ -14,6 +16,30 @@ constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
 Vec3d rotateAbout(const Vec3d& v, const Vec3d& k, double a) {
     const double c = std::cos(a), s = std::sin(a);
     return v * c + cross(k, v) * s + k * (dot(k, v) * (1.0 - c));
+}
+
+/// "1–31" or "3, 7": the labels in runs, for an error message.
+std::string labelRuns(const std::vector<SegmentStats>& stats) {
+    std::string out;
+    for (std::size_t i = 0; i < stats.size();) {
+        std::size_t j = i;
+        while (j + 1 < stats.size() && stats[j + 1].label == stats[j].label + 1) ++j;
+        out += (out.empty() ? "" : ", ") + std::to_string(stats[i].label);
+        if (j > i) out += (j == i + 1 ? ", " : "–") + std::to_string(stats[j].label);
+        i = j + 1;
+    }
+    return out;
+}
+
+/// `tf` with every point in colour `rgb` (pre-multiplied: times its opacity), opacities kept.
+TransferFunction withColour(const TransferFunction& tf, const Vec3d& rgb) {
+    std::vector<TfPoint> points = tf.points();
+    for (TfPoint& p : points) {
+        p.r = std::clamp(rgb.x, 0.0, 1.0) * p.a;
+        p.g = std::clamp(rgb.y, 0.0, 1.0) * p.a;
+        p.b = std::clamp(rgb.z, 0.0, 1.0) * p.a;
+    }
+    return TransferFunction(std::move(points), tf.unitDistance(), tf.name());
 }
 }  // namespace
 
@@ -156,7 +182,190 @@ net::RenderRequest toRenderRequest(const ViewState& state, const FrameShape& sha
     q.hardwareSampler = shape.interactive;
     q.codec = shape.interactive ? net::Codec::Jpeg : net::Codec::Png;
     q.quality = shape.interactive ? state.quality.jpegQuality : 0;
+    if (composite && !state.segments.empty()) {
+        q.hiddenLabels = hiddenLabels(state.segments);
+        q.segmentTfs = segmentTfPlan(state.segments, state.tf).labels;
+    }
     return q;
+}
+
+SegmentsState segmentsOf(const std::vector<SegmentStats>& stats) {
+    SegmentsState s;
+    if (stats.empty()) return s;
+    s.stats = stats;
+    s.looks.push_back(SegmentLook{0, "background", {0.6, 0.6, 0.6}});
+    for (const SegmentStats& st : stats)
+        s.looks.push_back(SegmentLook{st.label, st.name, st.colour});
+    return s;
+}
+
+SegmentLook& segmentLook(SegmentsState& segments, int label) {
+    return const_cast<SegmentLook&>(segmentLook(std::as_const(segments), label));
+}
+
+const SegmentLook& segmentLook(const SegmentsState& segments, int label) {
+    if (segments.empty())
+        throw std::invalid_argument("this series has no label map, so no segment " +
+                                    std::to_string(label));
+    for (const SegmentLook& l : segments.looks)
+        if (l.label == label) return l;
+    throw std::invalid_argument("this series has no segment " + std::to_string(label) +
+                                " (its labels: " + labelRuns(segments.stats) +
+                                "; 0 is the background)");
+}
+
+void setSegmentVisible(SegmentsState& segments, int label, bool visible) {
+    segmentLook(segments, label).visible = visible;
+}
+
+void soloSegment(SegmentsState& segments, int label) {
+    segmentLook(segments, label);  // an unknown label changes nothing
+    for (SegmentLook& l : segments.looks) l.visible = l.label == label;
+}
+
+void showAllSegments(SegmentsState& segments) {
+    for (SegmentLook& l : segments.looks) l.visible = true;
+    segments.focus = -1;
+}
+
+std::vector<std::uint32_t> hiddenLabels(const SegmentsState& segments) {
+    std::vector<std::uint32_t> out;
+    for (const SegmentLook& l : segments.looks)
+        if (!l.visible) out.push_back(std::uint32_t(l.label));
+    return out;
+}
+
+SegmentTfPlan segmentTfPlan(const SegmentsState& segments, const TransferFunction& frameTf) {
+    std::vector<LabelTf> own;
+    std::vector<int> labels, hidden;
+    for (const SegmentLook& l : segments.looks) {
+        labels.push_back(l.label);
+        if (!l.visible) {
+            hidden.push_back(l.label);
+            continue;
+        }
+        const bool recolour = segments.colourBySegment && l.label != 0;
+        if (!recolour && l.opacity >= 1.0) continue;
+        TransferFunction tf = recolour ? withColour(frameTf, l.colour) : frameTf;
+        if (l.opacity < 1.0) tf = withOpacityScaled(tf, std::clamp(l.opacity, 0.0, 1.0));
+        own.push_back({l.label, std::move(tf)});
+    }
+    const std::vector<LabelTf> perLabel =
+        segments.focus >= 0
+            ? emphasiseSegment(segments.focus, labels, frameTf, own, kFocusFade, hidden)
+            : own;
+    // Labels in ascending order (looks are), each TF stored once however many labels take it.
+    SegmentTfPlan plan;
+    for (const LabelTf& l : perLabel) {
+        auto it = std::find(plan.tfs.begin(), plan.tfs.end(), l.tf);
+        if (it == plan.tfs.end()) {
+            if (int(plan.tfs.size()) >= kMaxSegmentTfs)
+                throw std::invalid_argument("the server keeps at most " +
+                                            std::to_string(kMaxSegmentTfs) +
+                                            " segment transfer functions: colour fewer segments");
+            plan.tfs.push_back(l.tf);
+            it = plan.tfs.end() - 1;
+        }
+        plan.labels.push_back(net::SegmentTfId{
+            std::uint32_t(l.label), kFirstSegmentTfId + std::uint32_t(it - plan.tfs.begin())});
+    }
+    return plan;
+}
+
+Volume boxLabelMap(const VolumeGeometry& volume, const std::vector<SegmentStats>& stats,
+                   int target) {
+    int maxLabel = 0;
+    for (const SegmentStats& s : stats) maxLabel = std::max(maxLabel, s.label);
+    Volume map(volume.dims, maxLabel > 255 ? ScalarType::UInt16 : ScalarType::UInt8);
+    map.indexToPatient = volume.indexToPatient;
+    map.spacing = {length(column3(volume.indexToPatient, 0)),
+                   length(column3(volume.indexToPatient, 1)),
+                   length(column3(volume.indexToPatient, 2))};
+    auto boxVoxels = [](const SegmentStats& s) {
+        double n = 1;
+        for (std::size_t a = 0; a < 3; ++a) n *= double(s.boxMax[a] - s.boxMin[a] + 1);
+        return n;
+    };
+    std::vector<const SegmentStats*> order;
+    for (const SegmentStats& s : stats)
+        if (s.label != target) order.push_back(&s);
+    std::stable_sort(order.begin(), order.end(), [&](const SegmentStats* a, const SegmentStats* b) {
+        return boxVoxels(*a) > boxVoxels(*b);
+    });
+    for (const SegmentStats& s : stats)
+        if (s.label == target) order.push_back(&s);
+    const auto& d = volume.dims;
+    auto paint = [&](auto& voxels) {
+        using T = typename std::decay_t<decltype(voxels)>::value_type;
+        for (const SegmentStats* s : order) {
+            std::array<int, 3> lo{}, hi{};
+            for (std::size_t a = 0; a < 3; ++a) {
+                lo[a] = std::max(0, s->boxMin[a]);
+                hi[a] = std::min(d[a] - 1, s->boxMax[a]);
+            }
+            for (int z = lo[2]; z <= hi[2]; ++z)
+                for (int y = lo[1]; y <= hi[1]; ++y)
+                    for (int x = lo[0]; x <= hi[0]; ++x)
+                        voxels[(std::size_t(z) * std::size_t(d[1]) + std::size_t(y)) *
+                                   std::size_t(d[0]) +
+                               std::size_t(x)] = T(s->label);
+        }
+    };
+    if (map.type() == ScalarType::UInt16)
+        paint(map.voxels<std::uint16_t>());
+    else
+        paint(map.voxels<std::uint8_t>());
+    map.invalidateRange();
+    return map;
+}
+
+ClipPlane clipPlaneFromVolumeSpace(const Vec4d& plane, const Mat4d& indexToPatient,
+                                   const Vec3d& near) {
+    Mat4d inv;
+    if (!invert(indexToPatient, inv))
+        throw std::invalid_argument("the series' IndexToPatient is singular");
+    // π·(M⁻¹(p − t), 1) = (M⁻ᵀ n)·(p − t) + d: the patient normal is M⁻ᵀ n, made unit.
+    const Vec3d ni = plane.xyz();
+    Vec3d n;
+    for (int j = 0; j < 3; ++j) n[j] = inv.m[0][j] * ni.x + inv.m[1][j] * ni.y + inv.m[2][j] * ni.z;
+    const double len = length(n);
+    if (!(len > 0)) throw std::invalid_argument("a clip plane needs a non-zero normal");
+    const Vec3d unit = n / len;
+    const double offset = (plane.w - dot(n, column3(indexToPatient, 3))) / len;  // u·p + offset
+    ClipPlane out;
+    out.normal = unit;
+    out.origin = near - unit * (dot(unit, near) + offset);
+    return out;
+}
+
+Navigation navigateTo(ViewState& state, int label, int width, int height) {
+    if (!state.volume.valid()) throw std::invalid_argument("no series is open");
+    if (label == 0)
+        throw std::invalid_argument("the background (label 0) is no segment to navigate to");
+    SegmentLook& look = segmentLook(state.segments, label);
+    const SegmentStats& target =
+        *std::find_if(state.segments.stats.begin(), state.segments.stats.end(),
+                      [&](const SegmentStats& s) { return s.label == label; });
+    if (target.voxels == 0)
+        throw std::invalid_argument("the server sent no statistics for segment " +
+                                    std::to_string(label) + " (a server older than 1.2)");
+    NavigationOptions options;
+    options.width = width;
+    options.height = height;
+    const Navigation n = vx::navigateToSegment(
+        boxLabelMap(state.volume, state.segments.stats, label), target, options);
+    state.camera = n.camera;
+    Vec3d centre;
+    for (std::size_t a = 0; a < 3; ++a)
+        centre[int(a)] = 0.5 * (target.boxMin[a] + target.boxMax[a]);
+    centre = transformPoint(state.volume.indexToPatient, centre);
+    state.clipPlanes.clear();
+    for (const Vec4d& p : n.clipPlanes)
+        state.clipPlanes.push_back(
+            clipPlaneFromVolumeSpace(p, state.volume.indexToPatient, centre));
+    look.visible = true;
+    state.segments.focus = label;
+    return n;
 }
 
 }  // namespace vx::viewer

@@ -9,8 +9,11 @@
 
 #include "vx/core/math.h"
 #include "vx/geometry/camera.h"
+#include "vx/geometry/navigate.h"
 #include "vx/net/client.h"
 #include "vx/tf/transfer_function.h"
+#include "vx/volume/segment_stats.h"
+#include "vx/volume/volume.h"
 
 namespace vx::viewer {
 
@@ -52,8 +55,35 @@ struct QualityOptions {
     int jpegQuality = 80;    ///< interactive frames, 1…100
 };
 
+/// TF ids of the viewer's frames: the frame's TF, then the segments' distinct TFs (kFirst…, +1, …).
+inline constexpr std::uint32_t kFrameTfId = 1;
+inline constexpr std::uint32_t kFirstSegmentTfId = 2;
+/// The server stores 64 TFs per session (net::kMaxTfsPerSession); one is the frame's.
+inline constexpr int kMaxSegmentTfs = 63;
+/// How far the other labels fade while a segment is in focus (TR fig. 12), as `render --navigate`.
+inline constexpr double kFocusFade = 0.15;
+
+/// How one label of the label map is drawn (docs/SEGMENTS.md); label 0 is the background.
+struct SegmentLook {
+    int label = 0;
+    std::string name;
+    Vec3d colour{1, 1, 1};  ///< the server's (the label table's, else a fixed hue) or the user's
+    bool visible = true;
+    double opacity = 1.0;  ///< times the TF's opacity (and pre-multiplied colour), in [0, 1]
+};
+
+/// The open series' segments as the viewer shows them; empty for a series without a label map.
+struct SegmentsState {
+    std::vector<SegmentStats> stats;  ///< the server's, ascending by label (VolumeMeta::segments)
+    std::vector<SegmentLook> looks;   ///< the background first, then one per entry of stats
+    bool colourBySegment = false;     ///< each segment in its colour; else the TF's colours
+    int focus = -1;                   ///< the segment navigated to (the others fade); -1: none
+    bool empty() const { return stats.empty(); }
+};
+
 struct ViewState {
     VolumeGeometry volume;
+    SegmentsState segments;
     CameraParams camera;
     std::vector<ClipPlane> clipPlanes;  ///< at most kMaxClipPlanes
     TransferFunction tf;
@@ -96,7 +126,54 @@ CameraParams rotateCamera(const CameraParams& camera, double dAzimuthDeg, double
 /// camera is inside it), so the server samples the whole visible volume.
 CameraParams withVolumeClippingRange(const CameraParams& camera, const VolumeGeometry& volume);
 
-/// The request for one frame of this state. `tfId` 0 asks for the server's default TF.
+/// The request for one frame of this state. `tfId` 0 asks for the server's default TF. Composite
+/// frames of a series with segments carry the hidden labels and the ids of segmentTfPlan's TFs;
+/// the scalar modes ignore segments (the server refuses them there).
 net::RenderRequest toRenderRequest(const ViewState& state, const FrameShape& shape, std::uint32_t tfId);
+
+// ---- Segments (docs/SEGMENTS.md, TR §7) ------------------------------------------------------
+// Every function that takes a label throws std::invalid_argument, with a sentence naming the
+// series' labels, when the open series has no such segment (0, the background, always exists).
+
+/// Every segment shown in the TF's colours, nothing in focus.
+SegmentsState segmentsOf(const std::vector<SegmentStats>& stats);
+SegmentLook& segmentLook(SegmentsState& segments, int label);
+const SegmentLook& segmentLook(const SegmentsState& segments, int label);
+void setSegmentVisible(SegmentsState& segments, int label, bool visible);
+/// Only `label` shown: every other label hidden, the background too (as `render --show-only`),
+/// so the segment stands alone; showing label 0 brings the background back.
+void soloSegment(SegmentsState& segments, int label);
+/// Every label shown, the background included, and nothing in focus.
+void showAllSegments(SegmentsState& segments);
+/// The hidden labels, ascending, as Render.hidden_labels takes them.
+std::vector<std::uint32_t> hiddenLabels(const SegmentsState& segments);
+
+/// The segment TFs of a frame: its distinct TFs (stored under kFirstSegmentTfId + i) and which
+/// label takes which. A visible label gets one when its look differs from the frame TF's (an
+/// opacity below 1, colourBySegment) or, with a focus, when it fades (navigate.h's
+/// emphasiseSegment); the others, hidden ones included, take the frame TF and are not listed.
+struct SegmentTfPlan {
+    std::vector<TransferFunction> tfs;
+    std::vector<net::SegmentTfId> labels;  ///< ascending by label
+};
+/// Throws std::invalid_argument past kMaxSegmentTfs distinct TFs.
+SegmentTfPlan segmentTfPlan(const SegmentsState& segments, const TransferFunction& frameTf);
+
+/// A label map on the series' grid painted from the segments' bounding boxes: the viewer has only
+/// the statistics (the server keeps the label map). Larger boxes first, so the smaller ones inside
+/// them stay, and `target`'s last and whole, so navigation's clip plane keeps all of its box.
+Volume boxLabelMap(const VolumeGeometry& volume, const std::vector<SegmentStats>& stats,
+                   int target);
+
+/// A clip plane of volume index space (DESIGN.md §3) as the viewer's patient-space plane, its
+/// origin the point of the plane nearest `near` (patient space); the inverse of planeInVolumeSpace.
+ClipPlane clipPlaneFromVolumeSpace(const Vec4d& plane, const Mat4d& indexToPatient,
+                                   const Vec3d& near);
+
+/// One-click navigation to `label` for a width × height view (navigate.h's navigateToSegment on
+/// boxLabelMap, so other segments' boxes count as occluders and unlabelled tissue does not): the
+/// camera frames the segment, the clip planes are replaced by the one that cuts away what lies
+/// in front of it, and the segment is shown and in focus. Returns what navigate.h chose.
+Navigation navigateTo(ViewState& state, int label, int width, int height);
 
 }  // namespace vx::viewer
