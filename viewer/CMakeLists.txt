@@ -16,7 +16,8 @@ target_link_libraries(vx_viewer_logic PUBLIC vx_viewer_state Qt5::Core Threads::
 
 # widgets: Qt Widgets + VTK.
 add_library(vx_viewer_widgets STATIC
-  widgets/render_view.cpp widgets/tf_editor.cpp widgets/main_window.cpp widgets/script_runner.cpp)
+  widgets/render_view.cpp widgets/tf_editor.cpp widgets/main_window.cpp widgets/script_runner.cpp
+  widgets/segment_panel.cpp)
 set_target_properties(vx_viewer_widgets PROPERTIES AUTOMOC ON)
 target_link_libraries(vx_viewer_widgets PUBLIC vx_viewer_logic Qt5::Widgets ${VTK_LIBRARIES} PRIVATE vx_warnings)
 

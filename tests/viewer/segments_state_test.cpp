@@ -1,12 +1,13 @@
-// The viewer's segments without a window (issue 8): visibility (hide, show, solo, all) as hidden
-// labels, opacity, colour and focus as segment TFs, and one-click navigation as navigate.h chooses
-// it on the segments' boxes. No Qt, no server.
+// The viewer's segments without a window (issue 8): the script's segment commands, visibility
+// (hide, show, solo, all) as hidden labels, opacity, colour and focus as segment TFs, and one-click
+// navigation as navigate.h chooses it on the segments' boxes. No Qt, no server.
 #include <algorithm>
 #include <cmath>
 #include <functional>
 
 #include <gtest/gtest.h>
 
+#include "state/script.h"
 #include "state/view_state.h"
 
 namespace vx::viewer {
@@ -67,6 +68,69 @@ std::string errorOf(const std::function<void()>& f) {
         return e.what();
     }
     return "(no error)";
+}
+
+TEST(SegmentScript, ParsesTheSegmentCommands) {
+    const auto cmds = parseScript(
+        "open *\n"
+        "segment hide 5   # the liver\n"
+        "segment show 0\n"
+        "segment solo 12\n"
+        "segment all\n"
+        "navigate 7\n"
+        "segment colour on\n");
+    using K = ScriptCommand::Kind;
+    ASSERT_EQ(cmds.size(), 7u);
+    EXPECT_EQ(cmds[1].kind, K::Segment);
+    EXPECT_EQ(cmds[1].word, "hide");
+    EXPECT_EQ(cmds[1].args, std::vector<double>{5});
+    EXPECT_EQ(cmds[1].line, 2);
+    EXPECT_EQ(cmds[2].word, "show");
+    EXPECT_EQ(cmds[2].args, std::vector<double>{0});
+    EXPECT_EQ(cmds[3].word, "solo");
+    EXPECT_EQ(cmds[3].args, std::vector<double>{12});
+    EXPECT_EQ(cmds[4].kind, K::Segment);
+    EXPECT_EQ(cmds[4].word, "all");
+    EXPECT_TRUE(cmds[4].args.empty());
+    EXPECT_EQ(cmds[5].kind, K::Navigate);
+    EXPECT_EQ(cmds[5].args, std::vector<double>{7});
+    EXPECT_EQ(cmds[6].kind, K::Segment);
+    EXPECT_EQ(cmds[6].word, "colour");
+    EXPECT_TRUE(cmds[6].flag);
+}
+
+TEST(SegmentScript, BadSegmentLinesAreReportedWithTheirNumber) {
+    struct Case {
+        const char* text;
+        int line;
+        const char* says;
+    };
+    for (const Case& c :
+         {Case{"open *\nsegment 5\n", 2, "usage: segment show|hide|solo ID, segment all, or"},
+          Case{"segment hide\n", 1, "usage: segment"},
+          Case{"segment hide 3 4\n", 1, "usage: segment"},
+          Case{"# c\nsegment blink 3\n", 2, "unknown segment action 'blink'"},
+          Case{"segment hide liver\n", 1, "'liver' is not a number"},
+          Case{"segment show 1.5\n", 1, "whole number in [0, 65535]"},
+          Case{"segment solo -2\n", 1, "whole number in [0, 65535]"},
+          Case{"segment show 70000\n", 1, "whole number in [0, 65535]"},
+          Case{"segment all 3\n", 1, "usage: segment all"},
+          Case{"segment colour\n", 1, "usage: segment colour on|off"},
+          Case{"segment colour red\n", 1, "expected on or off, not 'red'"},
+          Case{"navigate\n", 1, "usage: navigate ID"},
+          Case{"open *\n\nnavigate 0\n", 3, "not the background"},
+          Case{"navigate spleen\n", 1, "'spleen' is not a number"}}) {
+        try {
+            parseScript(c.text);
+            ADD_FAILURE() << "no error for: " << c.text;
+        } catch (const ScriptError& e) {
+            EXPECT_EQ(e.line(), c.line) << c.text;
+            EXPECT_NE(std::string(e.what()).find("line " + std::to_string(c.line) + ": "),
+                      std::string::npos)
+                << e.what();
+            EXPECT_NE(std::string(e.what()).find(c.says), std::string::npos) << e.what();
+        }
+    }
 }
 
 TEST(SegmentState, HideShowSoloAndAllSetTheHiddenLabels) {

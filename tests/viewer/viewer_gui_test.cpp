@@ -1,7 +1,7 @@
 // The real viewer window under Xvfb (each test process has its own X server: with-xvfb.sh).
 // Script tests run the voxcast-viewer executable, in local mode on the real torso CT or against an
 // in-process server; QTest tests build the MainWindow in this process and drive it with mouse,
-// wheel and widget events.
+// wheel and widget events, or with a script run in process (the segment panel on the abdomen CT).
 #include <algorithm>
 #include <cmath>
 #include <fstream>
@@ -10,10 +10,13 @@
 #include <QApplication>
 #include <QComboBox>
 #include <QElapsedTimer>
+#include <QHeaderView>
 #include <QProcess>
 #include <QProgressBar>
+#include <QSlider>
 #include <QSurfaceFormat>
 #include <QTest>
+#include <QTreeWidget>
 #include <QVTKOpenGLNativeWidget.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -23,6 +26,8 @@
 #include "vx/net/curve.h"
 #include "widgets/main_window.h"
 #include "widgets/render_view.h"
+#include "widgets/script_runner.h"
+#include "widgets/segment_panel.h"
 #include "widgets/tf_editor.h"
 
 namespace vx::viewer {
@@ -273,6 +278,34 @@ TEST(ViewerScript, ConnectsWithCurveZmqKeysAndIsRefusedWithoutAnAllowedOne) {
     EXPECT_NE(refused.stdErr.find("refused"), std::string::npos) << refused.stdErr;
 }
 
+TEST(ViewerScript, AnUnknownSegmentIsAnErrorWithItsLineNumber) {
+    test::ServedFolder folder("viewer-unknown-segment");
+    folder.withLabelledBall("labelled", {40, 36, 32}, 0).withBalls(1);
+    const test::TestServer& srv = folder.serve();
+    const fs::path out = outputDir("unknown-segment");
+    const QStringList server{"--server", QString::fromStdString(srv.endpoint), "--geometry",
+                             "480x360"};
+    std::string labelled;
+    for (const auto& s : net::Client(srv.clientOptions()).listSeries())
+        if (s.dims[0] == 40) labelled = s.id;
+    ASSERT_FALSE(labelled.empty());
+    const ViewerRun bad = runViewer(
+        out, "open " + labelled + "\nsegment hide 3\nsegment hide 99\nquit\n", server, 120);
+    EXPECT_EQ(bad.exitCode, 3) << bad.stdErr;
+    EXPECT_NE(bad.stdErr.find("line 3: this series has no segment 99 (its labels: 3, 7; 0 is the "
+                              "background)"),
+              std::string::npos)
+        << bad.stdErr;
+    // A series without a label map has no segments at all.
+    std::string plain;
+    for (const auto& s : net::Client(srv.clientOptions()).listSeries())
+        if (s.id != labelled) plain = s.id;
+    const ViewerRun none = runViewer(out, "open " + plain + "\nnavigate 3\nquit\n", server, 120);
+    EXPECT_EQ(none.exitCode, 3) << none.stdErr;
+    EXPECT_NE(none.stdErr.find("line 2: this series has no label map"), std::string::npos)
+        << none.stdErr;
+}
+
 // ---- QTest: the window in this process -------------------------------------------------------
 
 template <class Pred>
@@ -305,6 +338,133 @@ struct OpenWindow {
 void sendMouse(QWidget* w, QEvent::Type type, QPoint pos, Qt::MouseButton button, Qt::MouseButtons held) {
     QMouseEvent e(type, pos, w->mapToGlobal(pos), button, held, Qt::NoModifier);
     QApplication::sendEvent(w, &e);
+}
+
+/// The window's pixels inside `widget`, for viewPixels and the like.
+nlohmann::json regionOf(const QWidget* widget, const QWidget& window) {
+    const QPoint at = widget->mapTo(&window, QPoint(0, 0));
+    return {{"x", at.x()}, {"y", at.y()}, {"width", widget->width()}, {"height", widget->height()}};
+}
+
+/// Runs `script` against `window` in this process; the exit code of ScriptRunner::finished.
+int runScript(MainWindow& window, const std::string& script, int timeoutMs = 400000) {
+    ScriptRunner runner(window, parseScript(script), "segments.vxs", timeoutMs);
+    int code = -1;
+    QObject::connect(&runner, &ScriptRunner::finished, [&](int c) { code = c; });
+    runner.start();
+    waitUntil([&] { return code >= 0; }, timeoutMs);
+    return code;
+}
+
+TEST(ViewerSegments, TheAbdomensPanelFollowsAScriptThatHidesTheLiverAndNavigates) {
+    VX_REQUIRE_ABDOMEN();
+    test::ServedFolder folder("viewer-abdomen");
+    folder.withAbdomen();
+    const test::TestServer& srv = folder.serve();
+    const fs::path out = outputDir("segments");
+    MainWindow w;
+    w.resize(1000, 600);
+    w.show();
+    ASSERT_TRUE(QTest::qWaitForWindowExposed(&w));
+    w.connectTo(srv.clientOptions("qtest"));
+    ASSERT_TRUE(waitUntil([&] { return !w.catalog().empty(); }));
+    const auto shot = [&](const char* name) { return (out / name).string(); };
+    // Unshaded at a unit step: a still of the 512 × 512 × 20 CT takes a few seconds on this CPU.
+    const std::string script = "open *\nset shade off\nset step 1\nview 20 60\nscreenshot " +
+                               shot("all.png") + "\nsegment hide 5   # the liver\nscreenshot " +
+                               shot("no-liver.png") + "\nnavigate 1   # the spleen\nscreenshot " +
+                               shot("spleen.png") + "\nsegment colour on\nscreenshot " +
+                               shot("coloured.png") + "\n";
+    ASSERT_EQ(runScript(w, script), 0);
+
+    // The panel lists the background and the 31 organs; the liver's box is unchecked.
+    SegmentPanel* panel = w.segmentPanel();
+    ASSERT_TRUE(panel->isVisible()) << "a series with a label map shows its segments";
+    EXPECT_EQ(panel->list()->topLevelItemCount(), 32);
+    ASSERT_NE(panel->rowOf(5), nullptr);
+    EXPECT_EQ(panel->rowOf(5)->text(SegmentPanel::kName), "liver");
+    EXPECT_EQ(panel->rowOf(5)->checkState(SegmentPanel::kName), Qt::Unchecked);
+    EXPECT_EQ(panel->rowOf(6)->checkState(SegmentPanel::kName), Qt::Checked);
+    EXPECT_EQ(panel->rowOf(0)->checkState(SegmentPanel::kName), Qt::Checked);
+    EXPECT_TRUE(panel->rowOf(1)->font(SegmentPanel::kName).bold()) << "the spleen is in focus";
+    EXPECT_EQ(hiddenLabels(w.state().segments), (std::vector<std::uint32_t>{5}));
+
+    // Hiding the liver changed the frame; navigating framed the spleen behind one clip plane.
+    const nlohmann::json view = regionOf(w.view(), w);
+    const Grey all = viewPixels(out / "all.png", view);
+    const Grey noLiver = viewPixels(out / "no-liver.png", view);
+    const Grey spleen = viewPixels(out / "spleen.png", view);
+    EXPECT_GT(litShare(all), 0.1) << "the abdomen fills a good part of the view";
+    int changed = 0, lit = 0;
+    for (std::size_t i = 0; i < all.v.size(); ++i) {
+        changed += std::abs(all.v[i] - noLiver.v[i]) > 0.02;
+        lit += all.v[i] > 0.08;
+    }
+    EXPECT_GT(changed, lit / 10) << "the liver's pixels changed (of " << lit << " lit)";
+    EXPECT_GT(meanAbsDiff(noLiver, spleen), 0.01) << "navigation changed the view";
+    EXPECT_EQ(w.state().clipPlanes.size(), 1u);
+    EXPECT_EQ(w.state().segments.focus, 1);
+    EXPECT_TRUE(w.state().segments.colourBySegment);
+    EXPECT_GT(meanAbsDiff(spleen, viewPixels(out / "coloured.png", view)), 0.01)
+        << "each segment in its colour";
+
+    // The panel is drawn beside the view: not one flat colour in the screenshot.
+    const Grey panelPixels = viewPixels(out / "no-liver.png", regionOf(panel, w));
+    const auto [lo, hi] = std::minmax_element(panelPixels.v.begin(), panelPixels.v.end());
+    EXPECT_GT(*hi - *lo, 0.3) << "the panel's rows are drawn";
+    EXPECT_LE(int(view["x"]), int(regionOf(panel, w)["x"]) + panel->width() - 1 + 20)
+        << "the panel lies left of the view";
+}
+
+TEST(ViewerSegments, ThePanelsCheckBoxSliderAndDoubleClickDriveTheFrames) {
+    test::ServedFolder folder("viewer-panel");
+    folder.withLabelledBall("labelled", {40, 36, 32}, 0);
+    const test::TestServer& srv = folder.serve();
+    MainWindow w;
+    w.resize(800, 480);
+    w.show();
+    ASSERT_TRUE(QTest::qWaitForWindowExposed(&w));
+    w.connectTo(srv.clientOptions("qtest"));
+    ASSERT_TRUE(waitUntil([&] { return !w.catalog().empty(); }));
+    ASSERT_TRUE(w.openSeries("*"));
+    ASSERT_TRUE(waitUntil([&] { return w.isSettled(); }));
+    SegmentPanel* panel = w.segmentPanel();
+    ASSERT_EQ(panel->list()->topLevelItemCount(), 3) << "background, left (3), right (7)";
+    EXPECT_EQ(panel->rowOf(7)->text(SegmentPanel::kName), "right");
+
+    // Unchecking a row hides its label: an interactive frame at once, then the still.
+    const int stills = w.stats().stillsShown, interactive = w.stats().interactiveShown;
+    panel->rowOf(3)->setCheckState(SegmentPanel::kName, Qt::Unchecked);
+    EXPECT_EQ(hiddenLabels(w.state().segments), (std::vector<std::uint32_t>{3}));
+    ASSERT_TRUE(waitUntil([&] { return w.isSettled(); }));
+    EXPECT_GT(w.stats().interactiveShown, interactive);
+    EXPECT_EQ(w.stats().stillsShown, stills + 1);
+
+    // The opacity slider becomes the label's TF.
+    auto* slider =
+        static_cast<QSlider*>(panel->list()->itemWidget(panel->rowOf(7), SegmentPanel::kOpacity));
+    ASSERT_NE(slider, nullptr);
+    slider->setValue(40);
+    EXPECT_DOUBLE_EQ(segmentLook(w.state().segments, 7).opacity, 0.4);
+    ASSERT_TRUE(waitUntil([&] { return w.isSettled(); }));
+
+    // A double-click navigates; the script's `segment all` shows every label again.
+    QTreeWidget* list = panel->list();
+    // On the ID column: a click on the name column's check box would toggle it too.
+    const QHeaderView* header = list->header();
+    const QPoint id(header->sectionViewportPosition(SegmentPanel::kLabel) +
+                        header->sectionSize(SegmentPanel::kLabel) / 2,
+                    list->visualItemRect(panel->rowOf(7)).center().y());
+    QTest::mouseClick(list->viewport(), Qt::LeftButton, Qt::NoModifier, id);
+    QTest::mouseDClick(list->viewport(), Qt::LeftButton, Qt::NoModifier, id);
+    EXPECT_EQ(w.state().segments.focus, 7);
+    EXPECT_EQ(w.view()->clipPlanes().size(), 1u);
+    ASSERT_TRUE(waitUntil([&] { return w.isSettled(); }));
+    ASSERT_EQ(runScript(w, "segment all\n"), 0);
+    EXPECT_TRUE(hiddenLabels(w.state().segments).empty());
+    EXPECT_EQ(panel->rowOf(3)->checkState(SegmentPanel::kName), Qt::Checked);
+    EXPECT_EQ(w.state().segments.focus, -1);
+    EXPECT_THROW(w.setSegmentVisible(12, false), std::invalid_argument);
 }
 
 TEST(ViewerWindow, TheSeriesBrowserShowsTheLoadProgressThenHidesIt) {

@@ -17,6 +17,14 @@ double parseNumber(const std::string& word, int line) {
     return v;
 }
 
+/// A label id: a whole number in [0, 65535] (uint16 label maps).
+double parseLabel(const std::string& word, int line) {
+    const double v = parseNumber(word, line);
+    if (v != std::round(v) || v < 0 || v > 65535)
+        throw ScriptError(line, "a segment ID is a whole number in [0, 65535], not '" + word + "'");
+    return v;
+}
+
 bool parseOnOff(const std::string& word, int line) {
     if (word == "on") return true;
     if (word == "off") return false;
@@ -115,6 +123,30 @@ std::vector<ScriptCommand> parseScript(const std::string& text) {
             } else {
                 throw ScriptError(lineNo, "unknown setting '" + c.word + "' (shade, preintegrate, jitter, step)");
             }
+        } else if (verb == "segment") {
+            const char* usage = "segment show|hide|solo ID, segment all, or segment colour on|off";
+            c.kind = ScriptCommand::Kind::Segment;
+            if (nArgs >= 1 && w[1] == "all") {
+                expectArgs(1, 1, "segment all");
+                c.word = w[1];
+            } else if (nArgs >= 1 && w[1] == "colour") {
+                expectArgs(2, 2, "segment colour on|off");
+                c.word = w[1];
+                c.flag = parseOnOff(w[2], lineNo);
+            } else {
+                expectArgs(2, 2, usage);
+                if (w[1] != "show" && w[1] != "hide" && w[1] != "solo")
+                    throw ScriptError(lineNo,
+                                      "unknown segment action '" + w[1] + "' (" + usage + ")");
+                c.word = w[1];
+                c.args.push_back(parseLabel(w[2], lineNo));
+            }
+        } else if (verb == "navigate") {
+            expectArgs(1, 1, "navigate ID");
+            c.kind = ScriptCommand::Kind::Navigate;
+            c.args.push_back(parseLabel(w[1], lineNo));
+            if (c.args[0] == 0)
+                throw ScriptError(lineNo, "navigate takes a segment, not the background 0");
         } else if (verb == "wait") {
             expectArgs(1, 1, "wait MS");
             c.kind = ScriptCommand::Kind::Wait;

@@ -1,7 +1,8 @@
 #pragma once
 // The viewer's script language (`voxcast-viewer --script FILE`): one command a line, `#` starts a
 // comment. Parsed in full before anything runs, so a bad line is reported (with its number) before
-// the viewer acts on any line.
+// the viewer acts on any line. What only the open series can tell (a label it does not have) is an
+// error when the line runs.
 //
 //   open SERIES_ID        a series of the catalog (its id or SeriesInstanceUID; `*`: the first one)
 //   view AZ EL [ZOOM]     the named view of DESIGN.md §3, degrees
@@ -13,6 +14,12 @@
 //   preset NAME           a transfer-function preset of data/presets (or a voxcast.tf/1 file path)
 //   mode composite|mip|minip|average
 //   set shade|preintegrate|jitter on|off ; set step VOXELS
+//   segment show|hide ID  show or hide the label ID of the series' label map (0: the background)
+//   segment solo ID       only ID shown: every other label hidden, the background too
+//   segment all           every label shown, the background included; no segment in focus
+//   segment colour on|off each segment in its colour (the panel's swatch), or the TF's colours
+//   navigate ID           one-click navigation to segment ID (view_state.h: navigateTo): a camera
+//                         that frames it, one clip plane in front of it, the others faded
 //   wait MS               let the event loop run for MS milliseconds
 //   screenshot PATH       the whole window as PNG, once the still frame of the current state arrived
 //   quit
@@ -25,13 +32,29 @@
 namespace vx::viewer {
 
 struct ScriptCommand {
-    enum class Kind { Open, View, Rotate, Clip, ClipOff, Wheel, Preset, Mode, Set, Wait, Screenshot, Quit };
+    enum class Kind {
+        Open,
+        View,
+        Rotate,
+        Clip,
+        ClipOff,
+        Wheel,
+        Preset,
+        Mode,
+        Set,
+        Segment,
+        Navigate,
+        Wait,
+        Screenshot,
+        Quit
+    };
     Kind kind = Kind::Quit;
     int line = 0;              ///< 1-based line in the file
-    std::string word;          ///< series id, plane axis, preset name, setting name, path
-    std::vector<double> args;  ///< the numbers, in order
+    std::string word;          ///< series id, plane axis, preset name, setting name, path;
+                               ///< show, hide, solo, all or colour of `segment`
+    std::vector<double> args;  ///< the numbers, in order (a label id: a whole number ≥ 0)
     net::Mode mode = net::Mode::Composite;
-    bool flag = false;         ///< on/off of `set`
+    bool flag = false;         ///< on/off of `set` and `segment colour`
 };
 
 /// A bad line: what() is "line N: sentence".

@@ -24,6 +24,7 @@
 
 #include "logic/histogram.h"
 #include "render_view.h"
+#include "segment_panel.h"
 #include "tf_editor.h"
 #include "vx/io/presets.h"
 
@@ -34,6 +35,11 @@ namespace {
 constexpr int kSettleMs = 150;
 /// The responsiveness probe's period, ms.
 constexpr int kTickMs = 10;
+
+/// Segment commands before `open` say so (rather than that the series has no label map).
+void requireSeries(const ViewState& state) {
+    if (!state.volume.valid()) throw std::invalid_argument("no series is open");
+}
 
 QString planeName(const ClipPlane& p) {
     const Vec3d n = p.normal;
@@ -52,7 +58,7 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
     mSettleTimer.setInterval(kSettleMs);
     connect(&mSettleTimer, &QTimer::timeout, this, [this] {
         // A pause with the button still down is not a stop: the release brings the still.
-        if (mView->isInteracting() || mTfDragging) return;
+        if (mView->isInteracting() || mDragging) return;
         requestStill();
     });
     mTicker.setInterval(kTickMs);
@@ -250,6 +256,39 @@ void MainWindow::buildUi() {
     tabifyDockWidget(mBrowserDock, mPanelDock);
     mBrowserDock->raise();
 
+    // Segments: on the left, beside the view, and only for a series with a label map.
+    mSegmentPanel = new SegmentPanel;
+    mSegmentDock = new QDockWidget("Segments", this);
+    mSegmentDock->setWidget(mSegmentPanel);
+    mSegmentDock->setFeatures(QDockWidget::DockWidgetMovable);
+    mSegmentDock->setMinimumWidth(240);
+    addDockWidget(Qt::LeftDockWidgetArea, mSegmentDock);
+    mSegmentDock->setVisible(false);
+    // The panel's requests go through the same methods as the script's; errors to the status bar.
+    auto guarded = [this](auto&& f) {
+        try {
+            f();
+        } catch (const std::exception& e) {
+            onFailed(e.what());
+        }
+    };
+    connect(
+        mSegmentPanel, &SegmentPanel::visibilityToggled, this,
+        [this, guarded](int label, bool on) { guarded([&] { setSegmentVisible(label, on); }); });
+    connect(mSegmentPanel, &SegmentPanel::opacityChanged, this,
+            [this, guarded](int label, double opacity, bool dragging) {
+                guarded([&] { setSegmentOpacity(label, opacity, dragging); });
+            });
+    connect(mSegmentPanel, &SegmentPanel::colourChosen, this, [this, guarded](int label, QColor c) {
+        guarded([&] { setSegmentColour(label, {c.redF(), c.greenF(), c.blueF()}); });
+    });
+    connect(mSegmentPanel, &SegmentPanel::colourBySegmentToggled, this,
+            [this, guarded](bool on) { guarded([&] { setColourBySegment(on); }); });
+    connect(mSegmentPanel, &SegmentPanel::navigateRequested, this,
+            [this, guarded](int label) { guarded([&] { navigateToSegment(label); }); });
+    connect(mSegmentPanel, &SegmentPanel::showAllRequested, this,
+            [this, guarded] { guarded([&] { showAllSegments(); }); });
+
     mStatusLabel = new QLabel("no frames yet");
     statusBar()->addPermanentWidget(mStatusLabel);
 }
@@ -311,6 +350,9 @@ void MainWindow::onVolumeOpened(net::VolumeMeta meta) {
     statusBar()->showMessage(QString("opened in %1 s on %2").arg(double(mOpenClock.elapsed()) / 1000.0, 0, 'f', 1)
                                  .arg(QString::fromStdString(meta.device)), 5000);
     mState.volume = VolumeGeometry::fromMeta(meta);
+    mState.segments = segmentsOf(meta.segments);
+    mSegmentPanel->setSegments(mState.segments);
+    mSegmentDock->setVisible(!mState.segments.empty());
     mTfEditor->setValueRange(mState.volume.valueMin, mState.volume.valueMax);
     ValueHistogram histogram = histogramOf(meta);
     mTfEditor->setHistogram(std::move(histogram.edges), std::move(histogram.counts));
@@ -406,6 +448,65 @@ void MainWindow::setStillStep(float step) {
     requestStill();
 }
 
+void MainWindow::setSegmentVisible(int label, bool visible) {
+    requireSeries(mState);
+    vx::viewer::setSegmentVisible(mState.segments, label, visible);
+    onSegmentsEdited(false);
+}
+
+void MainWindow::soloSegment(int label) {
+    requireSeries(mState);
+    vx::viewer::soloSegment(mState.segments, label);
+    onSegmentsEdited(false);
+}
+
+void MainWindow::showAllSegments() {
+    requireSeries(mState);
+    vx::viewer::showAllSegments(mState.segments);
+    onSegmentsEdited(false);
+}
+
+void MainWindow::setSegmentOpacity(int label, double opacity, bool dragging) {
+    requireSeries(mState);
+    segmentLook(mState.segments, label).opacity = std::clamp(opacity, 0.0, 1.0);
+    onSegmentsEdited(dragging);
+}
+
+void MainWindow::setSegmentColour(int label, const Vec3d& rgb) {
+    requireSeries(mState);
+    segmentLook(mState.segments, label).colour = rgb;
+    mState.segments.colourBySegment = true;  // a colour picked is a colour to see
+    onSegmentsEdited(false);
+}
+
+void MainWindow::setColourBySegment(bool on) {
+    requireSeries(mState);
+    mState.segments.colourBySegment = on;
+    onSegmentsEdited(false);
+}
+
+void MainWindow::navigateToSegment(int label) {
+    const QSize size = mView->frameSize();
+    const Navigation n =
+        navigateTo(mState, label, std::max(1, size.width()), std::max(1, size.height()));
+    mView->setCamera(mState.camera);
+    mView->setClipPlanes(mState.clipPlanes);
+    refreshClipList();
+    statusBar()->showMessage(
+        QString("%1 seen from azimuth %2°, elevation %3°")
+            .arg(QString::fromStdString(segmentLook(mState.segments, label).name))
+            .arg(n.azimuthDeg, 0, 'f', 0)
+            .arg(n.elevationDeg, 0, 'f', 0),
+        5000);
+    onSegmentsEdited(false);
+}
+
+void MainWindow::onSegmentsEdited(bool dragging) {
+    mSegmentPanel->setSegments(mState.segments);
+    mDragging = dragging;
+    onViewChanged(dragging);
+}
+
 void MainWindow::onTfEdited(bool dragging) {
     try {
         mState.tf = mTfEditor->transferFunction();
@@ -415,7 +516,7 @@ void MainWindow::onTfEdited(bool dragging) {
     }
     ++mState.tfVersion;
     mPresetCombo->setCurrentIndex(-1);
-    mTfDragging = dragging;
+    mDragging = dragging;
     onViewChanged(dragging);
 }
 
@@ -453,6 +554,8 @@ void MainWindow::requestFrame(bool interactive) {
     }
     order.tf = std::make_shared<const TransferFunction>(mState.tf);
     order.tfVersion = mState.tfVersion;
+    if (!order.request.segmentTfs.empty())
+        order.segmentTfs = segmentTfPlan(mState.segments, mState.tf).tfs;
     if (!interactive) mLastStillSequence = order.sequence;
     mClient->requestFrame(std::move(order));
 }

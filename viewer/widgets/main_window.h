@@ -1,7 +1,8 @@
 #pragma once
-// The viewer's main window: series browser (left), 3D view (centre), transfer function, rendering
-// options and clip planes (right), render statistics in the status bar. It owns the ViewState and
-// the interactive-versus-still policy; the RenderClient does the talking.
+// The viewer's main window: 3D view (centre), series browser and transfer function, rendering
+// options and clip planes (right, tabs), the segment panel (left, for a series with a label map),
+// render statistics in the status bar. It owns the ViewState and the interactive-versus-still
+// policy; the RenderClient does the talking.
 #include <memory>
 #include <vector>
 
@@ -25,6 +26,7 @@ class QTreeWidget;
 namespace vx::viewer {
 
 class RenderView;
+class SegmentPanel;
 class TfEditor;
 
 /// What the window did, for tests and `--stats-out`.
@@ -63,11 +65,24 @@ public:
     void setJitter(bool on);
     void setStillStep(float step);
 
+    // Segments (docs/SEGMENTS.md): each throws std::invalid_argument, naming the series' labels,
+    // for a label the open series lacks; the panel shows the change and a frame follows it at once
+    // (interactive, then the still).
+    void setSegmentVisible(int label, bool visible);
+    void soloSegment(int label);  ///< view_state.h: soloSegment (the background hidden too)
+    void showAllSegments();
+    void setSegmentOpacity(int label, double opacity, bool dragging = false);
+    void setSegmentColour(int label, const Vec3d& rgb);
+    void setColourBySegment(bool on);
+    /// One-click navigation (view_state.h: navigateTo): camera, clip plane, the others faded.
+    void navigateToSegment(int label);
+
     /// The still frame of the current state is on screen and nothing newer is asked for.
     bool isSettled() const;
     const ViewState& state() const { return mState; }
     RenderView* view() const { return mView; }
     TfEditor* tfEditor() const { return mTfEditor; }
+    SegmentPanel* segmentPanel() const { return mSegmentPanel; }
     const SessionStats& stats() const { return mStats; }
     const FrameStats& frameStats() const { return mFrameStats; }
     /// The series browser's load bar, for tests.
@@ -89,6 +104,7 @@ private:
     void onFailed(QString what);
     void onViewChanged(bool interacting);
     void onTfEdited(bool dragging);
+    void onSegmentsEdited(bool dragging);
     void requestFrame(bool interactive);
     void requestStill();
     void refreshClipList();
@@ -105,7 +121,7 @@ private:
     std::uint64_t mLastStillSequence = 0;
     bool mOpening = false;
     bool mWasWaiting = false;
-    bool mTfDragging = false;
+    bool mDragging = false;  ///< a TF keypoint or an opacity slider is held
     QTimer mSettleTimer;  ///< a still once the user pauses
     QTimer mTicker;       ///< the UI-responsiveness probe
     QElapsedTimer mSinceTick;
@@ -114,6 +130,7 @@ private:
 
     RenderView* mView = nullptr;
     TfEditor* mTfEditor = nullptr;
+    SegmentPanel* mSegmentPanel = nullptr;
     QTreeWidget* mSeriesTree = nullptr;
     QPushButton* mOpenButton = nullptr;
     QProgressBar* mOpenProgress = nullptr;  ///< busy, then the server's LoadProgress
@@ -127,6 +144,7 @@ private:
     QLabel* mStatusLabel = nullptr;
     QDockWidget* mBrowserDock = nullptr;
     QDockWidget* mPanelDock = nullptr;
+    QDockWidget* mSegmentDock = nullptr;
 };
 
 }  // namespace vx::viewer

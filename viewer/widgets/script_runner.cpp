@@ -96,6 +96,24 @@ void ScriptRunner::run(const ScriptCommand& c) {
             else if (c.word == "jitter") mWindow.setJitter(c.flag);
             else if (c.word == "step") mWindow.setStillStep(float(c.args[0]));
             break;
+        case K::Segment: {
+            // A label the series lacks throws: next() fails the script with the line's number.
+            const int label = c.args.empty() ? 0 : int(c.args[0]);
+            if (c.word == "show")
+                mWindow.setSegmentVisible(label, true);
+            else if (c.word == "hide")
+                mWindow.setSegmentVisible(label, false);
+            else if (c.word == "solo")
+                mWindow.soloSegment(label);
+            else if (c.word == "colour")
+                mWindow.setColourBySegment(c.flag);
+            else
+                mWindow.showAllSegments();
+            break;
+        }
+        case K::Navigate:
+            mWindow.navigateToSegment(int(c.args[0]));
+            break;
         case K::Wait: QTimer::singleShot(int(c.args[0]), this, &ScriptRunner::next); return;
         case K::Screenshot:
             mWaiting = &c;
