@@ -122,9 +122,7 @@ RenderOptions baseOptions(const Volume& v) {
 std::vector<TransferFunction> transferFunctions() {
     std::vector<TransferFunction> tfs;
     for (const std::string& name : test::presetNames()) {
-        std::filesystem::path path = test::presetPath(name);
-        if (const char* env = std::getenv("VOXCAST_STANDIN_PRESETS_DIR"); env && *env)
-            path = std::filesystem::path(env) / (name + ".json");
+        const std::filesystem::path path = test::presetPath(name);
         if (std::filesystem::exists(path)) tfs.push_back(TransferFunction::load(path));
         else std::printf("[ gpu      ] stand-in preset %s not found (%s)\n", name.c_str(), path.string().c_str());
     }

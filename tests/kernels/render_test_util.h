@@ -5,6 +5,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <filesystem>
 #include <functional>
 #include <string>
@@ -23,7 +24,11 @@
 namespace vx::test {
 
 inline std::filesystem::path sharedDir() { return VOXCAST_SHARED_DIR; }
+/// A stand-in preset: from VOXCAST_STANDIN_PRESETS_DIR where shared/ does not travel (the lent
+/// GPU's bundle), else from shared/presets.
 inline std::filesystem::path presetPath(const std::string& name) {
+    if (const char* env = std::getenv("VOXCAST_STANDIN_PRESETS_DIR"); env && *env)
+        return std::filesystem::path(env) / (name + ".json");
     return sharedDir() / "presets" / (name + ".json");
 }
 

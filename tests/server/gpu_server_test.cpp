@@ -124,6 +124,10 @@ TEST(ServerGpu, HiddenLabelFramesMatchTheCpuRendererAndVisibilityNeverSharesALau
     f.withLabelledBall("seg", dims, 5);
     f.cfg.devices = {cuda0()};
     f.cfg.testRenderDelayMs = 30;  // the sessions' frames queue up behind the first one
+    // Whole rays: rays in pieces (the server's default for launches of 1–3 frames) move a pixel by
+    // up to 1 − ert (CudaRenderer.RaySegmentsKeepTheImageWithinTheirBound), and how many pieces a
+    // frame gets depends on what it shares its launch with; this test is about visibility.
+    f.cfg.gpuRaySegments = 1;
     TestServer& ts = f.serve();
     const Volume vol = loadVolume(f.dir.path / "seg" / "ball.nrrd");
     const Volume labels = loadLabelMap(f.dir.path / "seg" / "ball_labels.nrrd", vol);
