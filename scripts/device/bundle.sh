@@ -37,6 +37,20 @@ cp "$root"/../shared/presets/*.json "$stage/vx/presets/"
 cp "$root"/data/presets/*.json "$stage/vx/presets/"
 # voxcast replay's plot (found beside the binary); the recorded sessions travel in the checkout.
 cp "$root/scripts/plot_replay.py" "$stage/vx/bin/"
+# The abdomen CT (DICOM, unpacked) and its label map for the GPU segment tests, which look for them
+# where this build's tests were compiled to (paths.env; unpack_bundle.sh links them there): 3.6 MB.
+abdomen=ct_abdomen_organs_dicom_seg
+if [ -d "$build/testdata/$abdomen/dicom" ]; then
+  mkdir -p "$stage/vx/data/testdata/$abdomen" "$stage/vx/data/shared/$abdomen"
+  cp -r "$build/testdata/$abdomen/dicom" "$stage/vx/data/testdata/$abdomen/"
+  cp "$root/../shared/data/$abdomen"/labels.{nrrd,csv} "$stage/vx/data/shared/$abdomen/"
+  {
+    echo "VX_TEST_DATA_DIR=$build/testdata"
+    echo "VX_SHARED_DATA_DIR=$(sed -n 's/^VOXCAST_SHARED_DIR:PATH=//p' "$build/CMakeCache.txt")/data"
+  } > "$stage/vx/paths.env"
+else
+  echo "bundle: $build/testdata/$abdomen not unpacked (run the tests once); the GPU segment tests on real CT will skip" >&2
+fi
 tar -C "$stage" -cJf "$root/.device/bundle.tar.xz" vx
 # The torso as a raw-encoded NRRD compressed by xz: 22 MB against 30 MB as gzip NRRD, which with the
 # bundle and the checkout would pass the 64 MiB a call carries. unpack_bundle.sh inflates it.

@@ -13,7 +13,8 @@
 # Knobs (environment): CLIENTS (default 1,8,32,64,128,200,256), MAX_RUN (50), STAGGER (5),
 # SESSIONS (data/sessions/tr-60s-*.vxlog), SIZES (the resampled grids), ENCODERS (8: 256 clients at
 # 15 fps ask for ≈3800 JPEGs/s at ≈0.75 ms each on one core, more than the default pool of 2 can
-# encode), DEVICES (cuda:0; cpu for a dry run of this script on a machine without a GPU).
+# encode), DEVICES (cuda:0; cpu for a dry run of this script on a machine without a GPU), SERVE_ARGS
+# (more `voxcast serve` options, e.g. "--gpu-skip fused" for the earlier default).
 set -uo pipefail
 OUT=${OUT:-/tmp/out}
 CLIENTS=${CLIENTS:-1,8,32,64,128,200,256}
@@ -36,16 +37,17 @@ data="$work/replaydata"
 mkdir -p "$data"
 pids=()
 for s in $SIZES; do
-  # shellcheck disable=SC2086
+# shellcheck disable=SC2086
   "$vx/bin/voxcast" convert "$torso" "$data/torso_$s.nrrd" --resample ${s//x/ } >/dev/null 2>"$work/convert_$s.log" &
   pids+=($!)
 done
 wait "${pids[@]}"  # (a bare wait would also wait for the log's tee)
 ls -la "$data"
 
-echo "== voxcast serve --devices $DEVICES --encoders $ENCODERS"
+echo "== voxcast serve --devices $DEVICES --encoders $ENCODERS ${SERVE_ARGS:-}"
+# shellcheck disable=SC2086
 "$vx/bin/voxcast" serve --listen tcp://127.0.0.1:0 --data "$data" --devices "$DEVICES" --encoders "$ENCODERS" \
-  --session-timeout 30 >"$work/endpoint" 2>"$OUT/serve.log" &
+  --session-timeout 30 ${SERVE_ARGS:-} >"$work/endpoint" 2>"$OUT/serve.log" &
 server_pid=$!
 trap 'kill "$server_pid" 2>/dev/null; wait "$server_pid" 2>/dev/null' EXIT
 for _ in $(seq 240); do [ -s "$work/endpoint" ] && break; sleep 0.5; done

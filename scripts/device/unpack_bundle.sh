@@ -7,7 +7,9 @@
 root=$(pwd)
 work=/tmp/vxrun
 rm -rf "$work" && mkdir -p "$work"
-tar -C "$work" -xJf "$root/.device/bundle.tar.xz"
+# VX_BUNDLE: another bundle to run (e.g. .device/bundle_b.tar.xz, for an A/B of two builds on one
+# warm machine, one call each).
+tar -C "$work" -xJf "$root/${VX_BUNDLE:-.device/bundle.tar.xz}"
 vx="$work/vx"
 torso=/tmp/vxstash/torso.nrrd
 if [ -f "$root/.device/torso.nrrd.xz" ]; then
@@ -15,6 +17,15 @@ if [ -f "$root/.device/torso.nrrd.xz" ]; then
   xz -dc -T0 "$root/.device/torso.nrrd.xz" > "$torso"
 fi
 sessions_dir="$root/data/sessions"
+# The abdomen (bundle.sh): linked where the tests were compiled to look, unless that path exists there.
+if [ -f "$vx/paths.env" ]; then
+  while IFS='=' read -r name dir; do
+    case "$name" in VX_TEST_DATA_DIR) from="$vx/data/testdata" ;; VX_SHARED_DATA_DIR) from="$vx/data/shared" ;; *) continue ;; esac
+    for d in "$from"/*; do
+      [ -e "$dir/$(basename "$d")" ] || { mkdir -p "$dir" && ln -s "$d" "$dir/$(basename "$d")"; }
+    done
+  done < "$vx/paths.env"
+fi
 export LD_LIBRARY_PATH="$vx/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
 export VOXCAST_STANDIN_PRESETS_DIR="$vx/presets"
 export VOXCAST_PRESETS_DIR="$vx/presets"
