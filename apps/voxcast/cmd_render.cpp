@@ -34,7 +34,13 @@ struct RenderArgs {
     float step = 0.5f, ert = 0.99f;
     bool skip = true, shade = true, preintegrate = true, jitter = false, float64 = false;
     int threads = 0;
+    int repeat = 1;  ///< frames rendered (the last is written); the times reported are their median
 };
+
+double median(std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+}
 
 Vec4d parsePlane(const std::string& s) {
     Vec4d p;
@@ -270,6 +276,8 @@ Command addRenderCommand(CLI::App& app) {
         ->capture_default_str();
     cmd->add_option("--device", a->device, "CUDA device index")->capture_default_str();
     cmd->add_option("--threads", a->threads, "CPU threads (0: all cores)")->capture_default_str();
+    cmd->add_option("--repeat", a->repeat, "Render the frame this many times and report the median time (1…1000)")
+        ->capture_default_str();
     cmd->add_flag("--float64", a->float64, "Render in double precision (the reference path; slower)");
     cmd->add_option(
         "--labels", a->labels,
@@ -292,6 +300,8 @@ Command addRenderCommand(CLI::App& app) {
         const IntegrationMode mode = parseMode(a->mode);
         if (a->backend != "cpu" && a->backend != "cuda")
             throw std::invalid_argument("--backend must be cpu or cuda (got '" + a->backend + "')");
+        if (a->repeat < 1 || a->repeat > 1000)
+            throw std::invalid_argument("--repeat must be within 1…1000 (got " + std::to_string(a->repeat) + ")");
         if (a->sampler != "software" && a->sampler != "hardware")
             throw std::invalid_argument("--sampler must be software or hardware (got '" + a->sampler + "')");
         RenderOptions o;
@@ -361,19 +371,28 @@ Command addRenderCommand(CLI::App& app) {
             if (gpus.devices.empty()) throw std::runtime_error("--backend cuda: " + gpus.note);
             CudaRenderer renderer(volume, a->device);
             if (labelMap) renderer.setLabels(*labelMap);
-            GpuFrameTimes t;
-            renderer.render(o, tf, rgba, a->sampler == "hardware" ? GpuSampler::Hardware : GpuSampler::Software, &t,
-                            &stats);
-            std::fprintf(stderr, "rendered %dx%d on CUDA device %d in %.3f ms (kernel %.3f ms): %llu samples taken, "
-                         "%llu skipped\n", w, h, a->device, t.totalMs, t.kernelMs,
+            std::vector<double> total, kernel;
+            for (int r = 0; r < a->repeat; ++r) {
+                GpuFrameTimes t;
+                renderer.render(o, tf, rgba, a->sampler == "hardware" ? GpuSampler::Hardware : GpuSampler::Software,
+                                &t, &stats);
+                total.push_back(t.totalMs);
+                kernel.push_back(t.kernelMs);
+            }
+            std::fprintf(stderr, "rendered %dx%d on CUDA device %d in %.3f ms (kernel %.3f ms; median of %d): %llu "
+                         "samples taken, %llu skipped\n", w, h, a->device, median(total), median(kernel), a->repeat,
                          static_cast<unsigned long long>(stats.samplesTaken),
                          static_cast<unsigned long long>(stats.samplesSkipped));
         } else {
             CpuRenderer renderer(volume, a->threads);
             if (labelMap) renderer.setLabels(*labelMap);
-            renderer.render(o, tf, rgba, &stats);
-            std::fprintf(stderr, "rendered %dx%d in %.1f ms on %d CPU threads: %llu samples taken, %llu skipped\n", w,
-                         h, stats.milliseconds, renderer.threadCount(),
+            std::vector<double> ms;
+            for (int r = 0; r < a->repeat; ++r) {
+                renderer.render(o, tf, rgba, &stats);
+                ms.push_back(stats.milliseconds);
+            }
+            std::fprintf(stderr, "rendered %dx%d in %.1f ms (median of %d) on %d CPU threads: %llu samples taken, "
+                         "%llu skipped\n", w, h, median(ms), a->repeat, renderer.threadCount(),
                          static_cast<unsigned long long>(stats.samplesTaken),
                          static_cast<unsigned long long>(stats.samplesSkipped));
         }
