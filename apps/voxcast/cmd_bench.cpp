@@ -40,7 +40,6 @@ struct BenchArgs {
     std::vector<std::string> tileOrder{"row-major"};  ///< CUDA tile orders
     std::vector<std::string> sampleBatching{"single"};  ///< CUDA composite sample evaluation
     std::vector<int> raySegments{1};  ///< CUDA breadth-first integration: pieces per ray (0: by frames)
-    std::vector<std::string> leaps{"on"};  ///< CUDA fused walk: leaps over free space on, off
     int device = 0;
     int views = 24, sweepViews = 2, resampleZ = 0, threads = 0, warmup = 1;
     std::string sweepSize = "256x256";
@@ -55,7 +54,6 @@ const std::vector<std::string> kSkipSchemeNames{"fused", "breadth-first"};
 const std::vector<std::string> kGradientNames{"on-the-fly", "volume"};
 const std::vector<std::string> kTileOrderNames{"row-major", "centre-first"};
 const std::vector<std::string> kSampleBatchingNames{"single", "batched"};
-const std::vector<std::string> kLeapNames{"on", "off"};
 void requireNames(const std::vector<std::string>& given, const std::vector<std::string>& names,
                   const std::string& option) {
     for (const std::string& g : given) {
@@ -278,7 +276,6 @@ json peerCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene>
     renderer.setTileOrder(tileOrderNamed(a.tileOrder.front()));
     renderer.setSampleBatching(sampleBatchingNamed(a.sampleBatching.front()));
     renderer.setRaySegments(a.raySegments.front());
-    renderer.setLeaps(a.leaps.front() == "on");
     json scenesOut = json::array();
     std::vector<float> frame;
     Image8 montage;
@@ -355,7 +352,7 @@ json peerCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene>
     return json{{"cameras", int(cams.size())}, {"size", {w, h}}, {"sampler", a.sampler},
                 {"skipScheme", a.gpuSkip.front()}, {"gradient", a.gradient.front()}, {"tileOrder", a.tileOrder.front()},
                 {"sampleBatching", a.sampleBatching.front()}, {"raySegments", a.raySegments.front()},
-                {"leaps", a.leaps.front()}, {"frame", "VTK world: voxel (i, j, k) at (i·sx, j·sy, k·sz)"}, {"scenes", scenesOut},
+                {"frame", "VTK world: voxel (i, j, k) at (i·sx, j·sy, k·sz)"}, {"scenes", scenesOut},
                 {"montage", {{"cols", cols}, {"rows", rows}, {"tf", scenes.front().tfName}, {"step", 0.5}, {"preintegrate", true}}}};
 }
 
@@ -385,7 +382,6 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
     struct Variant {
         std::string skip, gradient, tiles, batching;
         int segments = 1;
-        std::string leaps = "on";
     };
     std::vector<Variant> variants;
     for (const std::string& k : a.gpuSkip) {
@@ -394,19 +390,16 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
             if (sampler == GpuSampler::Software && g != "on-the-fly") continue;
             for (const std::string& t : a.tileOrder)
                 for (const std::string& b : a.sampleBatching)
-                    for (const int r : a.raySegments)
-                        for (const std::string& lp : a.leaps) {
-                            // Pieces of rays apply to the breadth-first integration pass only,
-                            // leaps to the fused walk only.
-                            if (k != "breadth-first" && r != a.raySegments.front()) continue;
-                            if (k != "fused" && lp != a.leaps.front()) continue;
-                            variants.push_back({k, g, t, b, r, lp});
-                        }
+                    for (const int r : a.raySegments) {
+                        // Pieces of rays apply to the breadth-first integration pass only.
+                        if (k != "breadth-first" && r != a.raySegments.front()) continue;
+                        variants.push_back({k, g, t, b, r});
+                    }
         }
     }
     if (variants.empty())
         variants.push_back({a.gpuSkip.front(), "on-the-fly", a.tileOrder.front(), a.sampleBatching.front(),
-                            a.raySegments.front(), a.leaps.front()});
+                            a.raySegments.front()});
     for (std::size_t si = 0; si < scenes.size() * variants.size(); ++si) {
         const Scene& s = scenes[si / variants.size()];
         const Variant& variant = variants[si % variants.size()];
@@ -415,7 +408,6 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
         renderer.setTileOrder(tileOrderNamed(variant.tiles));
         renderer.setSampleBatching(sampleBatchingNamed(variant.batching));
         renderer.setRaySegments(variant.segments);
-        renderer.setLeaps(variant.leaps == "on");
         auto measure = [&](bool skip) {
             BenchArgs b = a;
             b.skip = skip;
@@ -441,8 +433,7 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
         json entry{{"tf", s.tfName}, {"shade", s.shade}, {"mode", a.mode}, {"size", {w, h}}, {"step", a.step},
                    {"ert", a.ert}, {"preintegrate", a.preintegrate}, {"views", a.views},
                    {"skipScheme", variant.skip}, {"gradient", variant.gradient}, {"tileOrder", variant.tiles},
-                   {"sampleBatching", variant.batching}, {"raySegments", variant.segments},
-                   {"leaps", variant.leaps}};
+                   {"sampleBatching", variant.batching}, {"raySegments", variant.segments}};
         entry["skip"] = measure(true);
         entry["noSkip"] = measure(false);
         entry["skipSpeedup"] = entry["noSkip"]["kernelMedianMs"].get<double>() / entry["skip"]["kernelMedianMs"].get<double>();
@@ -547,10 +538,6 @@ Command addBenchCommand(CLI::App& app) {
                     "CUDA breadth-first integration: pieces per ray to measure, 1, 2, 4 (0: 4 for one frame per "
                     "launch, 2 for two or three, 1 for more)")
         ->capture_default_str();
-    cmd->add_option("--leaps", a->leaps,
-                    "CUDA fused walk: leaps over free space to measure, on (the Chebyshev distance to the "
-                    "nearest brick that is not free), off (brick by brick)")
-        ->capture_default_str();
     cmd->add_option("--camera-json", a->cameraJson,
                     "CUDA peer run: render VTK's cameras (vtk_gpu_bench.py JSON) in VTK's world frame, against "
                     "our converged render, instead of the orbit");
@@ -571,7 +558,6 @@ Command addBenchCommand(CLI::App& app) {
         requireNames(a->gradient, kGradientNames, "--gradient");
         requireNames(a->tileOrder, kTileOrderNames, "--tile-order");
         requireNames(a->sampleBatching, kSampleBatchingNames, "--sample-batching");
-        requireNames(a->leaps, kLeapNames, "--leaps");
         for (const int r : a->raySegments)
             if (r != 0 && r != 1 && r != 2 && r != 4)
                 throw std::invalid_argument("--ray-segments takes 0, 1, 2 or 4, not " + std::to_string(r));

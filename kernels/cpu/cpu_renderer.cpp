@@ -148,7 +148,6 @@ struct CpuRenderer::Impl {
     std::optional<SegmentClassKey> segClassKey;
     std::vector<std::vector<std::uint8_t>> segOccupancy;  ///< per level, fine to coarse
     std::vector<std::vector<float>> segMinOpacity;
-    std::vector<std::uint8_t> segLeapDistance;  ///< the finest level's (skip.h)
 
     void prepareSegments(const RenderOptions& o, const TransferFunction& tf, FrameParams& fp);
 
@@ -262,17 +261,12 @@ void CpuRenderer::Impl::prepareSegments(const RenderOptions& o, const TransferFu
             s.segTables.classify(pyr.level(l).minMax.data(), s.masks[std::size_t(l)], table, o.theta, key.widen,
                                  s.segOccupancy[std::size_t(l)], s.segMinOpacity[std::size_t(l)]);
         }
-        SkipLevelView fine = fp.skipLevels[levels - 1];
-        fine.occupancy = s.segOccupancy[0].data();
-        fine.minOpacity = s.segMinOpacity[0].data();
-        computeLeapDistances(fine, s.segLeapDistance);
         s.segClassKey = std::move(key);
     }
     for (int l = 0; l < levels; ++l) {  // fp's levels run coarse to fine
         fp.skipLevels[l].occupancy = s.segOccupancy[std::size_t(levels - 1 - l)].data();
         fp.skipLevels[l].minOpacity = s.segMinOpacity[std::size_t(levels - 1 - l)].data();
     }
-    fp.skipLevels[levels - 1].leapDistance = s.segLeapDistance.data();  // the segments' free space
 }
 
 FrameParams CpuRenderer::prepareFrame(const RenderOptions& o, const TransferFunction& tf) {

@@ -20,7 +20,6 @@ void CudaRenderer::setLabels(const Volume&) {}
 void CudaRenderer::clearLabels() {}
 void CudaRenderer::setPoisonOutput(bool) {}
 void CudaRenderer::setSkipScheme(GpuSkipScheme) {}
-void CudaRenderer::setLeaps(bool) {}
 void CudaRenderer::setGradient(GpuGradient) {}
 void CudaRenderer::setTileOrder(GpuTileOrder) {}
 void CudaRenderer::setSampleBatching(GpuSampleBatching) {}

@@ -5,8 +5,6 @@
 #include <limits>
 #include <stdexcept>
 
-#include "vx/kernels/skip.h"
-
 namespace vx {
 
 namespace {
@@ -126,8 +124,6 @@ void SkipPyramid::classify(const TransferFunction& tf, const TfRangeTable& range
                 transparent ? std::nextafter(float(maxAlpha), 1.0f) : float(minAlpha);
         }
     }
-    // The fused walk leaps over free space at the finest level (skip.h).
-    if (!mLevels.empty()) computeLeapDistances(view(0), mLevels[0].leapDistance);
 }
 
 SkipLevelView SkipPyramid::view(int i) const {
@@ -136,7 +132,6 @@ SkipLevelView SkipPyramid::view(int i) const {
     v.minMax = lv.minMax.data();
     v.occupancy = lv.occupancy.data();
     v.minOpacity = lv.minOpacity.data();
-    v.leapDistance = lv.leapDistance.empty() ? nullptr : lv.leapDistance.data();
     v.nbx = lv.bricks[0];
     v.nby = lv.bricks[1];
     v.nbz = lv.bricks[2];

@@ -23,8 +23,6 @@ public:
         /// Per brick, same TF: the lower bound of α over the range for a visible brick, the
         /// upper bound for a transparent one (SkipLevelView::minOpacity).
         std::vector<float> minOpacity;
-        /// The finest level only (level 0): SkipLevelView::leapDistance for the last classify().
-        std::vector<std::uint8_t> leapDistance;
     };
 
     SkipPyramid() = default;

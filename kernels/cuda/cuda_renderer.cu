@@ -201,7 +201,6 @@ struct CudaRenderer::Impl {
     GpuTileOrder tileOrder = GpuTileOrder::RowMajor;
     GpuSampleBatching sampleBatching = GpuSampleBatching::Single;
     int raySegments = 1;  // setRaySegments: 1, 2, 4, or 0 (by the launch's frame count)
-    bool leaps = true;    // setLeaps
 
     /// Pieces per ray of the breadth-first integration pass for a launch of `frameCount` frames.
     int raySegmentsFor(int frameCount) const {
@@ -240,7 +239,6 @@ struct CudaRenderer::Impl {
     };
     std::optional<SegmentClassKey> segClassKey;
     std::vector<DeviceBuffer> segOccupancy, segMinOpacity;  ///< per level, fine to coarse
-    DeviceBuffer segLeapDistance;                            ///< the finest level's (skip.h)
 
     Impl(const Volume& v, int dev) : volume(&v), device(dev) {}
     ~Impl() {
@@ -292,7 +290,6 @@ struct CudaRenderer::Impl {
         } else if (!o.hiddenLabels.empty() || !o.segmentTfs.empty()) {
             throw std::invalid_argument("Hidden labels and segment TFs need a label volume.");
         }
-        if (!leaps && fp.numSkipLevels > 0) fp.skipLevels[fp.numSkipLevels - 1].leapDistance = nullptr;
         prepareMs += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
         return fp;
     }
@@ -339,14 +336,6 @@ struct CudaRenderer::Impl {
                                    occupancy, minOpacity);
                 segOccupancy[std::size_t(l)].upload(occupancy.data(), occupancy.size());
                 segMinOpacity[std::size_t(l)].upload(minOpacity.data(), minOpacity.size());
-                if (l == 0) {  // the finest level's leap distances, from the host's classes
-                    SkipLevelView fine = pyramid.view(0);
-                    fine.occupancy = occupancy.data();
-                    fine.minOpacity = minOpacity.data();
-                    std::vector<std::uint8_t> leap;
-                    computeLeapDistances(fine, leap);
-                    segLeapDistance.upload(leap.data(), leap.size());
-                }
             }
             segClassKey = key;
         }
@@ -354,7 +343,6 @@ struct CudaRenderer::Impl {
             fp.skipLevels[l].occupancy = segOccupancy[std::size_t(levels - 1 - l)].get<std::uint8_t>();
             fp.skipLevels[l].minOpacity = segMinOpacity[std::size_t(levels - 1 - l)].get<float>();
         }
-        fp.skipLevels[levels - 1].leapDistance = segLeapDistance.get<std::uint8_t>();  // the segments' free space
     }
 
     /// With the hardware sampler the TF tables are read through filtered textures (tf_lut.h);
@@ -585,7 +573,6 @@ void CudaRenderer::clearLabels() {
 
 void CudaRenderer::setPoisonOutput(bool on) { mImpl->poison = on; }
 void CudaRenderer::setSkipScheme(GpuSkipScheme scheme) { mImpl->skipScheme = scheme; }
-void CudaRenderer::setLeaps(bool on) { mImpl->leaps = on; }
 void CudaRenderer::setGradient(GpuGradient gradient) { mImpl->gradientSource = gradient; }
 void CudaRenderer::setTileOrder(GpuTileOrder order) { mImpl->tileOrder = order; }
 void CudaRenderer::setSampleBatching(GpuSampleBatching batching) { mImpl->sampleBatching = batching; }

@@ -147,11 +147,6 @@ void GpuPyramid::build(const void* voxels, ScalarType type, std::array<int, 3> d
         // Unclassified, as the host's: every brick visible, no opacity bound.
         VX_CUDA_CHECK(cudaMemsetAsync(lv.occupancy.get<void>(), kBrickVisible, n, stream));
         VX_CUDA_CHECK(cudaMemsetAsync(lv.minOpacity.get<void>(), 0, n * sizeof(float), stream));
-        if (i == 0) {  // no leaps until classified
-            lv.leapDistance.resize(n);
-            lv.leapScratch.resize(n);
-            VX_CUDA_CHECK(cudaMemsetAsync(lv.leapDistance.get<void>(), 0, n, stream));
-        }
         const long long total = static_cast<long long>(n);
         if (i > 0 && brickSizes[i] % brickSizes[i - 1] == 0) {
             const Level& fine = levels[i - 1];
@@ -187,7 +182,6 @@ SkipLevelView GpuPyramid::view(int i) const {
     v.minMax = lv.minMax.get<float>();
     v.occupancy = lv.occupancy.get<std::uint8_t>();
     v.minOpacity = lv.minOpacity.get<float>();
-    if (lv.leapDistance.bytes() > 0) v.leapDistance = lv.leapDistance.get<std::uint8_t>();
     v.nbx = lv.bricks[0];
     v.nby = lv.bricks[1];
     v.nbz = lv.bricks[2];
@@ -197,9 +191,7 @@ SkipLevelView GpuPyramid::view(int i) const {
 
 std::uint64_t GpuPyramid::bytes() const {
     std::uint64_t b = 0;
-    for (const Level& lv : mLevels)
-        b += lv.minMax.bytes() + lv.occupancy.bytes() + lv.minOpacity.bytes() + lv.leapDistance.bytes() +
-             lv.leapScratch.bytes();
+    for (const Level& lv : mLevels) b += lv.minMax.bytes() + lv.occupancy.bytes() + lv.minOpacity.bytes();
     return b;
 }
 

@@ -6,8 +6,8 @@
 /// the same level sizes, brick order and apron, a coarse level divisible by the finer one built
 /// from it, others from the voxels. Min and max are exact (no arithmetic), so the device values
 /// equal the host's bit for bit (NaN-free volumes; NaN voxels are ignored here). Each level also
-/// owns the device arrays of its per-TF classification (occupancy, minOpacity; the finest level
-/// its leap distances too), which gpu_tables.h fills. Host API (no CUDA syntax): tests include it as well.
+/// owns the device arrays of its per-TF classification (occupancy, minOpacity), which
+/// gpu_tables.h fills. Host API (no CUDA syntax): tests include it as well.
 
 #include <array>
 #include <cstdint>
@@ -29,9 +29,6 @@ public:
         DeviceBuffer minMax;      ///< 2 floats per brick (min, max), x fastest
         DeviceBuffer occupancy;   ///< BrickClass per brick, for the last classification
         DeviceBuffer minOpacity;  ///< float per brick (SkipLevelView::minOpacity)
-        /// The finest level only: byte per brick (SkipLevelView::leapDistance) and the scratch
-        /// of its passes; empty on the other levels.
-        DeviceBuffer leapDistance, leapScratch;
         std::size_t count() const { return std::size_t(bricks[0]) * std::size_t(bricks[1]) * std::size_t(bricks[2]); }
     };
 
@@ -52,8 +49,7 @@ public:
     /// Level by index, fine (0) to coarse, as SkipPyramid::level.
     Level& level(int i) { return mLevels[std::size_t(i)]; }
     const Level& level(int i) const { return mLevels[std::size_t(i)]; }
-    /// The view of level i with device pointers (as SkipPyramid::view; the finest level's carries
-    /// its leap distances).
+    /// The view of level i with device pointers (as SkipPyramid::view).
     SkipLevelView view(int i) const;
     /// Counts the builds, so that a classification knows whether it is still current.
     std::uint64_t generation() const { return mGeneration; }

@@ -12,7 +12,6 @@
 
 #include "cuda_check.h"
 #include "gpu_tables_math.h"
-#include "vx/kernels/skip.h"
 
 namespace vx {
 namespace {
@@ -125,27 +124,6 @@ __global__ void classifyKernel(ClassifyArgs a) {
                                                     a.minMax[l][2 * i], a.minMax[l][2 * i + 1]);
         a.occupancy[l][i] = c.occupancy;
         a.minOpacity[l][i] = c.minOpacity;
-    }
-}
-
-/// The finest level's leap distances (skip.h: computeLeapDistances, pass by pass): the seed from
-/// the classification ...
-__global__ void leapSeedKernel(SkipLevelView lv, std::uint8_t* seed, long long n) {
-    for (long long g = static_cast<long long>(blockIdx.x) * blockDim.x + threadIdx.x; g < n;
-         g += static_cast<long long>(gridDim.x) * blockDim.x)
-        seed[g] = isFreeBrick(lv, int(g)) ? std::uint8_t(kMaxLeapDistance) : std::uint8_t(0);
-}
-
-/// ... then one pass along `axis` (0: x, 1: y, 2: z) from `in` to `out`.
-__global__ void leapPassKernel(const std::uint8_t* in, std::uint8_t* out, int nx, int ny, int nz, int axis) {
-    const long long n = static_cast<long long>(nx) * ny * nz;
-    for (long long g = static_cast<long long>(blockIdx.x) * blockDim.x + threadIdx.x; g < n;
-         g += static_cast<long long>(gridDim.x) * blockDim.x) {
-        const int x = int(g % nx), y = int((g / nx) % ny), z = int(g / (static_cast<long long>(nx) * ny));
-        const std::size_t plane = std::size_t(nx) * std::size_t(ny);
-        if (axis == 0) out[g] = leapDistanceAlong(in + (std::size_t(z) * ny + y) * nx, nx, 1, x);
-        else if (axis == 1) out[g] = leapDistanceAlong(in + std::size_t(z) * plane + x, ny, nx, y);
-        else out[g] = leapDistanceAlong(in + std::size_t(y) * nx + x, nz, int(plane), z);
     }
 }
 
@@ -288,23 +266,6 @@ bool GpuTables::update(const TransferFunction& tf, const RenderOptions& o, std::
             const long long blocks = std::min<long long>((a.total + threads - 1) / threads, 1 << 20);
             classifyKernel<<<unsigned(blocks), threads, 0, stream>>>(a);
             VX_CUDA_CHECK_LAUNCH();
-            GpuPyramid::Level& fine = pyramid->level(0);
-            if (fine.leapDistance.bytes() > 0) {  // seed → scratch, x → distances, y → scratch, z → distances
-                const SkipLevelView v = pyramid->view(0);
-                const long long n = static_cast<long long>(fine.count());
-                const unsigned leapBlocks = unsigned(std::min<long long>((n + threads - 1) / threads, 1 << 20));
-                std::uint8_t* dist = fine.leapDistance.get<std::uint8_t>();
-                std::uint8_t* scratch = fine.leapScratch.get<std::uint8_t>();
-                leapSeedKernel<<<leapBlocks, threads, 0, stream>>>(v, scratch, n);
-                VX_CUDA_CHECK_LAUNCH();
-                std::uint8_t* from = scratch;
-                std::uint8_t* to = dist;
-                for (int axis = 0; axis < 3; ++axis) {
-                    leapPassKernel<<<leapBlocks, threads, 0, stream>>>(from, to, v.nbx, v.nby, v.nbz, axis);
-                    VX_CUDA_CHECK_LAUNCH();
-                    std::swap(from, to);
-                }
-            }
             mClassTf = tf;
             mClassTheta = o.theta;
             mClassWiden = widen;

@@ -13,8 +13,7 @@
 ///   differs from glibc's (≤ 1 ulp in double), so entries agree within float rounding;
 /// - the classification of every pyramid level by one kernel in double with the host's
 ///   operations in the host's order (gpu_tables.cu is compiled with -fmad=false): occupancy and
-///   minOpacity equal SkipPyramid::classify's bit for bit; then the finest level's leap
-///   distances by the passes of skip.h's computeLeapDistances (integers: the host's values).
+///   minOpacity equal SkipPyramid::classify's bit for bit.
 /// The kernels' arithmetic is gpu_tables_math.h's, which the tests also run on the host against
 /// the functions it mirrors. Host API (no CUDA syntax): tests include it as well.
 

@@ -104,7 +104,7 @@ if has ab; then
   timeout 240 "$vx/bin/voxcast" bench "$work/torso512.nrrd" --backend cuda --views 24 --shade --preintegrate --step 0.5 \
     --sampler hardware --size 512x512 --tf "$vx/presets/internal.json" --tf "$vx/presets/muscle.json" \
     --tf "$vx/presets/bones.json" --tf "$vx/presets/native.json" --gpu-skip fused breadth-first --gradient volume \
-    --leaps on off --ray-segments 0 --batch 1 8 --json "$OUT/cuda_ab_512_hardware.json" 2>&1 | tail -1
+    --ray-segments 0 --batch 1 8 --json "$OUT/cuda_ab_512_hardware.json" 2>&1 | tail -1
 fi
 
 # Segments (issue 8): the abdomen CT at 512², all 31 segments shown against one organ and three,
@@ -134,7 +134,7 @@ for f in sorted(glob.glob(os.path.join(sys.argv[1], "cuda_*.json"))):
     for e in d.get("orbit", []):
         b = {x["frames"]: x for x in e["batches"]}
         sk = e["skip"]
-        print(f"{os.path.basename(f):24s} {os.path.basename(e['tf']):14s} {e.get('skipScheme',''):13s} {e.get('gradient',''):10s} {e.get('tileOrder',''):12s} {e.get('sampleBatching',''):7s} seg{e.get('raySegments',1)} leaps-{e.get('leaps','on'):3s} "
+        print(f"{os.path.basename(f):24s} {os.path.basename(e['tf']):14s} {e.get('skipScheme',''):13s} {e.get('gradient',''):10s} {e.get('tileOrder',''):12s} {e.get('sampleBatching',''):7s} seg{e.get('raySegments',1)} "
               f"kernel {sk['kernelMedianMs']:.3f} p95 {sk['kernelP95Ms']:.3f} total {sk['totalMedianMs']:.3f} "
               f"pass {sk.get('skipPassMedianMs', 0):.3f} | noskip {e['noSkip']['kernelMedianMs']:.3f} (x{e['skipSpeedup']:.2f}) | "
               + " ".join(f"B{k}: {v['kernelPerFrameMedianMs']:.3f}ms {v['framesPerSecond']:.0f}fps" for k, v in b.items())

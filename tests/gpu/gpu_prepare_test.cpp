@@ -324,14 +324,6 @@ void expectPreparedAlike(const Volume& v, CpuRenderer& cpu, GpuPyramid& p, GpuTa
                                   << " bricks differs, the first " << first;
             EXPECT_EQ(lessConservative, 0u) << what << ": level B = " << hv.brickSize;
             EXPECT_EQ(inexact, 0u) << what << ": level B = " << hv.brickSize << ", minOpacity not bit-equal";
-            // The finest level's leap distances (skip.h), the host's byte for byte.
-            ASSERT_EQ(dv.leapDistance != nullptr, hv.leapDistance != nullptr) << what << ": level B = " << hv.brickSize;
-            if (hv.leapDistance != nullptr) {
-                const std::vector<std::uint8_t> leap = download(dv.leapDistance, n);
-                std::size_t badLeap = 0;
-                for (std::size_t i = 0; i < n; ++i) badLeap += leap[i] != hv.leapDistance[i];
-                EXPECT_EQ(badLeap, 0u) << what << ": leap distances of " << badLeap << " of " << n << " bricks differ";
-            }
         }
     }
 }

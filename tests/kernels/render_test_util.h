@@ -138,32 +138,6 @@ inline const std::array<std::string, 4>& presetNames() {
     return n;
 }
 
-/// The shared fused walk (renderPixel) for every pixel of `fp` on the host, as CpuRenderer runs
-/// it but on a FrameParams the test may have edited; `rgba` starts at −1. Returns the samples.
-inline RenderStats renderFused(const Volume& v, const FrameParams& fp, bool float64, std::vector<float>& rgba) {
-    rgba.assign(std::size_t(fp.width) * fp.height * 4, -1.0f);
-    RenderStats st;
-    std::visit(
-        [&](const auto& voxels) {
-            using T = typename std::decay_t<decltype(voxels)>::value_type;
-            const VolumeView<T> view{voxels.data(), v.dims[0], v.dims[1], v.dims[2]};
-            dispatchKernel(fp, float64, [&](auto config) {
-                using C = decltype(config);
-                using S = TrilinearSampler<T, typename C::Real>;
-                const S s{view};
-                for (int i = 0; i < fp.width * fp.height; ++i) {
-                    const PixelStats ps =
-                        renderPixel<S, typename C::Tf, typename C::Mode, typename C::Shade, typename C::Real>(
-                            i, fp, s, &rgba[std::size_t(i) * 4]);
-                    st.samplesTaken += ps.taken;
-                    st.samplesSkipped += ps.skipped;
-                }
-            });
-        },
-        v.storage());
-    return st;
-}
-
 /// The breadth-first passes of breadth_first.h run back to back per pixel on the host, for every
 /// pixel of `fp` (the reference of the CUDA backend's breadth-first kernels). `rgba` starts at −1,
 /// so an unwritten pixel shows; returns the samples taken and skipped. With `segments` > 1 each

@@ -99,9 +99,6 @@ public:
     /// ray termination on, pieces behind an opaque front still integrate: the image moves by at
     /// most 1 − ert per channel (breadth_first.h, integrateSegment). The fused walk ignores it.
     void setRaySegments(int segments);
-    /// Whether the fused walk leaps over free space (skip.h, leapDistance; default on). Off walks
-    /// brick by brick, for the benchmark's comparison; the samples taken are the same either way.
-    void setLeaps(bool on);
 
     /// Sets the label volume for later composite frames, as CpuRenderer::setLabels: its segment
     /// indices go to the device as a linear copy (read nearest, 8 labels per sample, TfSegmented),

@@ -39,10 +39,6 @@ struct SkipLevelView {
     /// termination would; for a transparent brick the upper bound (< θ, maybe > 0), which the
     /// ray's skip budget is charged with (skip.h, kSkipOpticalDepthBudget). Null: neither.
     const float* minOpacity = nullptr;
-    /// Per brick, for the fused walk's leaps over free space (skip.h, leapDistance): the Chebyshev
-    /// distance in bricks to the nearest brick that is not free, capped; 0 for one that is not.
-    /// Null: no leaps (the walk goes brick by brick). Only the finest level carries it.
-    const std::uint8_t* leapDistance = nullptr;
     int nbx = 0, nby = 0, nbz = 0;
     int brickSize = 0;  ///< B, voxels
     VX_HOSTDEV int index(int bx, int by, int bz) const { return (bz * nby + by) * nbx + bx; }

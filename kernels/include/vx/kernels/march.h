@@ -260,19 +260,6 @@ VX_HOSTDEV inline Vec4<Real> marchRay(const Ray<Real>& r, Interval<Real> t,
             if (!take && skipsForFree(fine, brick)) {
                 pending = true;
                 pendingExit = exit;
-                // A leap (skip.h): every brick within distance − 1 of this one is free too, so the
-                // run goes on at least to where the ray leaves their cube; the walk resumes there.
-                if (fine.leapDistance != nullptr && fine.leapDistance[brick] > 1) {
-                    const Real leap = leapExit(r, fine, brick, int(fine.leapDistance[brick]) - 1);
-                    if (leap >= tf) {
-                        pendingExit = tf;
-                        break;
-                    }
-                    if (leap > exit) {
-                        pendingExit = leap;
-                        dda = BrickDda<Real>(r, fine, leap, tf);
-                    }
-                }
                 continue;
             }
             resolvePending();

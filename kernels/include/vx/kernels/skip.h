@@ -5,9 +5,6 @@
 /// @warning Traversal only decides which samples are taken; it never moves one (march.h anchors the
 /// sample grid at the clipped λ_near).
 
-#include <cstdint>
-#include <vector>
-
 #include "vx/core/hostdev.h"
 #include "vx/core/math.h"
 #include "vx/geometry/clip.h"
@@ -132,75 +129,6 @@ inline constexpr float kZeroAlphaBound = 1.40129846e-45f;
 /// Whether skipping `brick` of `lv` (transparent) costs nothing from the skip budget.
 VX_HOSTDEV inline bool skipsForFree(const SkipLevelView& lv, int brick) {
     return lv.minOpacity == nullptr || !(lv.minOpacity[brick] > kZeroAlphaBound);
-}
-
-/// Whether `brick` of `lv` is free: transparent, and skipped at no cost to the skip budget.
-VX_HOSTDEV inline bool isFreeBrick(const SkipLevelView& lv, int brick) {
-    return lv.occupancy[brick] == kBrickTransparent && skipsForFree(lv, brick);
-}
-
-/// Leaps over free space (the fused walk, march.h; "proximity clouds", Cohen & Sheffer 1994): per
-/// brick the Chebyshev distance d, in bricks, to the nearest brick that is not free, capped at
-/// kMaxLeapDistance; 0 for a brick that is not free. Every brick within d − 1 of a brick is free,
-/// so a ray in it may leave that cube of bricks in one step rather than brick by brick: in air
-/// before the skin, and through soft tissue that a bone TF leaves out. Bricks outside the level
-/// count as free: a sample there belongs to the clamped boundary brick, which lies in the cube too.
-inline constexpr int kMaxLeapDistance = 16;
-
-/// One pass of the separable distance transform at cell i of a line of n cells `stride` apart:
-/// min over k of max(|k − i|, line[k]), capped at kMaxLeapDistance. Run along x over the seed
-/// (0 for a brick that is not free, kMaxLeapDistance for a free one), then along y over that,
-/// then along z: the Chebyshev distance (max(|Δ|, ·) splits by axis, as min–max does).
-VX_HOSTDEV inline std::uint8_t leapDistanceAlong(const std::uint8_t* line, int n, int stride, int i) {
-    int best = kMaxLeapDistance;
-    const int lo = i - kMaxLeapDistance + 1 > 0 ? i - kMaxLeapDistance + 1 : 0;
-    const int hi = i + kMaxLeapDistance - 1 < n - 1 ? i + kMaxLeapDistance - 1 : n - 1;
-    for (int k = lo; k <= hi; ++k) {
-        const int gap = k > i ? k - i : i - k;
-        const int d = gap > int(line[k * stride]) ? gap : int(line[k * stride]);
-        best = d < best ? d : best;
-    }
-    return std::uint8_t(best);
-}
-
-/// The leap distances of a classified level (occupancy and minOpacity), one byte per brick, as
-/// SkipLevelView::leapDistance wants them (host; the CUDA backend runs the same passes on the
-/// device, gpu_tables.cu).
-inline void computeLeapDistances(const SkipLevelView& lv, std::vector<std::uint8_t>& out) {
-    const int nx = lv.nbx, ny = lv.nby, nz = lv.nbz;
-    const std::size_t n = std::size_t(nx) * std::size_t(ny) * std::size_t(nz);
-    std::vector<std::uint8_t> seed(n);
-    for (std::size_t i = 0; i < n; ++i)
-        seed[i] = isFreeBrick(lv, int(i)) ? std::uint8_t(kMaxLeapDistance) : std::uint8_t(0);
-    out.resize(n);
-    for (int z = 0; z < nz; ++z)  // along x: seed → out
-        for (int y = 0; y < ny; ++y)
-            for (int x = 0; x < nx; ++x)
-                out[lv.index(x, y, z)] = leapDistanceAlong(&seed[lv.index(0, y, z)], nx, 1, x);
-    for (int z = 0; z < nz; ++z)  // along y: out → seed
-        for (int y = 0; y < ny; ++y)
-            for (int x = 0; x < nx; ++x)
-                seed[lv.index(x, y, z)] = leapDistanceAlong(&out[lv.index(x, 0, z)], ny, nx, y);
-    for (int z = 0; z < nz; ++z)  // along z: seed → out
-        for (int y = 0; y < ny; ++y)
-            for (int x = 0; x < nx; ++x)
-                out[lv.index(x, y, z)] = leapDistanceAlong(&seed[lv.index(x, y, 0)], nz, nx * ny, z);
-}
-
-/// Where a ray leaves the cube of bricks within `radius` of `brick` of `lv`: the first of its
-/// crossings of the cube's far faces (brick b spans [b·B, (b+1)·B] along each axis).
-template <class Real>
-VX_HOSTDEV inline Real leapExit(const Ray<Real>& r, const SkipLevelView& lv, int brick, int radius) {
-    const int bx = brick % lv.nbx, rest = brick / lv.nbx;
-    const int by = rest % lv.nby, bz = rest / lv.nby;
-    const Real b = Real(lv.brickSize);
-    auto along = [&](Real origin, Real dir, int cell) {
-        if (dir > Real(0)) return (Real(cell + radius + 1) * b - origin) / dir;
-        if (dir < Real(0)) return (Real(cell - radius) * b - origin) / dir;
-        return kHuge<Real>();
-    };
-    return vxMin(along(r.origin.x, r.dir.x, bx),
-                 vxMin(along(r.origin.y, r.dir.y, by), along(r.origin.z, r.dir.z, bz)));
 }
 
 template <class Real>
