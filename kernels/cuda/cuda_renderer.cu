@@ -29,6 +29,13 @@ namespace {
 // texture and pyramid fetches), and a 512² frame still gives 4096 blocks.
 constexpr int kTileX = 8, kTileY = 8;
 
+// Resident threads per SM the ray kernels are compiled for (__launch_bounds__): 1024, so at most
+// 64 registers a thread. Left to itself nvcc gave the fused kernel 95 and the integration pass
+// 74, which held an SM to 640 and 768 threads; these kernels wait on dependent fetches (Nsight
+// Compute: 6–11 warps stalled on the long scoreboard per issue), and resident warps hide that.
+constexpr int kRayThreadsPerSm = 1024;
+constexpr int kTileThreads = kTileX * kTileY;
+
 /// Which tiles the blocks render: block b of a frame takes tile order[b] (null: tile b), tiles
 /// numbered row by row, `tilesX` to a row. The grid is one-dimensional over tiles; blocks start
 /// roughly in index order, so the order decides which rays start first.
@@ -96,8 +103,9 @@ __device__ inline void addCounts(const PixelStats& ps, unsigned long long* count
 }
 
 template <class Sampler, class Config, bool kRgba8>
-__global__ void renderFramesKernel(const FrameParams* __restrict__ frames, Sampler sampler, TileMap tiles, void* out,
-                                   unsigned long long* counters) {
+__global__ void __launch_bounds__(kTileThreads, kRayThreadsPerSm / kTileThreads)
+    renderFramesKernel(const FrameParams* __restrict__ frames, Sampler sampler, TileMap tiles,
+                       void* out, unsigned long long* counters) {
     const int frame = int(blockIdx.z);
     const FrameParams& fp = frames[frame];
     int x, y;
@@ -115,8 +123,9 @@ __global__ void renderFramesKernel(const FrameParams* __restrict__ frames, Sampl
 
 /// Breadth-first skipping (breadth_first.h): pass `level` over every ray of every frame.
 template <class Real>
-__global__ void tightenKernel(const FrameParams* __restrict__ frames, int level, TileMap tiles,
-                              RayInterval<Real>* intervals) {
+__global__ void __launch_bounds__(kTileThreads, kRayThreadsPerSm / kTileThreads)
+    tightenKernel(const FrameParams* __restrict__ frames, int level, TileMap tiles,
+                  RayInterval<Real>* intervals) {
     const int frame = int(blockIdx.z);
     const FrameParams& fp = frames[frame];
     int x, y;
@@ -131,9 +140,11 @@ __global__ void tightenKernel(const FrameParams* __restrict__ frames, int level,
 /// Breadth-first skipping: the integration pass over the tightened intervals (composite only),
 /// each ray in kSegments pieces on neighbouring lanes (integrateSegment).
 template <class Sampler, class Config, bool kRgba8, int kSegments>
-__global__ void integrateIntervalsKernel(const FrameParams* __restrict__ frames, Sampler sampler,
-                                         TileMap tiles, const RayInterval<typename Config::Real>* __restrict__ intervals,
-                                         void* out, unsigned long long* counters) {
+__global__ void __launch_bounds__(kTileThreads* kSegments,
+                                  kRayThreadsPerSm / (kTileThreads * kSegments))
+    integrateIntervalsKernel(const FrameParams* __restrict__ frames, Sampler sampler, TileMap tiles,
+                             const RayInterval<typename Config::Real>* __restrict__ intervals,
+                             void* out, unsigned long long* counters) {
     using Real = typename Config::Real;
     const int frame = int(blockIdx.z);
     const FrameParams& fp = frames[frame];
