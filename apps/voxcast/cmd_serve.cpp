@@ -24,6 +24,7 @@ struct ServeArgs {
     int jpegStripThreads = 4;
     std::string gpuSkip = "breadth-first";
     int raySegments = 0;
+    int gpuMaxBatch = 8;
     bool insecure = false;
 };
 }  // namespace
@@ -61,6 +62,9 @@ Command addServeCommand(CLI::App& app) {
                     "CUDA devices with --gpu-skip breadth-first: pieces per ray, 1, 2, 4, or 0 (4 for a lone "
                     "frame, fewer for batches)")
         ->capture_default_str();
+    cmd->add_option("--gpu-max-batch", a->gpuMaxBatch,
+                    "CUDA devices: the most queued frames of one series and configuration per launch, 1 … 64")
+        ->capture_default_str();
     cmd->add_option("--curve-secret", a->curveSecret,
                     "CurveZMQ: the server's secret-key file (voxcast keygen); clients need its .pub");
     cmd->add_option("--curve-allow", a->curveAllow,
@@ -85,6 +89,7 @@ Command addServeCommand(CLI::App& app) {
             throw std::invalid_argument("--gpu-skip must be fused or breadth-first");
         cfg.gpuBreadthFirst = a->gpuSkip == "breadth-first";
         cfg.gpuRaySegments = a->raySegments;
+        cfg.gpuMaxBatch = a->gpuMaxBatch;
         cfg.allowInsecureRemote = a->insecure;
         cfg.commandLogDir = a->logCommands;
         if (!a->curveSecret.empty()) {

@@ -71,9 +71,9 @@ void renderGpuBatch(Resident& r, std::vector<RenderJob>& jobs, const DeviceWorke
 
 }  // namespace
 
-int deviceMaxBatch(const DeviceSpec& spec) {
-    // A 512² frame fills a few % of an H100; up to 8 frames of one series go in one launch.
-    return spec.kind == DeviceKind::Cuda ? 8 : 1;
+int deviceMaxBatch(const DeviceSpec& spec, int gpuMaxBatch) {
+    // A 512² frame fills a few % of an H100: several frames of one series go in one launch.
+    return spec.kind == DeviceKind::Cuda ? gpuMaxBatch : 1;
 }
 
 std::uint64_t estimateDeviceBytes(const DeviceSpec& spec, std::uint64_t voxelBytes, std::uint64_t labelVoxels) {
@@ -102,7 +102,7 @@ void deviceLoop(zmq::context_t& ctx, DeviceWorkerConfig& cfg) {
     events.connect(cfg.eventEndpoint);
     for (const auto& e : cfg.encoderEndpoints) encode.connect(e);
     std::map<std::string, std::unique_ptr<Resident>> cache;
-    const int maxBatch = deviceMaxBatch(cfg.spec);
+    const int maxBatch = deviceMaxBatch(cfg.spec, cfg.gpuMaxBatch);
     auto sendEvent = [&](auto&& body) { sendObject(events, Event{std::forward<decltype(body)>(body)}); };
     auto sendError = [&](const ReplyTo& to, voxcast::v1::ErrorCode code, const std::string& message) {
         Outgoing o;

@@ -25,6 +25,7 @@ struct DeviceWorkerConfig {
     int testRenderDelayMs = 0;
     bool gpuBreadthFirst = true;  ///< ServerConfig::gpuBreadthFirst
     int gpuRaySegments = 0;       ///< ServerConfig::gpuRaySegments
+    int gpuMaxBatch = 8;          ///< ServerConfig::gpuMaxBatch
     std::function<void(const std::string&)> log;
 };
 
@@ -62,8 +63,9 @@ inline constexpr double kReadShareOfLoad = 0.9;
 /// Runs the device loop until the context terminates. `ready` is set once its sockets are connected.
 void runDeviceWorker(zmq::context_t& ctx, DeviceWorkerConfig config);
 
-/// Renders per batch this device takes (a GPU fills better with several frames at once).
-int deviceMaxBatch(const DeviceSpec& spec);
+/// Renders per batch this device takes (a GPU fills better with several frames at once, up to
+/// `gpuMaxBatch`; the CPU renders one at a time with all its cores).
+int deviceMaxBatch(const DeviceSpec& spec, int gpuMaxBatch);
 
 /// Bytes a series of `voxelBytes` with a label map of `labelVoxels` voxels (0: none) occupies on
 /// such a device (the placement's estimate before it is loaded; the CPU's figure after): the CPU

@@ -968,6 +968,8 @@ Server::Server(ServerConfig config) : mImpl(std::make_unique<Impl>()) {
         throw std::invalid_argument("the encoder pool takes 1 … 64 threads");
     if (cfg.gpuRaySegments != 0 && cfg.gpuRaySegments != 1 && cfg.gpuRaySegments != 2 && cfg.gpuRaySegments != 4)
         throw std::invalid_argument("--ray-segments takes 0, 1, 2 or 4");
+    if (cfg.gpuMaxBatch < 1 || cfg.gpuMaxBatch > 64)
+        throw std::invalid_argument("--gpu-max-batch must lie in 1 … 64");
     if (cfg.jpegStripThreads < 1 || cfg.jpegStripThreads > net::kMaxJpegStrips)
         throw std::invalid_argument("--jpeg-strip-threads must lie in 1 … " + std::to_string(net::kMaxJpegStrips));
     for (const auto& ep : cfg.listen)
@@ -1048,6 +1050,7 @@ Server::Server(ServerConfig config) : mImpl(std::make_unique<Impl>()) {
         w.testRenderDelayMs = cfg.testRenderDelayMs;
         w.gpuBreadthFirst = cfg.gpuBreadthFirst;
         w.gpuRaySegments = cfg.gpuRaySegments;
+        w.gpuMaxBatch = cfg.gpuMaxBatch;
         w.log = s.log;
         workers.push_back(std::move(w));
     }

@@ -144,6 +144,15 @@ TEST(CliRender, WritesAPngAndTheRawFloatFrame) {
         lit += img.pixels[i * 3] > 10;
     }
     EXPECT_GT(lit, 20);  // bone is visible
+    // --repeat renders the same frame again and reports the median of the times.
+    const RunResult again = runVoxcast("render " + phantomFile() + " --out " + png + " --raw " + raw +
+                                       " --size 40x30 --preset ct-bone --view 20,10 --repeat 3");
+    ASSERT_EQ(again.exitCode, 0) << again.err;
+    EXPECT_NE(again.err.find("(median of 3)"), std::string::npos) << again.err;
+    std::ifstream in2(raw, std::ios::binary);
+    std::vector<float> rgba2(rgba.size());
+    in2.read(reinterpret_cast<char*>(rgba2.data()), static_cast<std::streamsize>(rgba2.size() * sizeof(float)));
+    EXPECT_EQ(rgba2, rgba) << "the same frame";
 }
 
 TEST(CliRender, ProjectionFileAndModes) {
@@ -182,10 +191,14 @@ TEST(CliRender, BadOptionsAreRefusedWithTheReason) {
              {"render " + vol + out + " --view 1,2,3,4", ""},
              {"render " + vol + out + " --backend gpu", "--backend"},
              {"render " + vol + out + " --backend cuda --sampler magic", "--sampler"},
+             {"render " + vol + out + " --repeat 0", "--repeat"},
+             {"render " + vol + out + " --repeat 100000", "--repeat"},
              {"render /nonexistent" + out, "no such file"},
              // The server's rendering and encoding knobs, refused before it binds or scans.
              {"serve --listen tcp://127.0.0.1:0 --data /nonexistent --gpu-skip sideways", "--gpu-skip"},
              {"serve --listen tcp://127.0.0.1:0 --data /nonexistent --ray-segments 3", "--ray-segments"},
+             {"serve --listen tcp://127.0.0.1:0 --data /nonexistent --gpu-max-batch 0", "--gpu-max-batch"},
+             {"serve --listen tcp://127.0.0.1:0 --data /nonexistent --gpu-max-batch 65", "--gpu-max-batch"},
              {"serve --listen tcp://127.0.0.1:0 --data /nonexistent --jpeg-strip-threads 0", "--jpeg-strip-threads"},
          }) {
         const RunResult r = runVoxcast(c.args);

@@ -500,7 +500,13 @@ nlohmann::json summarizeRun(const ReplayRun& run) {
                                 db.value("renders", 0.0) > da.value("renders", 0.0)
                                     ? (db.value("batchedFrames", 0.0) - da.value("batchedFrames", 0.0)) /
                                           (db.value("renders", 0.0) - da.value("renders", 0.0))
-                                    : 0.0}});
+                                    : 0.0},
+                               // Frames per launch of those that shared one (1 where none did).
+                               {"frames_per_batch",
+                                db.value("batches", 0.0) > da.value("batches", 0.0)
+                                    ? (db.value("batchedFrames", 0.0) - da.value("batchedFrames", 0.0)) /
+                                          (db.value("batches", 0.0) - da.value("batches", 0.0))
+                                    : 1.0}});
         }
     }
     j["server_devices"] = devices;

@@ -45,6 +45,10 @@ struct ServerConfig {
     /// (docs/BENCHMARKS.md, fifth session).
     bool gpuBreadthFirst = true;
     int gpuRaySegments = 0;
+    /// CUDA devices: the most queued frames of one series and configuration rendered in one launch
+    /// (1 … 64). More frames per launch cost less each (docs/BENCHMARKS.md: 8 against 32 per
+    /// launch) but hold the first frame of the launch back for the whole launch.
+    int gpuMaxBatch = 8;
     /// CurveZMQ: the server's secret key (Z85); empty: plain TCP, allowed on loopback and ipc only.
     std::string curveSecretKey;
     std::vector<std::string> curveAllowedClients;  ///< Z85 public keys the ZAP handler accepts
