@@ -620,7 +620,7 @@ Command addBenchCommand(CLI::App& app) {
             const Scene& s = scenes[si];
             for (int i = 0; i < a->warmup; ++i) renderer.render(optionsFor(s, 0, w, h), s.tf, frame);
             std::vector<double> ms;
-            double taken = 0, skipped = 0;
+            double taken = 0, skipped = 0, visible = 0;
             for (int v = 0; v < a->views; ++v) {
                 RenderStats st;
                 const auto t0 = std::chrono::steady_clock::now();
@@ -628,6 +628,7 @@ Command addBenchCommand(CLI::App& app) {
                 ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
                 taken += double(st.samplesTaken);
                 skipped += double(st.samplesSkipped);
+                visible += double(st.samplesVisible);
                 progressToStderr((double(si) + (v + 1.0) / a->views) / double(scenes.size()),
                                  s.tfName + (s.shade ? " shaded" : "") + ": view " + std::to_string(v + 1));
             }
@@ -644,7 +645,9 @@ Command addBenchCommand(CLI::App& app) {
                                     {"p95Ms", quantile(ms, 0.95)},
                                     {"meanMs", std::accumulate(ms.begin(), ms.end(), 0.0) / double(ms.size())},
                                     {"samplesTakenPerFrame", taken / a->views},
-                                    {"samplesSkippedPerFrame", skipped / a->views}});
+                                    {"samplesSkippedPerFrame", skipped / a->views},
+                                    // Composite samples of α > 0: the ideal skipper's fetches.
+                                    {"samplesVisiblePerFrame", visible / a->views}});
         }
 
         if (a->sweep) {

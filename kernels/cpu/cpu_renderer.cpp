@@ -335,6 +335,7 @@ void CpuRenderer::render(const RenderOptions& o, const TransferFunction& tf,
     const int tilesY = (o.height + kTileSize - 1) / kTileSize;
     std::vector<std::uint64_t> tileTaken(std::size_t(tilesX) * tilesY, 0);
     std::vector<std::uint64_t> tileSkipped(tileTaken.size(), 0);
+    std::vector<std::uint64_t> tileVisible(tileTaken.size(), 0);
     float* out = rgba.data();
 
     std::visit(
@@ -349,7 +350,7 @@ void CpuRenderer::render(const RenderOptions& o, const TransferFunction& tf,
                     const int tx = tile % tilesX, ty = tile / tilesX;
                     const int x1 = std::min(o.width, (tx + 1) * kTileSize);
                     const int y1 = std::min(o.height, (ty + 1) * kTileSize);
-                    std::uint64_t taken = 0, skipped = 0;
+                    std::uint64_t taken = 0, skipped = 0, visible = 0;
                     for (int y = ty * kTileSize; y < y1; ++y) {
                         for (int x = tx * kTileSize; x < x1; ++x) {
                             const int i = y * o.width + x;
@@ -359,10 +360,12 @@ void CpuRenderer::render(const RenderOptions& o, const TransferFunction& tf,
                                     i, fp, sampler, out + std::size_t(i) * 4);
                             taken += ps.taken;
                             skipped += ps.skipped;
+                            visible += ps.visible;
                         }
                     }
                     tileTaken[std::size_t(tile)] = taken;
                     tileSkipped[std::size_t(tile)] = skipped;
+                    tileVisible[std::size_t(tile)] = visible;
                 });
             });
         },
@@ -371,9 +374,11 @@ void CpuRenderer::render(const RenderOptions& o, const TransferFunction& tf,
     if (stats) {
         stats->samplesTaken = 0;
         stats->samplesSkipped = 0;
+        stats->samplesVisible = 0;
         for (std::size_t t = 0; t < tileTaken.size(); ++t) {
             stats->samplesTaken += tileTaken[t];
             stats->samplesSkipped += tileSkipped[t];
+            stats->samplesVisible += tileVisible[t];
         }
         stats->milliseconds =
             std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)

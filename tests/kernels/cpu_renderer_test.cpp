@@ -224,3 +224,47 @@ TEST(CpuRenderer, DegenerateVolumesAndCameraInside) {
 
 }  // namespace
 }  // namespace vx
+
+namespace vx {
+namespace {
+
+// RenderStats::samplesVisible counts the composite samples of source α > 0: all of them under a
+// TF that is nowhere transparent, none under one that is transparent everywhere, some in between
+// (never more than were taken), and none in the scalar modes; skipping leaves it as it was.
+TEST(CpuRenderer, VisibleSamplesAreTheTakenOnesOfPositiveAlpha) {
+    const Volume v = test::makeCtLikeVolume({40, 44, 36});
+    CpuRenderer r(v, 2);
+    RenderOptions o;
+    o.width = o.height = 32;
+    o.projection = projectionForNamedView({30, 10, 1}, v.dims, v.indexToPatient, 32, 32);
+    o.ertThreshold = 1.0f;  // every sample of every ray
+    std::vector<float> img;
+    for (const bool pre : {false, true}) {
+        o.preintegrate = pre;
+        o.skip = false;
+        RenderStats all;
+        r.render(o, test::constantTf(0.01), img, &all);
+        EXPECT_GT(all.samplesTaken, 0u);
+        EXPECT_EQ(all.samplesVisible, all.samplesTaken) << "pre-integrated " << pre;
+        RenderStats none;
+        r.render(o, test::constantTf(0.0), img, &none);
+        EXPECT_EQ(none.samplesVisible, 0u);
+        const TransferFunction bone({{-1024, 0, 0, 0, 0}, {200, 0, 0, 0, 0}, {1000, 0.4, 0.4, 0.4, 0.4}});
+        RenderStats some, skipped;
+        r.render(o, bone, img, &some);
+        EXPECT_GT(some.samplesVisible, 0u);
+        EXPECT_LT(some.samplesVisible, some.samplesTaken / 4) << "bone is a small share of a CT-like torso";
+        o.skip = true;
+        r.render(o, bone, img, &skipped);
+        EXPECT_EQ(skipped.samplesVisible, some.samplesVisible) << "skipping leaves out transparent samples only";
+        EXPECT_LT(skipped.samplesTaken, some.samplesTaken);
+    }
+    o.mode = IntegrationMode::MaximumIntensity;
+    RenderStats mip;
+    r.render(o, test::constantTf(0.01), img, &mip);
+    EXPECT_GT(mip.samplesTaken, 0u);
+    EXPECT_EQ(mip.samplesVisible, 0u) << "composite samples only";
+}
+
+}  // namespace
+}  // namespace vx

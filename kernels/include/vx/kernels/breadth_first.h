@@ -80,6 +80,7 @@ VX_HOSTDEV inline PixelStats integrateSegment(int px, int py, const FrameParams&
     if (segment == 0) stats.skipped += std::uint32_t(j0);
     if (segment == segments - 1 && !finished) stats.skipped += std::uint32_t(s.count - jEnd);
     stats.taken = m.taken;
+    stats.visible = m.visible;
     c = m.acc.c;
     return stats;
 }

@@ -50,6 +50,9 @@ inline constexpr std::int64_t kMaxImagePixels = std::int64_t(1) << 26;
 
 struct RenderStats {
     std::uint64_t samplesTaken = 0;    ///< volume samples evaluated (gradient taps not counted)
+    /// Composite samples of source α > 0 (CpuRenderer only; 0 from the CUDA backend, which takes
+    /// the same samples): samplesTaken ÷ samplesVisible is what skipping still fetches in vain.
+    std::uint64_t samplesVisible = 0;
     std::uint64_t samplesSkipped = 0;  ///< samples of the clipped rays that skipping left out
     double milliseconds = 0.0;         ///< wall time of render(), tables included
 };

@@ -27,7 +27,17 @@ namespace vx {
 struct PixelStats {
     std::uint32_t taken = 0;    ///< volume samples evaluated (gradient taps not counted)
     std::uint32_t skipped = 0;  ///< samples of the clipped interval that skipping left out
+    /// Composite samples whose source α was > 0 (host only: the device takes the same samples, so
+    /// the CPU's count is the ideal of both — what a skipper that fetched nothing else would take).
+    std::uint32_t visible = 0;
 };
+
+/// Counts a composite sample of source α > 0 (host builds only; see PixelStats::visible).
+VX_HOSTDEV VX_ALWAYS_INLINE inline void countVisible([[maybe_unused]] std::uint32_t& visible) {
+#if !defined(__CUDA_ARCH__)
+    ++visible;
+#endif
+}
 
 /// The sample positions of one ray.
 template <class Real>
@@ -78,6 +88,7 @@ struct CompositeMarcher {
     int prevJ = -2;
     Real prevV = Real(0);
     std::uint32_t taken = 0;
+    std::uint32_t visible = 0;  ///< PixelStats::visible
 
     /// Integrates sample j; true when early ray termination ends the ray.
     VX_HOSTDEV VX_ALWAYS_INLINE bool process(int j) {
@@ -99,6 +110,7 @@ struct CompositeMarcher {
         }
         Vec4<Real> src = classifySample<Tf>(*fp, prev, v, p);
         if (!(src.w > Real(0))) return false;
+        countVisible(visible);
         // Correcting before shading is the same product (shading scales the colour and adds a
         // specular term ∝ α, both linear in the correction's factor α'/α).
         src = Tf::correct(src, exponent);
@@ -162,6 +174,7 @@ struct CompositeMarcher {
         }
         for (int k = 0; k < N; ++k) {
             ++taken;
+            if (src[k].w > Real(0)) countVisible(visible);
             Composite::blend(acc, src[k]);
             // A transparent sample leaves acc as it was (not terminated): checking is harmless.
             if (Composite::done(acc, fp->ertThreshold)) {
@@ -213,6 +226,7 @@ VX_HOSTDEV inline Vec4<Real> marchRay(const Ray<Real>& r, Interval<Real> t,
             int j = 0;
             m.template processRun<false>(j, count, Real(0));
             stats.taken += m.taken;
+            stats.visible += m.visible;
             return m.acc.c;
         }
         // Coarse levels tighten [λ_near, λ_far]; the sample grid stays anchored at t.t0.
@@ -292,6 +306,7 @@ VX_HOSTDEV inline Vec4<Real> marchRay(const Ray<Real>& r, Interval<Real> t,
         }
         if (!finished && count > j) skipped += std::uint32_t(count - j);
         stats.taken += m.taken;
+        stats.visible += m.visible;
         stats.skipped += skipped;
         return m.acc.c;
     } else {
