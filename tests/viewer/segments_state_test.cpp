@@ -9,28 +9,12 @@
 
 #include "state/script.h"
 #include "state/view_state.h"
+#include "viewer_test_volume.h"
 
 namespace vx::viewer {
 namespace {
 
-/// The anisotropic, translated volume of view_state_test.cpp (the slice axis runs superior).
-VolumeGeometry volume() {
-    VolumeGeometry g;
-    g.seriesId = "labelled";
-    g.modality = "CT";
-    g.dims = {64, 48, 20};
-    Mat4d m = Mat4d::identity();
-    m.m[0][0] = 0.8;
-    m.m[1][1] = 0.8;
-    m.m[2][2] = 3.0;
-    m.m[0][3] = -25;
-    m.m[1][3] = -40;
-    m.m[2][3] = 100;
-    g.indexToPatient = m;
-    g.valueMin = -1000;
-    g.valueMax = 2000;
-    return g;
-}
+VolumeGeometry volume() { return test::torsoLikeVolume("labelled"); }
 
 SegmentStats segment(int label, const char* name, std::array<int, 3> lo, std::array<int, 3> hi) {
     SegmentStats s;

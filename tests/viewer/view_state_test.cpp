@@ -7,28 +7,12 @@
 #include "logic/frame_policy.h"
 #include "state/script.h"
 #include "state/view_state.h"
+#include "viewer_test_volume.h"
 
 namespace vx::viewer {
 namespace {
 
-/// An anisotropic, translated volume whose slice axis runs inferior → superior (as a CT's).
-VolumeGeometry torsoLikeVolume() {
-    VolumeGeometry g;
-    g.seriesId = "test-series";
-    g.modality = "CT";
-    g.dims = {64, 48, 20};
-    Mat4d m = Mat4d::identity();
-    m.m[0][0] = 0.8;
-    m.m[1][1] = 0.8;
-    m.m[2][2] = 3.0;
-    m.m[0][3] = -25;
-    m.m[1][3] = -40;
-    m.m[2][3] = 100;
-    g.indexToPatient = m;
-    g.valueMin = -1000;
-    g.valueMax = 2000;
-    return g;
-}
+using test::torsoLikeVolume;
 
 ViewState stateOf(const VolumeGeometry& g, int w, int h) {
     ViewState s;
