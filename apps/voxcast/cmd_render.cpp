@@ -10,6 +10,7 @@
 #include "commands.h"
 #include "server_options.h"
 #include "vx/codec/png.h"
+#include "vx/core/latency_summary.h"
 #include "vx/geometry/camera.h"
 #include "vx/geometry/navigate.h"
 #include "vx/io/presets.h"
@@ -36,11 +37,6 @@ struct RenderArgs {
     int threads = 0;
     int repeat = 1;  ///< frames rendered (the last is written); the times reported are their median
 };
-
-double median(std::vector<double> v) {
-    std::sort(v.begin(), v.end());
-    return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
-}
 
 Vec4d parsePlane(const std::string& s) {
     Vec4d p;
@@ -379,10 +375,13 @@ Command addRenderCommand(CLI::App& app) {
                 total.push_back(t.totalMs);
                 kernel.push_back(t.kernelMs);
             }
-            std::fprintf(stderr, "rendered %dx%d on CUDA device %d in %.3f ms (kernel %.3f ms; median of %d): %llu "
-                         "samples taken, %llu skipped\n", w, h, a->device, median(total), median(kernel), a->repeat,
-                         static_cast<unsigned long long>(stats.samplesTaken),
-                         static_cast<unsigned long long>(stats.samplesSkipped));
+            std::fprintf(
+                stderr,
+                "rendered %dx%d on CUDA device %d in %.3f ms (kernel %.3f ms; median of %d): %llu "
+                "samples taken, %llu skipped\n",
+                w, h, a->device, quantile(total, 0.5), quantile(kernel, 0.5), a->repeat,
+                static_cast<unsigned long long>(stats.samplesTaken),
+                static_cast<unsigned long long>(stats.samplesSkipped));
         } else {
             CpuRenderer renderer(volume, a->threads);
             if (labelMap) renderer.setLabels(*labelMap);
@@ -391,10 +390,13 @@ Command addRenderCommand(CLI::App& app) {
                 renderer.render(o, tf, rgba, &stats);
                 ms.push_back(stats.milliseconds);
             }
-            std::fprintf(stderr, "rendered %dx%d in %.1f ms (median of %d) on %d CPU threads: %llu samples taken, "
-                         "%llu skipped\n", w, h, median(ms), a->repeat, renderer.threadCount(),
-                         static_cast<unsigned long long>(stats.samplesTaken),
-                         static_cast<unsigned long long>(stats.samplesSkipped));
+            std::fprintf(
+                stderr,
+                "rendered %dx%d in %.1f ms (median of %d) on %d CPU threads: %llu samples taken, "
+                "%llu skipped\n",
+                w, h, quantile(ms, 0.5), a->repeat, renderer.threadCount(),
+                static_cast<unsigned long long>(stats.samplesTaken),
+                static_cast<unsigned long long>(stats.samplesSkipped));
         }
         writePng(a->out, overBlackRgb8(rgba, w, h));
         if (!a->raw.empty()) writeRaw(a->raw, rgba);
