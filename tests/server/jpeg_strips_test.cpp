@@ -10,16 +10,10 @@
 namespace vx::test {
 namespace {
 
-using server::DeviceSpec;
-using server::ServerConfig;
-
 TEST(ServerJpegStrips, StripedFramesDecodeToTheOneJpegFrame) {
-    TempDir dir("srv-strips");
-    writeBallVolume(dir.path / "ball.nrrd", {40, 36, 32}, 1);
-    ServerConfig cfg;
-    cfg.dataDir = dir.path;
-    cfg.devices = {DeviceSpec{}};
-    TestServer ts(cfg);
+    ServedFolder f("srv-strips");
+    writeBallVolume(f.dir.path / "ball.nrrd", {40, 36, 32}, 1);
+    TestServer& ts = f.serve();
     net::ClientOptions plainOptions = ts.clientOptions("one-jpeg");
     net::ClientOptions stripOptions = ts.clientOptions("strips");
     stripOptions.jpegStrips = 4;

@@ -459,13 +459,10 @@ TEST(Replay, RetargetingRefitsTheCameraAndPlanesToTheTargetsDims) {
 // ---- Stats -----------------------------------------------------------------------------------------
 
 TEST(ServerStats, PerDeviceRateBusyTimeAndQueuePeak) {
-    TempDir tmp("stats");
-    writeBallVolume(tmp.path / "ball.nrrd", {24, 24, 20}, 2);
-    ServerConfig cfg;
-    cfg.dataDir = tmp.path;
-    cfg.devices = {DeviceSpec{}};
-    cfg.testRenderDelayMs = 30;  // renders queue up behind each other
-    TestServer ts(cfg);
+    ServedFolder f("stats");
+    writeBallVolume(f.dir.path / "ball.nrrd", {24, 24, 20}, 2);
+    f.cfg.testRenderDelayMs = 30;  // renders queue up behind each other
+    TestServer& ts = f.serve();
     net::Client c(ts.clientOptions());
     const auto meta = c.openVolume(c.listSeries().at(0).id);
     net::RenderRequest q = viewRequest(meta, 32, 32);

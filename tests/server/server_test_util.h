@@ -71,10 +71,10 @@ inline fs::path abdomenDicomDir() { return unpackedDataDir() / "ct_abdomen_organ
 inline fs::path abdomenLabels() { return sharedDataDir() / "ct_abdomen_organs_dicom_seg" / "labels.nrrd"; }
 inline fs::path abdomenLabelTable() { return sharedDataDir() / "ct_abdomen_organs_dicom_seg" / "labels.csv"; }
 
-/// A small int16 volume with a bright ball, written as NRRD; `seed` makes the files (and ids) differ.
-inline void writeBallVolume(const fs::path& file, std::array<int, 3> dims, int seed) {
-    Volume v(dims, ScalarType::Int16);
-    auto& vox = v.voxels<std::int16_t>();
+/// Calls `voxel(i, x, inside)` for voxel i (x fastest) of a `dims` grid: `inside` whether it lies
+/// in the centred ball that writeBallVolume draws and writeBallLabels labels.
+template <class F>
+void forEachBallVoxel(std::array<int, 3> dims, F&& voxel) {
     const double cx = dims[0] / 2.0, cy = dims[1] / 2.0, cz = dims[2] / 2.0;
     const double r2 = std::min({cx, cy, cz}) * std::min({cx, cy, cz}) * 0.5;
     std::size_t i = 0;
@@ -82,8 +82,18 @@ inline void writeBallVolume(const fs::path& file, std::array<int, 3> dims, int s
         for (int y = 0; y < dims[1]; ++y)
             for (int x = 0; x < dims[0]; ++x, ++i) {
                 const double d2 = (x - cx) * (x - cx) + (y - cy) * (y - cy) + (z - cz) * (z - cz);
-                vox[i] = static_cast<std::int16_t>(d2 < r2 ? 1000 + seed : -1000);
+                voxel(i, x, d2 < r2);
             }
+}
+
+/// A small int16 volume with a bright ball, written as NRRD; `seed` makes the files (and ids)
+/// differ.
+inline void writeBallVolume(const fs::path& file, std::array<int, 3> dims, int seed) {
+    Volume v(dims, ScalarType::Int16);
+    auto& vox = v.voxels<std::int16_t>();
+    forEachBallVoxel(dims, [&](std::size_t i, int, bool inside) {
+        vox[i] = static_cast<std::int16_t>(inside ? 1000 + seed : -1000);
+    });
     v.modality = "CT";
     v.invalidateRange();
     saveNrrd(v, file);
@@ -94,15 +104,9 @@ inline void writeBallVolume(const fs::path& file, std::array<int, 3> dims, int s
 inline void writeBallLabels(const fs::path& file, std::array<int, 3> dims) {
     Volume v(dims, ScalarType::UInt8);
     auto& vox = v.voxels<std::uint8_t>();
-    const double cx = dims[0] / 2.0, cy = dims[1] / 2.0, cz = dims[2] / 2.0;
-    const double r2 = std::min({cx, cy, cz}) * std::min({cx, cy, cz}) * 0.5;
-    std::size_t i = 0;
-    for (int z = 0; z < dims[2]; ++z)
-        for (int y = 0; y < dims[1]; ++y)
-            for (int x = 0; x < dims[0]; ++x, ++i) {
-                const double d2 = (x - cx) * (x - cx) + (y - cy) * (y - cy) + (z - cz) * (z - cz);
-                vox[i] = d2 < r2 ? (x < cx ? 3 : 7) : 0;
-            }
+    forEachBallVoxel(dims, [&](std::size_t i, int x, bool inside) {
+        vox[i] = inside ? (x < dims[0] / 2.0 ? 3 : 7) : 0;
+    });
     v.invalidateRange();
     saveNrrd(v, file);
     std::ofstream(file.parent_path() / "labels.csv") << "label,name\n3,left\n7,right\n";
