@@ -1,15 +1,15 @@
 // The viewer's segments without a window (issue 8): the script's segment commands, visibility
 // (hide, show, solo, all) as hidden labels, opacity, colour and focus as segment TFs, and one-click
 // navigation as navigate.h chooses it on the segments' boxes. No Qt, no server.
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <functional>
 
-#include <gtest/gtest.h>
-
 #include "state/script.h"
 #include "state/view_state.h"
-#include "viewer_test_volume.h"
+#include "viewer_test_util.h"
 
 namespace vx::viewer {
 namespace {
@@ -84,36 +84,23 @@ TEST(SegmentScript, ParsesTheSegmentCommands) {
 }
 
 TEST(SegmentScript, BadSegmentLinesAreReportedWithTheirNumber) {
-    struct Case {
-        const char* text;
-        int line;
-        const char* says;
-    };
-    for (const Case& c :
-         {Case{"open *\nsegment 5\n", 2, "usage: segment show|hide|solo ID, segment all, or"},
-          Case{"segment hide\n", 1, "usage: segment"},
-          Case{"segment hide 3 4\n", 1, "usage: segment"},
-          Case{"# c\nsegment blink 3\n", 2, "unknown segment action 'blink'"},
-          Case{"segment hide liver\n", 1, "'liver' is not a number"},
-          Case{"segment show 1.5\n", 1, "whole number in [0, 65535]"},
-          Case{"segment solo -2\n", 1, "whole number in [0, 65535]"},
-          Case{"segment show 70000\n", 1, "whole number in [0, 65535]"},
-          Case{"segment all 3\n", 1, "usage: segment all"},
-          Case{"segment colour\n", 1, "usage: segment colour on|off"},
-          Case{"segment colour red\n", 1, "expected on or off, not 'red'"},
-          Case{"navigate\n", 1, "usage: navigate ID"},
-          Case{"open *\n\nnavigate 0\n", 3, "not the background"},
-          Case{"navigate spleen\n", 1, "'spleen' is not a number"}}) {
-        try {
-            parseScript(c.text);
-            ADD_FAILURE() << "no error for: " << c.text;
-        } catch (const ScriptError& e) {
-            EXPECT_EQ(e.line(), c.line) << c.text;
-            EXPECT_NE(std::string(e.what()).find("line " + std::to_string(c.line) + ": "),
-                      std::string::npos)
-                << e.what();
-            EXPECT_NE(std::string(e.what()).find(c.says), std::string::npos) << e.what();
-        }
+    using Bad = test::BadScriptLine;
+    for (const Bad& c :
+         {Bad{"open *\nsegment 5\n", 2, "usage: segment show|hide|solo ID, segment all, or"},
+          Bad{"segment hide\n", 1, "usage: segment"},
+          Bad{"segment hide 3 4\n", 1, "usage: segment"},
+          Bad{"# c\nsegment blink 3\n", 2, "unknown segment action 'blink'"},
+          Bad{"segment hide liver\n", 1, "'liver' is not a number"},
+          Bad{"segment show 1.5\n", 1, "whole number in [0, 65535]"},
+          Bad{"segment solo -2\n", 1, "whole number in [0, 65535]"},
+          Bad{"segment show 70000\n", 1, "whole number in [0, 65535]"},
+          Bad{"segment all 3\n", 1, "usage: segment all"},
+          Bad{"segment colour\n", 1, "usage: segment colour on|off"},
+          Bad{"segment colour red\n", 1, "expected on or off, not 'red'"},
+          Bad{"navigate\n", 1, "usage: navigate ID"},
+          Bad{"open *\n\nnavigate 0\n", 3, "not the background"},
+          Bad{"navigate spleen\n", 1, "'spleen' is not a number"}}) {
+        test::expectScriptError(c);
     }
 }
 

@@ -1,13 +1,14 @@
 // The viewer's state layer (ViewState → RenderRequest, clip planes, cameras, the script language)
 // and the logic layer's plain policies (interactive size/step, stale frames, statistics). No Qt.
-#include <cmath>
+#include "state/view_state.h"
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "logic/frame_policy.h"
 #include "state/script.h"
-#include "state/view_state.h"
-#include "viewer_test_volume.h"
+#include "viewer_test_util.h"
 
 namespace vx::viewer {
 namespace {
@@ -180,29 +181,15 @@ TEST(Script, ParsesEveryCommand) {
 }
 
 TEST(Script, BadLinesAreReportedWithTheirNumber) {
-    struct Case {
-        const char* text;
-        int line;
-        const char* says;
-    };
-    for (const Case& c : {Case{"open *\nfly away\n", 2, "unknown command 'fly'"},
-                          Case{"# c\n\nview 30\n", 3, "usage: view"},
-                          Case{"rotate 1 x\n", 1, "'x' is not a number"},
-                          Case{"open a\nclip axial 1.5\n", 2, "[0, 1]"},
-                          Case{"clip diagonal 0.5\n", 1, "unknown plane"},
-                          Case{"mode xray\n", 1, "unknown mode"},
-                          Case{"set shade maybe\n", 1, "on or off"},
-                          Case{"wait -5\n", 1, "negative"},
-                          Case{"view 0 0 0\n", 1, "ZOOM"},
-                          Case{"quit now\n", 1, "usage: quit"}}) {
-        try {
-            parseScript(c.text);
-            ADD_FAILURE() << "no error for: " << c.text;
-        } catch (const ScriptError& e) {
-            EXPECT_EQ(e.line(), c.line) << c.text;
-            EXPECT_NE(std::string(e.what()).find("line " + std::to_string(c.line) + ": "), std::string::npos) << e.what();
-            EXPECT_NE(std::string(e.what()).find(c.says), std::string::npos) << e.what();
-        }
+    using Bad = test::BadScriptLine;
+    for (const Bad& c :
+         {Bad{"open *\nfly away\n", 2, "unknown command 'fly'"},
+          Bad{"# c\n\nview 30\n", 3, "usage: view"}, Bad{"rotate 1 x\n", 1, "'x' is not a number"},
+          Bad{"open a\nclip axial 1.5\n", 2, "[0, 1]"},
+          Bad{"clip diagonal 0.5\n", 1, "unknown plane"}, Bad{"mode xray\n", 1, "unknown mode"},
+          Bad{"set shade maybe\n", 1, "on or off"}, Bad{"wait -5\n", 1, "negative"},
+          Bad{"view 0 0 0\n", 1, "ZOOM"}, Bad{"quit now\n", 1, "usage: quit"}}) {
+        test::expectScriptError(c);
     }
 }
 
