@@ -45,6 +45,20 @@ bool readDicomHeader(const fs::path& file, DicomHeader& h) {
     return true;
 }
 
+/// A label grid of `e`'s geometry (its dims, IndexToPatient and series), for checking a label map.
+Volume labelGridOf(const CatalogEntry& e) {
+    Volume grid(e.dims, ScalarType::UInt8);
+    grid.indexToPatient = e.indexToPatient;
+    grid.seriesInstanceUid = e.seriesInstanceUid;
+    return grid;
+}
+
+/// `file` (checked against labelGridOf(e)) becomes `e`'s label map.
+void attachLabelMap(CatalogEntry& e, const fs::path& file) {
+    e.labelFile = file;
+    e.labelVoxels = std::uint64_t(e.dims[0]) * std::uint64_t(e.dims[1]) * std::uint64_t(e.dims[2]);
+}
+
 void fillFromVolume(CatalogEntry& e, const Volume& v) {
     e.dims = v.dims;
     e.spacing = v.spacing;
@@ -170,18 +184,13 @@ Catalog Catalog::scan(const fs::path& root, const std::function<void(const std::
                 " has the segmentation " + target->labelFile.filename().string() + " already");
             continue;
         }
-        Volume grid(target->dims, ScalarType::UInt8);
-        grid.indexToPatient = target->indexToPatient;
-        grid.seriesInstanceUid = target->seriesInstanceUid;
         try {
-            (void)loadDicomSeg(sf, grid);
+            (void)loadDicomSeg(sf, labelGridOf(*target));
         } catch (const std::exception& err) {
             log(std::string("catalog: DICOM SEG ignored: ") + err.what());
             continue;
         }
-        target->labelFile = sf;
-        target->labelVoxels = std::uint64_t(target->dims[0]) * std::uint64_t(target->dims[1]) *
-                              std::uint64_t(target->dims[2]);
+        attachLabelMap(*target, sf);
         log("catalog: " + target->id + " has the segmentation " + sf.filename().string() +
             " (DICOM SEG)");
     }
@@ -194,14 +203,11 @@ Catalog Catalog::scan(const fs::path& root, const std::function<void(const std::
             const std::string f = folder.string(), d = dir.string();
             if (!e.labelFile.empty() || f.compare(0, d.size(), d) != 0) continue;
             try {
-                Volume grid(e.dims, ScalarType::UInt8);
-                grid.indexToPatient = e.indexToPatient;
-                (void)loadLabelMap(lf, grid);
+                (void)loadLabelMap(lf, labelGridOf(e));
             } catch (const std::exception&) {
                 continue;
             }
-            e.labelFile = lf;
-            e.labelVoxels = std::uint64_t(e.dims[0]) * std::uint64_t(e.dims[1]) * std::uint64_t(e.dims[2]);
+            attachLabelMap(e, lf);
             std::string table = "no label table";
             for (const char* csvName : {"labels.csv", "label_names.csv"}) {
                 if (!fs::is_regular_file(dir / csvName)) continue;
