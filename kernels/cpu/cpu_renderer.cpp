@@ -333,9 +333,7 @@ void CpuRenderer::render(const RenderOptions& o, const TransferFunction& tf,
     rgba.resize(std::size_t(o.width) * std::size_t(o.height) * 4);
     const int tilesX = (o.width + kTileSize - 1) / kTileSize;
     const int tilesY = (o.height + kTileSize - 1) / kTileSize;
-    std::vector<std::uint64_t> tileTaken(std::size_t(tilesX) * tilesY, 0);
-    std::vector<std::uint64_t> tileSkipped(tileTaken.size(), 0);
-    std::vector<std::uint64_t> tileVisible(tileTaken.size(), 0);
+    std::vector<RenderStats> tileStats(std::size_t(tilesX) * tilesY);  // sample counts per tile
     float* out = rgba.data();
 
     std::visit(
@@ -350,7 +348,8 @@ void CpuRenderer::render(const RenderOptions& o, const TransferFunction& tf,
                     const int tx = tile % tilesX, ty = tile / tilesX;
                     const int x1 = std::min(o.width, (tx + 1) * kTileSize);
                     const int y1 = std::min(o.height, (ty + 1) * kTileSize);
-                    std::uint64_t taken = 0, skipped = 0, visible = 0;
+                    RenderStats
+                        ts;  // summed here, stored once: neighbouring tiles share cache lines
                     for (int y = ty * kTileSize; y < y1; ++y) {
                         for (int x = tx * kTileSize; x < x1; ++x) {
                             const int i = y * o.width + x;
@@ -358,27 +357,23 @@ void CpuRenderer::render(const RenderOptions& o, const TransferFunction& tf,
                                 renderPixel<TrilinearSampler<T, Real>, typename C::Tf,
                                             typename C::Mode, typename C::Shade, Real>(
                                     i, fp, sampler, out + std::size_t(i) * 4);
-                            taken += ps.taken;
-                            skipped += ps.skipped;
-                            visible += ps.visible;
+                            ts.samplesTaken += ps.taken;
+                            ts.samplesSkipped += ps.skipped;
+                            ts.samplesVisible += ps.visible;
                         }
                     }
-                    tileTaken[std::size_t(tile)] = taken;
-                    tileSkipped[std::size_t(tile)] = skipped;
-                    tileVisible[std::size_t(tile)] = visible;
+                    tileStats[std::size_t(tile)] = ts;
                 });
             });
         },
         vol.storage());
 
     if (stats) {
-        stats->samplesTaken = 0;
-        stats->samplesSkipped = 0;
-        stats->samplesVisible = 0;
-        for (std::size_t t = 0; t < tileTaken.size(); ++t) {
-            stats->samplesTaken += tileTaken[t];
-            stats->samplesSkipped += tileSkipped[t];
-            stats->samplesVisible += tileVisible[t];
+        *stats = RenderStats{};
+        for (const RenderStats& ts : tileStats) {
+            stats->samplesTaken += ts.samplesTaken;
+            stats->samplesSkipped += ts.samplesSkipped;
+            stats->samplesVisible += ts.samplesVisible;
         }
         stats->milliseconds =
             std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)

@@ -488,25 +488,23 @@ nlohmann::json summarizeRun(const ReplayRun& run) {
         for (std::size_t d = 0; d < b["devices"].size(); ++d) {
             const auto& db = b["devices"][d];
             const nlohmann::json da = a.contains("devices") && d < a["devices"].size() ? a["devices"][d] : db;
+            // A counter's growth over the window.
+            const auto delta = [&](const char* key) {
+                return db.value(key, 0.0) - da.value(key, 0.0);
+            };
+            const double rendered = delta("renders"), batches = delta("batches"),
+                         batched = delta("batchedFrames");
             devices.push_back({{"name", db["name"]},
-                               {"renders_per_second", (db.value("renders", 0.0) - da.value("renders", 0.0)) / span},
-                               {"busy_fraction", (db.value("busyMs", 0.0) - da.value("busyMs", 0.0)) / (span * 1000)},
+                               {"renders_per_second", rendered / span},
+                               {"busy_fraction", delta("busyMs") / (span * 1000)},
                                {"queued_peak", db["queuedPeak"]},
                                {"used_bytes", db["usedBytes"]},
                                {"budget_bytes", db["budgetBytes"]},
-                               {"loads", db.value("loads", 0.0) - da.value("loads", 0.0)},
-                               {"evictions", db.value("evictions", 0.0) - da.value("evictions", 0.0)},
-                               {"batched_frames_share",
-                                db.value("renders", 0.0) > da.value("renders", 0.0)
-                                    ? (db.value("batchedFrames", 0.0) - da.value("batchedFrames", 0.0)) /
-                                          (db.value("renders", 0.0) - da.value("renders", 0.0))
-                                    : 0.0},
+                               {"loads", delta("loads")},
+                               {"evictions", delta("evictions")},
+                               {"batched_frames_share", rendered > 0 ? batched / rendered : 0.0},
                                // Frames per launch of those that shared one (1 where none did).
-                               {"frames_per_batch",
-                                db.value("batches", 0.0) > da.value("batches", 0.0)
-                                    ? (db.value("batchedFrames", 0.0) - da.value("batchedFrames", 0.0)) /
-                                          (db.value("batches", 0.0) - da.value("batches", 0.0))
-                                    : 1.0}});
+                               {"frames_per_batch", batches > 0 ? batched / batches : 1.0}});
         }
     }
     j["server_devices"] = devices;
