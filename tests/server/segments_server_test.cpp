@@ -10,6 +10,7 @@
 #include <cstring>
 #include <fstream>
 #include <functional>
+#include <iterator>
 #include <map>
 #include <sstream>
 #include <thread>
@@ -184,6 +185,37 @@ TEST(ServerSegments, ADicomSegInItsOwnFolderIsTheSeriesLabelMapWithItsSegmentNam
     q.segmentTfs.clear();
     const net::RenderResult r = c.render(q);
     EXPECT_TRUE(sameFloats(r.rgba, sf.local(q))) << "hidden labels of the SEG";
+}
+
+TEST(ServerSegments, ABrokenOrASecondDicomSegIsLoggedAndIgnored) {
+    VX_REQUIRE_ABDOMEN();
+    ServedFolder f("srv-seg-bad");
+    fs::create_directory_symlink(abdomenDicomDir(), f.dir.path / "ct");
+    fs::create_directories(f.dir.path / "seg");
+    const fs::path good = f.dir.path / "seg" / "organs.dcm";
+    saveDicomSeg(abdomen().labels, abdomenDicomDir(), good);
+    // Scanned before it (paths in order): the same SEG cut short, its header whole but its frames
+    // not, which the scan files as a SEG of the CT and which then fails to load; after it, a copy.
+    fs::create_directories(f.dir.path / "broken");
+    {
+        std::ifstream in(good, std::ios::binary);
+        const std::string bytes((std::istreambuf_iterator<char>(in)),
+                                std::istreambuf_iterator<char>());
+        std::ofstream(f.dir.path / "broken" / "cut.dcm", std::ios::binary)
+            .write(bytes.data(), std::streamsize(bytes.size() * 6 / 10));
+    }
+    fs::copy_file(good, f.dir.path / "seg" / "organs_again.dcm");
+    TestServer& ts = f.serve();
+    net::Client c(ts.clientOptions("dicom-seg-bad"));
+    const auto series = c.listSeries();
+    ASSERT_EQ(series.size(), 1u) << ts.log.dump();
+    const net::VolumeMeta meta = c.openVolume(series[0].id);
+    EXPECT_EQ(meta.segments.size(), segmentStatistics(abdomen().labels).size()) << ts.log.dump();
+    EXPECT_TRUE(ts.log.contains("catalog: DICOM SEG ignored: ")) << ts.log.dump();
+    EXPECT_TRUE(ts.log.contains("cut.dcm")) << ts.log.dump();
+    EXPECT_TRUE(ts.log.contains("has the segmentation organs.dcm (DICOM SEG)")) << ts.log.dump();
+    EXPECT_TRUE(ts.log.contains("organs_again.dcm ignored: ")) << ts.log.dump();
+    EXPECT_TRUE(ts.log.contains("has the segmentation organs.dcm already")) << ts.log.dump();
 }
 
 TEST(ServerSegments, HiddenLabelsAndASegmentTfRenderExactlyAsTheLocalCpuRenderer) {
