@@ -64,14 +64,17 @@ echo "replay exit status: $?"
 import json, sys
 d = json.load(open(sys.argv[1]))
 print(f"{'N':>5} {'renders':>8} {'p50':>8} {'p90':>8} {'p99':>8} {'max':>8} {'GOLD':>7} {'SILVER':>7} | "
-      f"{'queue':>7} {'render':>7} {'encode':>7} {'transp':>7} | {'busy':>5} {'fps':>7} {'f/b':>5} {'late':>6} err")
+      f"{'queue':>7} {'render':>7} {'encode':>7} {'transp':>7} | {'busy':>5} {'fps':>7} {'f/b':>5} {'f/l':>5} "
+      f"{'rend%':>5} {'kern%':>5} {'prep%':>5} {'exact':>5} {'late':>6} err")
 for r in d["runs"]:
     l, m = r["latency_ms"], r["limits_ms_p50"]
     dev = r["server_devices"][0] if r["server_devices"] else {}
     print(f"{r['clients']:5d} {r['renders']:8d} {l['p50']:8.2f} {l['p90']:8.2f} {l['p99']:8.2f} {l['max']:8.1f} "
           f"{100*r['gold']:6.1f}% {100*r['silver']:6.1f}% | {m['queue']:7.2f} {m['render']:7.2f} {m['encode']:7.2f} "
           f"{m['transport']:7.2f} | {dev.get('busy_fraction', 0):5.2f} {dev.get('renders_per_second', 0):7.1f} "
-          f"{dev.get('frames_per_batch', 1):5.1f} "
+          f"{dev.get('frames_per_batch', 1):5.1f} {dev.get('frames_per_launch', 0):5.1f} "
+          f"{100*dev.get('render_share', 0):5.0f} {100*dev.get('kernel_share', 0):5.0f} "
+          f"{100*dev.get('prepare_share', 0):5.0f} {100*dev.get('exact_sampler_share', 0):5.1f} "
           f"{r['late_sends']:6d} {r['errors'] + r['timeouts']}")
 ok = [r["clients"] for r in d["runs"] if r["gold"] >= 0.9 and r["silver"] >= 0.99]
 print("largest N with >= 90 % GOLD and >= 99 % SILVER:", max(ok) if ok else "none")

@@ -35,11 +35,22 @@ void fillSegmentTfs(RenderJob& j) {
     for (const auto& [label, tf] : j.segmentTfs) j.options.segmentTfs.push_back(SegmentTf{label, *tf});
 }
 
+/// Adds one renderer call's times to `acc` (GPU calls: `t`, with the frames' sampler).
+void addLaunch(RenderTimes& acc, double renderMs, const GpuFrameTimes* t = nullptr, std::size_t frames = 0,
+               bool exact = false) {
+    ++acc.launches;
+    acc.renderMs += renderMs;
+    if (!t) return;
+    acc.kernelMs += t->kernelMs;
+    acc.prepareMs += t->prepareMs;
+    if (exact) acc.exactFrames += frames;
+}
+
 /// Frames of one series and one kernel configuration in one launch (CudaRenderer::renderBatch):
 /// each frame's render time is the batch's, as each waited for all of it.
 template <class SendError>
 void renderGpuBatch(Resident& r, std::vector<RenderJob>& jobs, const DeviceWorkerConfig& cfg,
-                    zmq::socket_t& encode, const SendError& sendError) {
+                    zmq::socket_t& encode, const SendError& sendError, RenderTimes& times) {
     std::vector<RenderOptions> frames;
     for (auto& j : jobs) {
         fillSegmentTfs(j);
@@ -47,16 +58,17 @@ void renderGpuBatch(Resident& r, std::vector<RenderJob>& jobs, const DeviceWorke
     }
     std::vector<std::vector<std::uint8_t>> out;
     const auto start = Clock::now();
+    const bool exact = !jobs.front().hardwareSampler;
+    GpuFrameTimes t;
     try {
-        GpuFrameTimes t;
-        r.cuda->renderBatch(frames, *jobs.front().tf, out,
-                            jobs.front().hardwareSampler ? GpuSampler::Hardware : GpuSampler::Software, &t);
+        r.cuda->renderBatch(frames, *jobs.front().tf, out, exact ? GpuSampler::Software : GpuSampler::Hardware, &t);
     } catch (const std::exception& ex) {
         for (const auto& j : jobs)
             sendError(j.to, voxcast::v1::ERROR_INTERNAL, std::string("The render failed: ") + ex.what());
         return;
     }
     const double renderMs = msBetween(start, Clock::now());
+    addLaunch(times, renderMs, &t, jobs.size(), exact);
     for (std::size_t i = 0; i < jobs.size(); ++i) {
         EncodeJob e;
         e.device = cfg.index;
@@ -114,11 +126,12 @@ void deviceLoop(zmq::context_t& ctx, DeviceWorkerConfig& cfg) {
     };
 
     try {
-        sendEvent(Ready{cfg.index, maxBatch});
+        sendEvent(Ready{cfg.index, maxBatch, {}});
         while (true) {
             zmq::message_t m;
             if (!work.recv(m, zmq::recv_flags::none)) continue;
             DeviceWork w = unpackObject<DeviceWork>(m);
+            RenderTimes times;  // of the renders of this work
             if (auto* load = std::get_if<LoadJob>(&w.work)) {
                 LoadDone done;
                 done.device = cfg.index;
@@ -181,7 +194,7 @@ void deviceLoop(zmq::context_t& ctx, DeviceWorkerConfig& cfg) {
                            std::none_of(jobs.begin(), jobs.end(), [](const RenderJob& j) {
                                return j.codec == voxcast::v1::CODEC_RAW_FLOAT;
                            })) {
-                    renderGpuBatch(*it->second, jobs, cfg, encode, sendError);
+                    renderGpuBatch(*it->second, jobs, cfg, encode, sendError, times);
                 } else {
                     Resident& r = *it->second;
                     for (auto& j : jobs) {
@@ -190,10 +203,10 @@ void deviceLoop(zmq::context_t& ctx, DeviceWorkerConfig& cfg) {
                         e.deviceName = cfg.name;
                         const auto start = Clock::now();
                         e.queueMs = msBetween(j.to.arrived, start);
+                        GpuFrameTimes t;
                         try {
                             fillSegmentTfs(j);
                             if (r.cuda) {
-                                GpuFrameTimes t;
                                 r.cuda->render(j.options, *j.tf, e.rgba,
                                                j.hardwareSampler ? GpuSampler::Hardware : GpuSampler::Software, &t);
                             } else {
@@ -210,12 +223,13 @@ void deviceLoop(zmq::context_t& ctx, DeviceWorkerConfig& cfg) {
                             continue;
                         }
                         e.renderMs = msBetween(start, Clock::now());
+                        addLaunch(times, e.renderMs, r.cuda ? &t : nullptr, 1, !j.hardwareSampler);
                         e.job = std::move(j);
                         sendObject(encode, std::move(e));
                     }
                 }
             }
-            sendEvent(Ready{cfg.index, maxBatch});
+            sendEvent(Ready{cfg.index, maxBatch, times});
         }
     } catch (const zmq::error_t&) {
         // ETERM: the server is stopping.

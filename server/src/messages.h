@@ -76,9 +76,22 @@ struct EncodeJob {
 };
 
 /// Anything → frontend.
+/// Where the render time of a device's work went (DeviceStats' launches … exact_frames).
+struct RenderTimes {
+    std::uint64_t launches = 0, exactFrames = 0;
+    double renderMs = 0, kernelMs = 0, prepareMs = 0;
+    void add(const RenderTimes& o) {
+        launches += o.launches;
+        exactFrames += o.exactFrames;
+        renderMs += o.renderMs;
+        kernelMs += o.kernelMs;
+        prepareMs += o.prepareMs;
+    }
+};
 struct Ready {  ///< a device is idle and takes up to maxBatch renders at once
     int device = 0;
     int maxBatch = 1;
+    RenderTimes done;  ///< the render work just finished (none after a load)
 };
 struct LoadDone {
     int device = 0;

@@ -98,6 +98,7 @@ struct DeviceState {
     bool working = false;
     Clock::time_point workingSince{};
     double busyMs = 0;
+    RenderTimes renderTimes;  ///< summed over the device's renders (Ready::done)
     std::deque<Clock::time_point> recentRenders;
 };
 
@@ -764,6 +765,11 @@ private:
             ds.set_batched_frames(dev.batchedFrames);
             ds.set_queued_peak(std::uint32_t(dev.queuedPeak));
             ds.set_busy_ms(dev.busyMs + (dev.working ? msBetween(dev.workingSince, now) : 0.0));
+            ds.set_launches(dev.renderTimes.launches);
+            ds.set_render_ms(dev.renderTimes.renderMs);
+            ds.set_kernel_ms(dev.renderTimes.kernelMs);
+            ds.set_prepare_ms(dev.renderTimes.prepareMs);
+            ds.set_exact_frames(dev.renderTimes.exactFrames);
             while (!dev.recentRenders.empty() && msBetween(dev.recentRenders.front(), now) > kRateWindowS * 1000)
                 dev.recentRenders.pop_front();
             ds.set_renders_per_second(double(dev.recentRenders.size()) / std::min(kRateWindowS, uptimeS));
@@ -811,6 +817,7 @@ private:
             dev.working = false;
             dev.idle = true;
             dev.maxBatch = std::max(1, ready->maxBatch);
+            dev.renderTimes.add(ready->done);
             dispatch(ready->device);
         } else if (auto* done = std::get_if<LoadDone>(&ev.body)) {
             DeviceState& dev = mDevices[std::size_t(done->device)];

@@ -113,8 +113,15 @@ TEST(ServerGpu, SessionsWithTheSameStoredTfShareBatches) {
 TEST(ServerGpu, SessionsQueuedTogetherAreServedFromBatches) {
     VX_REQUIRE_GPU();
     const auto st = renderQueuedTogether("srv-gpu-batch", nullptr);
-    EXPECT_EQ(st["devices"][0]["renders"], 18);
-    EXPECT_GE(st["devices"][0]["batches"].get<int>(), 1) << "frames queued together go in one launch";
+    const auto& d = st["devices"][0];
+    EXPECT_EQ(d["renders"], 18);
+    EXPECT_GE(d["batches"].get<int>(), 1) << "frames queued together go in one launch";
+    // Where the time went: fewer calls than frames, each with GPU time inside its wall time.
+    EXPECT_LT(d["launches"].get<int>(), 18);
+    EXPECT_GT(d["kernelMs"].get<double>(), 0.0);
+    EXPECT_LT(d["kernelMs"].get<double>(), d["renderMs"].get<double>());
+    EXPECT_LT(d["renderMs"].get<double>(), d["busyMs"].get<double>());
+    EXPECT_EQ(d["exactFrames"], 18) << "viewRequest asks for the exact sampler";
 }
 
 TEST(ServerGpu, HiddenLabelFramesMatchTheCpuRendererAndVisibilityNeverSharesALaunch) {

@@ -377,6 +377,10 @@ TEST(Replay, SeveralClientsCompleteAndGoldSilverAgreeWithTheRepliesTimes) {
     EXPECT_GT(dev["renders_per_second"].get<double>(), 0.0);
     EXPECT_GE(dev["busy_fraction"].get<double>(), 0.0);
     EXPECT_LE(dev["busy_fraction"].get<double>(), 1.0 + 1e-6);
+    EXPECT_GT(dev["render_share"].get<double>(), 0.0);
+    EXPECT_LE(dev["render_share"].get<double>(), 1.0 + 1e-6);
+    EXPECT_EQ(dev["kernel_share"].get<double>(), 0.0);  // a CPU device
+    EXPECT_GT(dev["launches_per_second"].get<double>(), 0.0);
     EXPECT_GT(dev["used_bytes"].get<double>(), 0.0);
     (void)lines;
 }
@@ -477,6 +481,15 @@ TEST(ServerStats, PerDeviceRateBusyTimeAndQueuePeak) {
     EXPECT_LE(d["busyMs"].get<double>(), s["uptimeMs"].get<double>());
     EXPECT_GT(d["usedBytes"].get<double>(), 0.0);
     EXPECT_EQ(d["evictions"], 0);
+    // The CPU renders one frame a call; the test delay is outside the renderer's time. (The last
+    // Ready may reach the frontend after the Stats request.)
+    EXPECT_GE(d["launches"].get<int>(), 4);
+    EXPECT_LE(d["launches"].get<int>(), 5);
+    EXPECT_GT(d["renderMs"].get<double>(), 0.0);
+    EXPECT_LT(d["renderMs"].get<double>(), d["busyMs"].get<double>() - 4 * 30.0);
+    EXPECT_EQ(d["kernelMs"].get<double>(), 0.0);
+    EXPECT_EQ(d["prepareMs"].get<double>(), 0.0);
+    EXPECT_EQ(d["exactFrames"], 0);
 }
 
 // ---- the command line ------------------------------------------------------------------------------

@@ -514,7 +514,10 @@ nlohmann::json Client::stats() {
                          {"renders", d.renders()},   {"loads", d.loads()},
                          {"evictions", d.evictions()}, {"batches", d.batches()},
                          {"batchedFrames", d.batched_frames()}, {"rendersPerSecond", d.renders_per_second()},
-                         {"queuedPeak", d.queued_peak()},     {"busyMs", d.busy_ms()}};
+                         {"queuedPeak", d.queued_peak()},     {"busyMs", d.busy_ms()},
+                         {"launches", d.launches()},           {"renderMs", d.render_ms()},
+                         {"kernelMs", d.kernel_ms()},          {"prepareMs", d.prepare_ms()},
+                         {"exactFrames", d.exact_frames()}};
         j["resident"] = nlohmann::json::array();
         for (const auto& id : d.resident()) j["resident"].push_back(id);
         out["devices"].push_back(j);

@@ -493,10 +493,13 @@ nlohmann::json summarizeRun(const ReplayRun& run) {
                 return db.value(key, 0.0) - da.value(key, 0.0);
             };
             const double rendered = delta("renders"), batches = delta("batches"),
-                         batched = delta("batchedFrames");
+                         batched = delta("batchedFrames"), launches = delta("launches"),
+                         busyMs = delta("busyMs");
+            // A share of the busy time (0 where the device was idle all the window).
+            const auto share = [&](const char* key) { return busyMs > 0 ? delta(key) / busyMs : 0.0; };
             devices.push_back({{"name", db["name"]},
                                {"renders_per_second", rendered / span},
-                               {"busy_fraction", delta("busyMs") / (span * 1000)},
+                               {"busy_fraction", busyMs / (span * 1000)},
                                {"queued_peak", db["queuedPeak"]},
                                {"used_bytes", db["usedBytes"]},
                                {"budget_bytes", db["budgetBytes"]},
@@ -504,7 +507,15 @@ nlohmann::json summarizeRun(const ReplayRun& run) {
                                {"evictions", delta("evictions")},
                                {"batched_frames_share", rendered > 0 ? batched / rendered : 0.0},
                                // Frames per launch of those that shared one (1 where none did).
-                               {"frames_per_batch", batches > 0 ? batched / batches : 1.0}});
+                               {"frames_per_batch", batches > 0 ? batched / batches : 1.0},
+                               // Where the busy time went: renderer calls (request to images in
+                               // host memory), their GPU kernels and their frame preparation.
+                               {"launches_per_second", launches / span},
+                               {"frames_per_launch", launches > 0 ? rendered / launches : 0.0},
+                               {"render_share", share("renderMs")},
+                               {"kernel_share", share("kernelMs")},
+                               {"prepare_share", share("prepareMs")},
+                               {"exact_sampler_share", rendered > 0 ? delta("exactFrames") / rendered : 0.0}});
         }
     }
     j["server_devices"] = devices;
