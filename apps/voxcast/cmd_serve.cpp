@@ -25,6 +25,7 @@ struct ServeArgs {
     std::string gpuSkip = "breadth-first";
     int raySegments = 0;
     int gpuMaxBatch = 8;
+    int gpuConcurrentSeries = 4;
     bool insecure = false;
 };
 }  // namespace
@@ -65,6 +66,10 @@ Command addServeCommand(CLI::App& app) {
     cmd->add_option("--gpu-max-batch", a->gpuMaxBatch,
                     "CUDA devices: the most queued frames of one series and configuration per launch, 1 … 64")
         ->capture_default_str();
+    cmd->add_option("--gpu-concurrent-series", a->gpuConcurrentSeries,
+                    "CUDA devices: the most series whose launches run side by side, each on its own stream, "
+                    "1 … 16 (1: one launch at a time)")
+        ->capture_default_str();
     cmd->add_option("--curve-secret", a->curveSecret,
                     "CurveZMQ: the server's secret-key file (voxcast keygen); clients need its .pub");
     cmd->add_option("--curve-allow", a->curveAllow,
@@ -90,6 +95,7 @@ Command addServeCommand(CLI::App& app) {
         cfg.gpuBreadthFirst = a->gpuSkip == "breadth-first";
         cfg.gpuRaySegments = a->raySegments;
         cfg.gpuMaxBatch = a->gpuMaxBatch;
+        cfg.gpuConcurrentSeries = a->gpuConcurrentSeries;
         cfg.allowInsecureRemote = a->insecure;
         cfg.commandLogDir = a->logCommands;
         if (!a->curveSecret.empty()) {

@@ -208,6 +208,18 @@ struct CudaRenderer::Impl {
     bool poison = false;
     cudaEvent_t start = nullptr, stop = nullptr;
     cudaEvent_t skipDone = nullptr;  ///< after the breadth-first passes
+    /// The renderer's own stream (non-blocking: it waits for no other renderer's work, so the
+    /// batches of several series run side by side on the GPU). Frame preparation stays on the
+    /// legacy stream (table builds, texture copies, uploads) and is complete before a launch
+    /// (syncPreparation); the launch, its copies and its events go on this stream.
+    cudaStream_t stream = nullptr;
+    /// A batch submitted and not yet finished (submitBatch … finishBatch).
+    struct InFlight {
+        std::size_t frames = 0, bytesPerFrame = 0;
+        std::chrono::steady_clock::time_point started;
+        double prepareMs = 0.0;
+    };
+    std::optional<InFlight> inFlight;
     GpuSkipScheme skipScheme = GpuSkipScheme::Fused;
     GpuTileOrder tileOrder = GpuTileOrder::RowMajor;
     GpuSampleBatching sampleBatching = GpuSampleBatching::Single;
@@ -259,6 +271,25 @@ struct CudaRenderer::Impl {
         if (start) cudaEventDestroy(start);
         if (stop) cudaEventDestroy(stop);
         if (skipDone) cudaEventDestroy(skipDone);
+        if (stream) {
+            cudaStreamSynchronize(stream);  // a batch never finished: let it end before its buffers go
+            cudaStreamDestroy(stream);
+        }
+    }
+
+    /// Waits for the frame preparation's work on the legacy stream (its copies from pageable
+    /// memory and into the table textures return before they are done), which `stream` does not
+    /// wait for by itself.
+    void syncPreparation() const { VX_CUDA_CHECK(cudaStreamSynchronize(nullptr)); }
+
+    /// Copies the frames' parameters to the device, in `stream`'s order.
+    void enqueueFrames(const FrameParams* fps, std::size_t count) {
+        frames.resize(count * sizeof(FrameParams));
+        VX_CUDA_CHECK(cudaMemcpyAsync(frames.get<void>(), fps, count * sizeof(FrameParams), cudaMemcpyHostToDevice, stream));
+    }
+
+    void requireIdle() const {
+        if (inFlight) throw std::logic_error("CudaRenderer: a submitted batch is not finished yet (finishBatch).");
     }
 
     void* pinnedFor(std::size_t bytes) {
@@ -433,20 +464,20 @@ struct CudaRenderer::Impl {
                                  std::size_t(first.height) * std::size_t(count));
                 auto* iv = intervals.get<RayInterval<Real>>();
                 for (int l = 0; l < first.numSkipLevels; ++l) {
-                    tightenKernel<Real><<<grid, block>>>(df, l, tiles, iv);
+                    tightenKernel<Real><<<grid, block, 0, stream>>>(df, l, tiles, iv);
                     VX_CUDA_CHECK_LAUNCH();
                 }
-                VX_CUDA_CHECK(cudaEventRecord(skipDone));
+                VX_CUDA_CHECK(cudaEventRecord(skipDone, stream));
                 const int segments = raySegmentsFor(count);
                 const dim3 pieces(unsigned(kTileX * segments), kTileY, 1);
                 switch (segments) {
-                    case 1: integrateIntervalsKernel<Sampler, C, kRgba8, 1><<<grid, block>>>(df, s, tiles, iv, out, ctr); break;
-                    case 2: integrateIntervalsKernel<Sampler, C, kRgba8, 2><<<grid, pieces>>>(df, s, tiles, iv, out, ctr); break;
-                    default: integrateIntervalsKernel<Sampler, C, kRgba8, 4><<<grid, pieces>>>(df, s, tiles, iv, out, ctr); break;
+                    case 1: integrateIntervalsKernel<Sampler, C, kRgba8, 1><<<grid, block, 0, stream>>>(df, s, tiles, iv, out, ctr); break;
+                    case 2: integrateIntervalsKernel<Sampler, C, kRgba8, 2><<<grid, pieces, 0, stream>>>(df, s, tiles, iv, out, ctr); break;
+                    default: integrateIntervalsKernel<Sampler, C, kRgba8, 4><<<grid, pieces, 0, stream>>>(df, s, tiles, iv, out, ctr); break;
                 }
             }
         }
-        if (!usedBreadthFirst) renderFramesKernel<Sampler, C, kRgba8><<<grid, block>>>(df, s, tiles, out, ctr);
+        if (!usedBreadthFirst) renderFramesKernel<Sampler, C, kRgba8><<<grid, block, 0, stream>>>(df, s, tiles, out, ctr);
         VX_CUDA_CHECK_LAUNCH();
     }
 
@@ -504,6 +535,7 @@ CudaRenderer::CudaRenderer(const Volume& volume, int device) : mImpl(std::make_u
     VX_CUDA_CHECK(cudaEventCreate(&m.start));
     VX_CUDA_CHECK(cudaEventCreate(&m.stop));
     VX_CUDA_CHECK(cudaEventCreate(&m.skipDone));
+    VX_CUDA_CHECK(cudaStreamCreateWithFlags(&m.stream, cudaStreamNonBlocking));
     // Linear copy for the software sampler.
     std::visit([&](const auto& v) { m.voxels.upload(v.data(), v.size()); }, volume.storage());
     // The min/max pyramid from that copy (gpu_pyramid.h; the host builds none for this backend),
@@ -597,25 +629,29 @@ void CudaRenderer::setRaySegments(int segments) {
 void CudaRenderer::render(const RenderOptions& o, const TransferFunction& tf, std::vector<float>& rgba,
                           GpuSampler sampler, GpuFrameTimes* times, RenderStats* stats) {
     Impl& m = *mImpl;
+    m.requireIdle();
     const auto t0 = std::chrono::steady_clock::now();
     m.prepareMs = 0.0;
     VX_CUDA_CHECK(cudaSetDevice(m.device));
     FrameParams fp = m.prepare(o, tf);
     m.ready(fp, sampler);
-    m.frames.upload(&fp, 1);
+    (void)m.tileMap(fp.width, fp.height);  // its upload, if any, before the sync
     const std::size_t bytes = std::size_t(o.width) * std::size_t(o.height) * 4 * sizeof(float);
     m.output.resize(bytes);
+    void* pinned = m.pinnedFor(bytes);
+    m.syncPreparation();
+    m.enqueueFrames(&fp, 1);
     unsigned long long* ctr = nullptr;
     if (stats) {
         ctr = m.counters.get<unsigned long long>();
-        VX_CUDA_CHECK(cudaMemset(ctr, 0, 2 * sizeof(unsigned long long)));
+        VX_CUDA_CHECK(cudaMemsetAsync(ctr, 0, 2 * sizeof(unsigned long long), m.stream));
     }
-    if (m.poison) VX_CUDA_CHECK(cudaMemset(m.output.get<void>(), 0xff, bytes));
-    VX_CUDA_CHECK(cudaEventRecord(m.start));
+    if (m.poison) VX_CUDA_CHECK(cudaMemsetAsync(m.output.get<void>(), 0xff, bytes, m.stream));
+    VX_CUDA_CHECK(cudaEventRecord(m.start, m.stream));
     m.launch<false>(fp, 1, o.float64, sampler, ctr);
-    VX_CUDA_CHECK(cudaEventRecord(m.stop));
-    void* pinned = m.pinnedFor(bytes);
-    VX_CUDA_CHECK(cudaMemcpy(pinned, m.output.get<void>(), bytes, cudaMemcpyDeviceToHost));
+    VX_CUDA_CHECK(cudaEventRecord(m.stop, m.stream));
+    VX_CUDA_CHECK(cudaMemcpyAsync(pinned, m.output.get<void>(), bytes, cudaMemcpyDeviceToHost, m.stream));
+    VX_CUDA_CHECK(cudaStreamSynchronize(m.stream));
     rgba.resize(bytes / sizeof(float));
     std::memcpy(rgba.data(), pinned, bytes);
     const double total = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -626,7 +662,8 @@ void CudaRenderer::render(const RenderOptions& o, const TransferFunction& tf, st
     }
     if (stats) {
         unsigned long long c[2];
-        VX_CUDA_CHECK(cudaMemcpy(c, ctr, sizeof c, cudaMemcpyDeviceToHost));
+        VX_CUDA_CHECK(cudaMemcpyAsync(c, ctr, sizeof c, cudaMemcpyDeviceToHost, m.stream));
+        VX_CUDA_CHECK(cudaStreamSynchronize(m.stream));
         stats->samplesTaken = c[0];
         stats->samplesSkipped = c[1];
         stats->milliseconds = total;
@@ -635,11 +672,13 @@ void CudaRenderer::render(const RenderOptions& o, const TransferFunction& tf, st
 
 void CudaRenderer::renderBatch(const std::vector<RenderOptions>& frames, const TransferFunction& tf,
                                std::vector<std::vector<std::uint8_t>>& rgba8, GpuSampler sampler, GpuFrameTimes* times) {
+    submitBatch(frames, tf, sampler);
+    finishBatch(rgba8, times);
+}
+
+void CudaRenderer::submitBatch(const std::vector<RenderOptions>& frames, const TransferFunction& tf, GpuSampler sampler) {
     Impl& m = *mImpl;
-    if (frames.empty()) {
-        rgba8.clear();
-        return;
-    }
+    m.requireIdle();
     const auto t0 = std::chrono::steady_clock::now();
     m.prepareMs = 0.0;
     VX_CUDA_CHECK(cudaSetDevice(m.device));
@@ -657,22 +696,51 @@ void CudaRenderer::renderBatch(const std::vector<RenderOptions>& frames, const T
         if (o.hiddenLabels != frames.front().hiddenLabels || o.segmentTfs != frames.front().segmentTfs)
             throw std::invalid_argument("The frames of a batch must share their hidden labels and segment TFs.");
     }
+    Impl::InFlight f;
+    f.started = t0;
+    f.frames = fps.size();
+    if (fps.empty()) {
+        m.inFlight = f;
+        return;
+    }
     for (FrameParams& fp : fps) m.ready(fp, sampler);
-    m.frames.upload(fps.data(), fps.size());
-    const std::size_t perFrame = std::size_t(fps[0].width) * std::size_t(fps[0].height) * 4;
-    m.output.resize(perFrame * fps.size());
-    if (m.poison) VX_CUDA_CHECK(cudaMemset(m.output.get<void>(), 0xff, perFrame * fps.size()));
-    VX_CUDA_CHECK(cudaEventRecord(m.start));
-    m.launch<true>(fps[0], int(fps.size()), frames.front().float64, sampler, nullptr);
-    VX_CUDA_CHECK(cudaEventRecord(m.stop));
-    auto* pinned = static_cast<std::uint8_t*>(m.pinnedFor(perFrame * fps.size()));
-    VX_CUDA_CHECK(cudaMemcpy(pinned, m.output.get<void>(), perFrame * fps.size(), cudaMemcpyDeviceToHost));
-    rgba8.resize(fps.size());
-    for (std::size_t f = 0; f < fps.size(); ++f) rgba8[f].assign(pinned + f * perFrame, pinned + (f + 1) * perFrame);
+    (void)m.tileMap(fps[0].width, fps[0].height);  // its upload, if any, before the sync
+    f.bytesPerFrame = std::size_t(fps[0].width) * std::size_t(fps[0].height) * 4;
+    const std::size_t bytes = f.bytesPerFrame * fps.size();
+    m.output.resize(bytes);
+    void* pinned = m.pinnedFor(bytes);
+    m.syncPreparation();
+    try {
+        m.enqueueFrames(fps.data(), fps.size());
+        if (m.poison) VX_CUDA_CHECK(cudaMemsetAsync(m.output.get<void>(), 0xff, bytes, m.stream));
+        VX_CUDA_CHECK(cudaEventRecord(m.start, m.stream));
+        m.launch<true>(fps[0], int(fps.size()), frames.front().float64, sampler, nullptr);
+        VX_CUDA_CHECK(cudaEventRecord(m.stop, m.stream));
+        VX_CUDA_CHECK(cudaMemcpyAsync(pinned, m.output.get<void>(), bytes, cudaMemcpyDeviceToHost, m.stream));
+    } catch (...) {
+        cudaStreamSynchronize(m.stream);  // what was enqueued ends before the next batch reuses the buffers
+        throw;
+    }
+    f.prepareMs = m.prepareMs;
+    m.inFlight = f;
+}
+
+void CudaRenderer::finishBatch(std::vector<std::vector<std::uint8_t>>& rgba8, GpuFrameTimes* times) {
+    Impl& m = *mImpl;
+    if (!m.inFlight) throw std::logic_error("CudaRenderer::finishBatch: no batch was submitted.");
+    const Impl::InFlight f = *m.inFlight;
+    m.inFlight.reset();  // whatever happens below, the renderer takes the next batch
+    rgba8.resize(f.frames);
+    if (f.frames == 0) return;
+    VX_CUDA_CHECK(cudaSetDevice(m.device));
+    VX_CUDA_CHECK(cudaStreamSynchronize(m.stream));
+    const auto* pinned = static_cast<const std::uint8_t*>(m.pinned);
+    for (std::size_t i = 0; i < f.frames; ++i)
+        rgba8[i].assign(pinned + i * f.bytesPerFrame, pinned + (i + 1) * f.bytesPerFrame);
     if (times) {
         m.eventTimes(*times);
-        times->totalMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-        times->prepareMs = m.prepareMs;
+        times->totalMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - f.started).count();
+        times->prepareMs = f.prepareMs;
     }
 }
 

@@ -14,7 +14,8 @@
 # SESSIONS (data/sessions/tr-60s-*.vxlog), SIZES (the resampled grids), ENCODERS (8: 256 clients at
 # 15 fps ask for ≈3800 JPEGs/s at ≈0.75 ms each on one core, more than the default pool of 2 can
 # encode), DEVICES (cuda:0; cpu for a dry run of this script on a machine without a GPU), SERVE_ARGS
-# (more `voxcast serve` options, e.g. "--gpu-skip fused" for the earlier default).
+# (more `voxcast serve` options, e.g. "--gpu-skip fused" for the earlier default, or
+# "--gpu-concurrent-series 1" for one launch at a time).
 set -uo pipefail
 OUT=${OUT:-/tmp/out}
 CLIENTS=${CLIENTS:-1,8,32,64,128,200,256}
@@ -32,16 +33,18 @@ sessions=(${SESSIONS:-$sessions_dir/tr-60s-a.vxlog $sessions_dir/tr-60s-b.vxlog 
 echo "== $(date -u +%FT%TZ) on $(hostname): replay sweep, N = $CLIENTS"
 nvidia-smi --query-gpu=name,driver_version,memory.total,clocks.sm,clocks.mem --format=csv 2>/dev/null || echo "no nvidia-smi"
 
-echo "== series: the torso resampled to $SIZES (trilinear), in parallel"
-data="$work/replaydata"
+echo "== series: the torso resampled to $SIZES (trilinear), in parallel (kept for the next run on this machine)"
+data=/tmp/vxstash/replaydata
 mkdir -p "$data"
 pids=()
 for s in $SIZES; do
+  [ -s "$data/torso_$s.nrrd" ] && continue
 # shellcheck disable=SC2086
-  "$vx/bin/voxcast" convert "$torso" "$data/torso_$s.nrrd" --resample ${s//x/ } >/dev/null 2>"$work/convert_$s.log" &
+  ( "$vx/bin/voxcast" convert "$torso" "$data/.torso_$s.nrrd" --resample ${s//x/ } >/dev/null 2>"$work/convert_$s.log" &&
+    mv "$data/.torso_$s.nrrd" "$data/torso_$s.nrrd" ) &
   pids+=($!)
 done
-wait "${pids[@]}"  # (a bare wait would also wait for the log's tee)
+[ ${#pids[@]} -eq 0 ] || wait "${pids[@]}"  # (a bare wait would also wait for the log's tee)
 ls -la "$data"
 
 echo "== voxcast serve --devices $DEVICES --encoders $ENCODERS ${SERVE_ARGS:-}"
@@ -65,7 +68,7 @@ import json, sys
 d = json.load(open(sys.argv[1]))
 print(f"{'N':>5} {'renders':>8} {'p50':>8} {'p90':>8} {'p99':>8} {'max':>8} {'GOLD':>7} {'SILVER':>7} | "
       f"{'queue':>7} {'render':>7} {'encode':>7} {'transp':>7} | {'busy':>5} {'fps':>7} {'f/b':>5} {'f/l':>5} "
-      f"{'rend%':>5} {'kern%':>5} {'prep%':>5} {'exact':>5} {'late':>6} err")
+      f"{'rend%':>5} {'kern%':>5} {'prep%':>5} {'exact':>5} {'sbs/s':>6} {'late':>6} err")
 for r in d["runs"]:
     l, m = r["latency_ms"], r["limits_ms_p50"]
     dev = r["server_devices"][0] if r["server_devices"] else {}
@@ -75,6 +78,7 @@ for r in d["runs"]:
           f"{dev.get('frames_per_batch', 1):5.1f} {dev.get('frames_per_launch', 0):5.1f} "
           f"{100*dev.get('render_share', 0):5.0f} {100*dev.get('kernel_share', 0):5.0f} "
           f"{100*dev.get('prepare_share', 0):5.0f} {100*dev.get('exact_sampler_share', 0):5.1f} "
+          f"{dev.get('side_by_side_per_second', 0):6.1f} "
           f"{r['late_sends']:6d} {r['errors'] + r['timeouts']}")
 ok = [r["clients"] for r in d["runs"] if r["gold"] >= 0.9 and r["silver"] >= 0.99]
 print("largest N with >= 90 % GOLD and >= 99 % SILVER:", max(ok) if ok else "none")

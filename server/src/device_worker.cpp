@@ -46,39 +46,68 @@ void addLaunch(RenderTimes& acc, double renderMs, const GpuFrameTimes* t = nullp
     if (exact) acc.exactFrames += frames;
 }
 
-/// Frames of one series and one kernel configuration in one launch (CudaRenderer::renderBatch):
-/// each frame's render time is the batch's, as each waited for all of it.
+/// The batches of several series side by side: CudaRenderer::submitBatch on each (each on its
+/// series' stream), then finishBatch on each in order, so the GPU runs them together while the
+/// host collects the first. Each frame's render time is its batch's, submit to images, as each
+/// waited for all of its batch. Two batches of one renderer (not sent by the frontend, but
+/// allowed) run one after the other.
 template <class SendError>
-void renderGpuBatch(Resident& r, std::vector<RenderJob>& jobs, const DeviceWorkerConfig& cfg,
-                    zmq::socket_t& encode, const SendError& sendError, RenderTimes& times) {
-    std::vector<RenderOptions> frames;
-    for (auto& j : jobs) {
-        fillSegmentTfs(j);
-        frames.push_back(j.options);
+void renderGpuBatches(const std::vector<std::pair<Resident*, RenderBatch*>>& work, const DeviceWorkerConfig& cfg,
+                      zmq::socket_t& encode, const SendError& sendError, RenderTimes& times) {
+    struct Submitted {
+        Resident* resident;
+        RenderBatch* jobs;
+        Clock::time_point start;
+        bool exact;
+    };
+    std::vector<Submitted> pending;
+    auto finish = [&](const Submitted& s) {
+        std::vector<std::vector<std::uint8_t>> out;
+        GpuFrameTimes t;
+        try {
+            s.resident->cuda->finishBatch(out, &t);
+        } catch (const std::exception& ex) {
+            for (const auto& j : *s.jobs)
+                sendError(j.to, voxcast::v1::ERROR_INTERNAL, std::string("The render failed: ") + ex.what());
+            return;
+        }
+        const double renderMs = msBetween(s.start, Clock::now());
+        addLaunch(times, renderMs, &t, s.jobs->size(), s.exact);
+        for (std::size_t i = 0; i < s.jobs->size(); ++i) {
+            RenderJob& j = (*s.jobs)[i];
+            EncodeJob e;
+            e.device = cfg.index;
+            e.deviceName = cfg.name;
+            e.queueMs = msBetween(j.to.arrived, s.start);
+            e.renderMs = renderMs;
+            e.rgba8 = std::move(out[i]);
+            e.job = std::move(j);
+            sendObject(encode, std::move(e));
+        }
+    };
+    auto finishAll = [&] {
+        for (const Submitted& s : pending) finish(s);
+        pending.clear();
+    };
+    for (const auto& [resident, jobs] : work) {
+        if (std::any_of(pending.begin(), pending.end(), [&](const Submitted& s) { return s.resident == resident; }))
+            finishAll();
+        std::vector<RenderOptions> frames;
+        for (auto& j : *jobs) {
+            fillSegmentTfs(j);
+            frames.push_back(j.options);
+        }
+        const Submitted s{resident, jobs, Clock::now(), !jobs->front().hardwareSampler};
+        try {
+            resident->cuda->submitBatch(frames, *jobs->front().tf, s.exact ? GpuSampler::Software : GpuSampler::Hardware);
+        } catch (const std::exception& ex) {
+            for (const auto& j : *jobs)
+                sendError(j.to, voxcast::v1::ERROR_INTERNAL, std::string("The render failed: ") + ex.what());
+            continue;
+        }
+        pending.push_back(s);
     }
-    std::vector<std::vector<std::uint8_t>> out;
-    const auto start = Clock::now();
-    const bool exact = !jobs.front().hardwareSampler;
-    GpuFrameTimes t;
-    try {
-        r.cuda->renderBatch(frames, *jobs.front().tf, out, exact ? GpuSampler::Software : GpuSampler::Hardware, &t);
-    } catch (const std::exception& ex) {
-        for (const auto& j : jobs)
-            sendError(j.to, voxcast::v1::ERROR_INTERNAL, std::string("The render failed: ") + ex.what());
-        return;
-    }
-    const double renderMs = msBetween(start, Clock::now());
-    addLaunch(times, renderMs, &t, jobs.size(), exact);
-    for (std::size_t i = 0; i < jobs.size(); ++i) {
-        EncodeJob e;
-        e.device = cfg.index;
-        e.deviceName = cfg.name;
-        e.queueMs = msBetween(jobs[i].to.arrived, start);
-        e.renderMs = renderMs;
-        e.rgba8 = std::move(out[i]);
-        e.job = std::move(jobs[i]);
-        sendObject(encode, std::move(e));
-    }
+    finishAll();
 }
 
 }  // namespace
@@ -86,6 +115,10 @@ void renderGpuBatch(Resident& r, std::vector<RenderJob>& jobs, const DeviceWorke
 int deviceMaxBatch(const DeviceSpec& spec, int gpuMaxBatch) {
     // A 512² frame fills a few % of an H100: several frames of one series go in one launch.
     return spec.kind == DeviceKind::Cuda ? gpuMaxBatch : 1;
+}
+
+int deviceMaxSeries(const DeviceSpec& spec, int gpuConcurrentSeries) {
+    return spec.kind == DeviceKind::Cuda ? gpuConcurrentSeries : 1;
 }
 
 std::uint64_t estimateDeviceBytes(const DeviceSpec& spec, std::uint64_t voxelBytes, std::uint64_t labelVoxels) {
@@ -115,6 +148,7 @@ void deviceLoop(zmq::context_t& ctx, DeviceWorkerConfig& cfg) {
     for (const auto& e : cfg.encoderEndpoints) encode.connect(e);
     std::map<std::string, std::unique_ptr<Resident>> cache;
     const int maxBatch = deviceMaxBatch(cfg.spec, cfg.gpuMaxBatch);
+    const int maxSeries = deviceMaxSeries(cfg.spec, cfg.gpuConcurrentSeries);
     auto sendEvent = [&](auto&& body) { sendObject(events, Event{std::forward<decltype(body)>(body)}); };
     auto sendError = [&](const ReplyTo& to, voxcast::v1::ErrorCode code, const std::string& message) {
         Outgoing o;
@@ -125,8 +159,41 @@ void deviceLoop(zmq::context_t& ctx, DeviceWorkerConfig& cfg) {
         sendEvent(std::move(o));
     };
 
+    // Frames one at a time: the CPU's, and the GPU's float frames (CODEC_RAW_FLOAT).
+    auto renderOneByOne = [&](Resident& r, RenderBatch& jobs, RenderTimes& times) {
+        for (auto& j : jobs) {
+            EncodeJob e;
+            e.device = cfg.index;
+            e.deviceName = cfg.name;
+            const auto start = Clock::now();
+            e.queueMs = msBetween(j.to.arrived, start);
+            GpuFrameTimes t;
+            try {
+                fillSegmentTfs(j);
+                if (r.cuda) {
+                    r.cuda->render(j.options, *j.tf, e.rgba,
+                                   j.hardwareSampler ? GpuSampler::Hardware : GpuSampler::Software, &t);
+                } else {
+                    RenderStats stats;
+                    r.cpu->render(j.options, *j.tf, e.rgba, &stats);
+                    e.samples = stats.samplesTaken;
+                }
+            } catch (const std::invalid_argument& ex) {
+                sendError(j.to, voxcast::v1::ERROR_INVALID_ARGUMENT, ex.what());
+                continue;
+            } catch (const std::exception& ex) {
+                sendError(j.to, voxcast::v1::ERROR_INTERNAL, std::string("The render failed: ") + ex.what());
+                continue;
+            }
+            e.renderMs = msBetween(start, Clock::now());
+            addLaunch(times, e.renderMs, r.cuda ? &t : nullptr, 1, !j.hardwareSampler);
+            e.job = std::move(j);
+            sendObject(encode, std::move(e));
+        }
+    };
+
     try {
-        sendEvent(Ready{cfg.index, maxBatch, {}});
+        sendEvent(Ready{cfg.index, maxBatch, maxSeries, {}});
         while (true) {
             zmq::message_t m;
             if (!work.recv(m, zmq::recv_flags::none)) continue;
@@ -182,54 +249,28 @@ void deviceLoop(zmq::context_t& ctx, DeviceWorkerConfig& cfg) {
                 }
                 sendEvent(std::move(done));
             } else {
-                auto& jobs = std::get<std::vector<RenderJob>>(w.work);
+                auto& batches = std::get<std::vector<RenderBatch>>(w.work);
                 if (cfg.testRenderDelayMs > 0)
                     std::this_thread::sleep_for(std::chrono::milliseconds(cfg.testRenderDelayMs));
-                const auto it = cache.find(jobs.front().seriesId);
-                if (it == cache.end()) {
-                    for (auto& j : jobs)
-                        sendError(j.to, voxcast::v1::ERROR_INTERNAL,
-                                  "The series is not resident on " + cfg.name + " (a placement bug).");
-                } else if (it->second->cuda &&  // 8-bit frames come back from the GPU: 4× less to copy
-                           std::none_of(jobs.begin(), jobs.end(), [](const RenderJob& j) {
-                               return j.codec == voxcast::v1::CODEC_RAW_FLOAT;
-                           })) {
-                    renderGpuBatch(*it->second, jobs, cfg, encode, sendError, times);
-                } else {
-                    Resident& r = *it->second;
-                    for (auto& j : jobs) {
-                        EncodeJob e;
-                        e.device = cfg.index;
-                        e.deviceName = cfg.name;
-                        const auto start = Clock::now();
-                        e.queueMs = msBetween(j.to.arrived, start);
-                        GpuFrameTimes t;
-                        try {
-                            fillSegmentTfs(j);
-                            if (r.cuda) {
-                                r.cuda->render(j.options, *j.tf, e.rgba,
-                                               j.hardwareSampler ? GpuSampler::Hardware : GpuSampler::Software, &t);
-                            } else {
-                                RenderStats stats;
-                                r.cpu->render(j.options, *j.tf, e.rgba, &stats);
-                                e.samples = stats.samplesTaken;
-                            }
-                        } catch (const std::invalid_argument& ex) {
-                            sendError(j.to, voxcast::v1::ERROR_INVALID_ARGUMENT, ex.what());
-                            continue;
-                        } catch (const std::exception& ex) {
+                std::vector<std::pair<Resident*, RenderBatch*>> gpuBatches;  // rendered side by side, last
+                for (RenderBatch& jobs : batches) {
+                    const auto it = cache.find(jobs.front().seriesId);
+                    if (it == cache.end()) {
+                        for (auto& j : jobs)
                             sendError(j.to, voxcast::v1::ERROR_INTERNAL,
-                                      std::string("The render failed: ") + ex.what());
-                            continue;
-                        }
-                        e.renderMs = msBetween(start, Clock::now());
-                        addLaunch(times, e.renderMs, r.cuda ? &t : nullptr, 1, !j.hardwareSampler);
-                        e.job = std::move(j);
-                        sendObject(encode, std::move(e));
+                                      "The series is not resident on " + cfg.name + " (a placement bug).");
+                    } else if (it->second->cuda &&  // 8-bit frames come back from the GPU: 4× less to copy
+                               std::none_of(jobs.begin(), jobs.end(), [](const RenderJob& j) {
+                                   return j.codec == voxcast::v1::CODEC_RAW_FLOAT;
+                               })) {
+                        gpuBatches.emplace_back(it->second.get(), &jobs);
+                    } else {
+                        renderOneByOne(*it->second, jobs, times);
                     }
                 }
+                renderGpuBatches(gpuBatches, cfg, encode, sendError, times);
             }
-            sendEvent(Ready{cfg.index, maxBatch, times});
+            sendEvent(Ready{cfg.index, maxBatch, maxSeries, times});
         }
     } catch (const zmq::error_t&) {
         // ETERM: the server is stopping.

@@ -26,6 +26,7 @@ struct DeviceWorkerConfig {
     bool gpuBreadthFirst = true;  ///< ServerConfig::gpuBreadthFirst
     int gpuRaySegments = 0;       ///< ServerConfig::gpuRaySegments
     int gpuMaxBatch = 8;          ///< ServerConfig::gpuMaxBatch
+    int gpuConcurrentSeries = 4;  ///< ServerConfig::gpuConcurrentSeries
     std::function<void(const std::string&)> log;
 };
 
@@ -66,6 +67,8 @@ void runDeviceWorker(zmq::context_t& ctx, DeviceWorkerConfig config);
 /// Renders per batch this device takes (a GPU fills better with several frames at once, up to
 /// `gpuMaxBatch`; the CPU renders one at a time with all its cores).
 int deviceMaxBatch(const DeviceSpec& spec, int gpuMaxBatch);
+/// Series whose batches one dispatch may hold (GPU: `gpuConcurrentSeries`, side by side; CPU: 1).
+int deviceMaxSeries(const DeviceSpec& spec, int gpuConcurrentSeries);
 
 /// Bytes a series of `voxelBytes` with a label map of `labelVoxels` voxels (0: none) occupies on
 /// such a device (the placement's estimate before it is loaded; the CPU's figure after): the CPU

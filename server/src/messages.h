@@ -59,9 +59,13 @@ struct LoadJob {
     bool wantSegments = false;  ///< compute the label map's statistics (the frontend has none yet)
 };
 
-/// Frontend → device: the next work, one load or one or more renders of one series (a batch).
+/// Renders of one series that share a launch (batching.h).
+using RenderBatch = std::vector<RenderJob>;
+
+/// Frontend → device: the next work, one load or the batches of one or more series (at most one
+/// batch per series; a GPU renders them side by side).
 struct DeviceWork {
-    std::variant<LoadJob, std::vector<RenderJob>> work;
+    std::variant<LoadJob, std::vector<RenderBatch>> work;
 };
 
 /// Device → encoder: a rendered frame.
@@ -88,9 +92,10 @@ struct RenderTimes {
         prepareMs += o.prepareMs;
     }
 };
-struct Ready {  ///< a device is idle and takes up to maxBatch renders at once
+struct Ready {  ///< a device is idle and takes up to maxBatch renders a series of up to maxSeries series
     int device = 0;
     int maxBatch = 1;
+    int maxSeries = 1;
     RenderTimes done;  ///< the render work just finished (none after a load)
 };
 struct LoadDone {

@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <ctime>
 #include <deque>
@@ -89,9 +90,9 @@ struct DeviceState {
     DeviceSpec spec;
     std::string name;
     bool idle = false;
-    int maxBatch = 1;
+    int maxBatch = 1, maxSeries = 1;
     std::deque<QueuedJob> queue;
-    std::uint64_t renders = 0, loads = 0, evictions = 0, batches = 0, batchedFrames = 0;
+    std::uint64_t renders = 0, loads = 0, evictions = 0, batches = 0, batchedFrames = 0, sideBySide = 0;
     // For Stats: the longest the queue has been, the time spent working (dispatch → Ready), and
     // the completion times of the last kRateWindow's renders.
     std::size_t queuedPeak = 0;
@@ -688,30 +689,45 @@ private:
             w.work = std::move(*load);
             dev.queue.pop_front();
         } else {
-            std::vector<RenderJob> batch;
-            batch.push_back(std::move(std::get<RenderJob>(dev.queue.front())));
+            std::vector<RenderBatch> batches(1);
+            batches[0].push_back(std::move(std::get<RenderJob>(dev.queue.front())));
             dev.queue.pop_front();
-            // The frames further back that can share the launch (batchable: same series, TF, kernel
-            // configuration, size and segments), up to the next load; a session's frames keep their
-            // order (none is taken past one of its own left waiting), and what stays keeps its place.
+            // The frames further back that can share a launch (batchable: same series, TF, kernel
+            // configuration, size and segments), up to the next load: each joins its series' batch
+            // (up to maxBatch frames), or starts the batch of a series not yet in this work (up to
+            // maxSeries series). A session's frames keep their order (none is taken past one of
+            // its own left waiting), and what stays keeps its place.
             std::set<std::pair<std::uint64_t, std::string>> passedOver;  // (session, routing id)
-            for (auto it = dev.queue.begin(); int(batch.size()) < dev.maxBatch && it != dev.queue.end();) {
+            for (auto it = dev.queue.begin(); it != dev.queue.end();) {
                 auto* next = std::get_if<RenderJob>(&*it);
                 if (!next) break;
                 const auto who = std::make_pair(next->to.session, next->to.routingId);
-                if (!passedOver.count(who) && batchable(batch.front(), *next)) {
-                    batch.push_back(std::move(*next));
+                const auto same = std::find_if(batches.begin(), batches.end(), [&](const RenderBatch& b) {
+                    return b.front().seriesId == next->seriesId;
+                });
+                RenderBatch* into = nullptr;
+                if (!passedOver.count(who)) {
+                    if (same == batches.end()) {
+                        if (int(batches.size()) < dev.maxSeries) into = &batches.emplace_back();
+                    } else if (int(same->size()) < dev.maxBatch && batchable(same->front(), *next)) {
+                        into = &*same;
+                    }
+                }
+                if (into) {
+                    into->push_back(std::move(*next));
                     it = dev.queue.erase(it);
                 } else {
                     passedOver.insert(who);
                     ++it;
                 }
             }
-            if (batch.size() > 1) {
-                ++dev.batches;
-                dev.batchedFrames += batch.size();
-            }
-            w.work = std::move(batch);
+            for (const RenderBatch& b : batches)
+                if (b.size() > 1) {
+                    ++dev.batches;
+                    dev.batchedFrames += b.size();
+                }
+            if (batches.size() > 1) ++dev.sideBySide;
+            w.work = std::move(batches);
         }
         dev.idle = false;
         dev.working = true;
@@ -770,6 +786,7 @@ private:
             ds.set_kernel_ms(dev.renderTimes.kernelMs);
             ds.set_prepare_ms(dev.renderTimes.prepareMs);
             ds.set_exact_frames(dev.renderTimes.exactFrames);
+            ds.set_side_by_side(dev.sideBySide);
             while (!dev.recentRenders.empty() && msBetween(dev.recentRenders.front(), now) > kRateWindowS * 1000)
                 dev.recentRenders.pop_front();
             ds.set_renders_per_second(double(dev.recentRenders.size()) / std::min(kRateWindowS, uptimeS));
@@ -817,6 +834,7 @@ private:
             dev.working = false;
             dev.idle = true;
             dev.maxBatch = std::max(1, ready->maxBatch);
+            dev.maxSeries = std::max(1, ready->maxSeries);
             dev.renderTimes.add(ready->done);
             dispatch(ready->device);
         } else if (auto* done = std::get_if<LoadDone>(&ev.body)) {
@@ -977,6 +995,8 @@ Server::Server(ServerConfig config) : mImpl(std::make_unique<Impl>()) {
         throw std::invalid_argument("--ray-segments takes 0, 1, 2 or 4");
     if (cfg.gpuMaxBatch < 1 || cfg.gpuMaxBatch > 64)
         throw std::invalid_argument("--gpu-max-batch must lie in 1 … 64");
+    if (cfg.gpuConcurrentSeries < 1 || cfg.gpuConcurrentSeries > 16)
+        throw std::invalid_argument("--gpu-concurrent-series must lie in 1 … 16");
     if (cfg.jpegStripThreads < 1 || cfg.jpegStripThreads > net::kMaxJpegStrips)
         throw std::invalid_argument("--jpeg-strip-threads must lie in 1 … " + std::to_string(net::kMaxJpegStrips));
     for (const auto& ep : cfg.listen)
@@ -1058,6 +1078,7 @@ Server::Server(ServerConfig config) : mImpl(std::make_unique<Impl>()) {
         w.gpuBreadthFirst = cfg.gpuBreadthFirst;
         w.gpuRaySegments = cfg.gpuRaySegments;
         w.gpuMaxBatch = cfg.gpuMaxBatch;
+        w.gpuConcurrentSeries = cfg.gpuConcurrentSeries;
         w.log = s.log;
         workers.push_back(std::move(w));
     }

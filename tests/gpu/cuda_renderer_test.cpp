@@ -344,6 +344,44 @@ TEST(CudaRenderer, BatchEqualsSingleFramesAndWritesEveryPixel) {
     }
 }
 
+TEST(CudaRenderer, BatchesOfTwoRenderersSideBySideEqualThoseRenderedAlone) {
+    VX_REQUIRE_GPU();
+    const Volume a = test::makeCtLikeVolume({96, 100, 80}), b = test::makeCtLikeVolume({80, 72, 90});
+    CudaRenderer ga(a), gb(b);
+    ga.setSkipScheme(GpuSkipScheme::BreadthFirst);  // the server's scheme beside the default fused walk
+    for (CudaRenderer* g : {&ga, &gb}) g->setPoisonOutput(true);
+    const GpuCase c{"", IntegrationMode::Composite, true, true, true, false, false};
+    const TransferFunction tf = tfFor(c.mode);
+    std::vector<RenderOptions> fa, fb;
+    for (int k = 0; k < 6; ++k) {
+        fa.push_back(optionsFor(c, a, 96, 80, {60.0 * k, 10, 1.2}));
+        fb.push_back(optionsFor(c, b, 96, 80, {30.0 * k, -20, 1.1}));
+    }
+    std::vector<std::vector<std::uint8_t>> aloneA, aloneB, sideA, sideB;
+    ga.renderBatch(fa, tf, aloneA, GpuSampler::Hardware);
+    gb.renderBatch(fb, tf, aloneB, GpuSampler::Software);
+    ga.submitBatch(fa, tf, GpuSampler::Hardware);
+    gb.submitBatch(fb, tf, GpuSampler::Software);
+    // One batch at a time per renderer: a second submit, or a render, waits for finishBatch.
+    std::vector<float> single;
+    EXPECT_THROW(ga.submitBatch(fa, tf, GpuSampler::Hardware), std::logic_error);
+    EXPECT_THROW(ga.render(fa[0], tf, single), std::logic_error);
+    GpuFrameTimes ta, tb;
+    gb.finishBatch(sideB, &tb);  // in either order
+    ga.finishBatch(sideA, &ta);
+    EXPECT_EQ(sideA, aloneA) << "the same kernel on the same frames: the same bytes";
+    EXPECT_EQ(sideB, aloneB);
+    EXPECT_GT(ta.kernelMs, 0.0);
+    EXPECT_GE(ta.totalMs, ta.kernelMs);
+    EXPECT_THROW(ga.finishBatch(sideA), std::logic_error) << "nothing left to finish";
+    // A submit that throws leaves the renderer free for the next.
+    RenderOptions bad = fa[0];
+    bad.width = 0;
+    EXPECT_THROW(ga.submitBatch({bad}, tf, GpuSampler::Hardware), std::invalid_argument);
+    ga.renderBatch(fa, tf, sideA, GpuSampler::Hardware);
+    EXPECT_EQ(sideA, aloneA);
+}
+
 TEST(CudaRenderer, BadRequestsAreErrorsNotCrashes) {
     VX_REQUIRE_GPU();
     const Volume v = test::makeCtLikeVolume({32, 32, 32});

@@ -124,6 +124,46 @@ TEST(ServerGpu, SessionsQueuedTogetherAreServedFromBatches) {
     EXPECT_EQ(d["exactFrames"], 18) << "viewRequest asks for the exact sampler";
 }
 
+TEST(ServerGpu, BatchesOfSeveralSeriesRunSideBySideAndGiveTheImagesRenderedAlone) {
+    VX_REQUIRE_GPU();
+    ServedFolder f("srv-gpu-side");
+    writeBallVolume(f.dir.path / "a.nrrd", {64, 64, 64}, 4);
+    writeBallVolume(f.dir.path / "b.nrrd", {56, 60, 52}, 9);
+    f.cfg.devices = {cuda0()};
+    f.cfg.testRenderDelayMs = 30;  // the frames queue up behind each dispatch
+    TestServer& ts = f.serve();
+    std::vector<std::unique_ptr<net::Client>> clients;
+    std::vector<net::VolumeMeta> metas;
+    const auto series = net::Client(ts.clientOptions("list")).listSeries();
+    ASSERT_EQ(series.size(), 2u);
+    for (int i = 0; i < 6; ++i) {
+        clients.push_back(std::make_unique<net::Client>(ts.clientOptions("c" + std::to_string(i))));
+        metas.push_back(clients.back()->openVolume(series[std::size_t(i % 2)].id));
+    }
+    auto request = [&](std::size_t i, int round) {
+        net::RenderRequest q = viewRequest(metas[i], 96, 96);
+        q.projection = projectionForNamedView(NamedView{25.0 * double(i) + 7.0 * round, 15, 1}, metas[i].series.dims,
+                                              metas[i].indexToPatient, 96, 96);
+        q.codec = net::Codec::Png;  // lossless: the bytes rendered
+        q.interactive = false;
+        return q;
+    };
+    // Alone: one frame at a time.
+    std::vector<std::vector<std::uint8_t>> alone;
+    for (int round = 0; round < 2; ++round)
+        for (std::size_t i = 0; i < clients.size(); ++i) alone.push_back(clients[i]->render(request(i, round)).rgba8);
+    // Together: every session's frame queued at once, twice.
+    std::vector<std::vector<std::uint8_t>> together;
+    for (int round = 0; round < 2; ++round) {
+        for (std::size_t i = 0; i < clients.size(); ++i) clients[i]->sendRender(request(i, round));
+        for (auto& c : clients) together.push_back(c->receiveRender(120000).rgba8);
+    }
+    ASSERT_EQ(together.size(), alone.size());
+    for (std::size_t k = 0; k < alone.size(); ++k) EXPECT_EQ(together[k], alone[k]) << "frame " << k;
+    const auto st = clients[0]->stats();
+    EXPECT_GE(st["devices"][0]["sideBySide"].get<int>(), 1) << "two series' frames queued together run side by side";
+}
+
 TEST(ServerGpu, HiddenLabelFramesMatchTheCpuRendererAndVisibilityNeverSharesALaunch) {
     VX_REQUIRE_GPU();
     const std::array<int, 3> dims{64, 60, 56};

@@ -517,7 +517,7 @@ nlohmann::json Client::stats() {
                          {"queuedPeak", d.queued_peak()},     {"busyMs", d.busy_ms()},
                          {"launches", d.launches()},           {"renderMs", d.render_ms()},
                          {"kernelMs", d.kernel_ms()},          {"prepareMs", d.prepare_ms()},
-                         {"exactFrames", d.exact_frames()}};
+                         {"exactFrames", d.exact_frames()},    {"sideBySide", d.side_by_side()}};
         j["resident"] = nlohmann::json::array();
         for (const auto& id : d.resident()) j["resident"].push_back(id);
         out["devices"].push_back(j);

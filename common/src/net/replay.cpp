@@ -515,7 +515,9 @@ nlohmann::json summarizeRun(const ReplayRun& run) {
                                {"render_share", share("renderMs")},
                                {"kernel_share", share("kernelMs")},
                                {"prepare_share", share("prepareMs")},
-                               {"exact_sampler_share", rendered > 0 ? delta("exactFrames") / rendered : 0.0}});
+                               {"exact_sampler_share", rendered > 0 ? delta("exactFrames") / rendered : 0.0},
+                               // Dispatches whose batches of several series ran side by side.
+                               {"side_by_side_per_second", delta("sideBySide") / span}});
         }
     }
     j["server_devices"] = devices;

@@ -79,6 +79,15 @@ public:
                      std::vector<std::vector<std::uint8_t>>& rgba8, GpuSampler sampler,
                      GpuFrameTimes* times = nullptr);
 
+    /// renderBatch in two halves: submitBatch prepares the frames and enqueues their launch and
+    /// read-back on this renderer's own stream, then returns; finishBatch waits for them and
+    /// copies the images out (times->totalMs: submit to images). Between the two the renderer
+    /// takes no other frame (std::logic_error), but other renderers on the same GPU do, and their
+    /// batches run beside this one (a server renders several series' frames at once this way).
+    /// A submitBatch that throws leaves nothing to finish.
+    void submitBatch(const std::vector<RenderOptions>& frames, const TransferFunction& tf, GpuSampler sampler);
+    void finishBatch(std::vector<std::vector<std::uint8_t>>& rgba8, GpuFrameTimes* times = nullptr);
+
     /// Fills the device output with all-ones bytes (NaN floats, 255 bytes) before each launch, so a
     /// pixel the kernel failed to write shows (tests; costs a memset per frame).
     void setPoisonOutput(bool on);

@@ -49,6 +49,10 @@ struct ServerConfig {
     /// (1 … 64). More frames per launch cost less each (docs/BENCHMARKS.md: 8 against 32 per
     /// launch) but hold the first frame of the launch back for the whole launch.
     int gpuMaxBatch = 8;
+    /// CUDA devices: the most series whose batches one dispatch holds (1 … 16), each launched on
+    /// its series' own stream so that they run side by side on the GPU and fill each other's
+    /// tails; 1: one launch at a time.
+    int gpuConcurrentSeries = 4;
     /// CurveZMQ: the server's secret key (Z85); empty: plain TCP, allowed on loopback and ipc only.
     std::string curveSecretKey;
     std::vector<std::string> curveAllowedClients;  ///< Z85 public keys the ZAP handler accepts
