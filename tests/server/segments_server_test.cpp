@@ -17,6 +17,7 @@
 #include <zmq.hpp>
 
 #include "batching.h"
+#include "old_server.h"
 #include "server_test_util.h"
 #include "validate.h"
 #include "voxcast.pb.h"
@@ -436,56 +437,8 @@ TEST(ServerSegments, FramesOfDifferentSegmentsNeverShareALaunch) {
     EXPECT_FALSE(server::batchable(a, b)) << "a launch skips or not";
 }
 
-/// A server of protocol 1.1 on a bare ROUTER socket: answers Hello and counts the Renders it gets.
-struct OldServer {
-    zmq::context_t ctx{1};
-    zmq::socket_t sock{ctx, zmq::socket_type::router};
-    std::string endpoint;
-    std::atomic<int> renders{0};
-    std::atomic<bool> stop{false};
-    std::thread thread;
-    OldServer() {
-        sock.set(zmq::sockopt::linger, 0);
-        sock.bind("tcp://127.0.0.1:*");
-        endpoint = sock.get(zmq::sockopt::last_endpoint);
-        thread = std::thread([this] { serve(); });
-    }
-    ~OldServer() {
-        stop = true;
-        thread.join();
-    }
-    void serve() {
-        while (!stop) {
-            zmq::pollitem_t item{sock.handle(), 0, ZMQ_POLLIN, 0};
-            if (zmq::poll(&item, 1, std::chrono::milliseconds(50)) <= 0) continue;
-            std::vector<zmq::message_t> frames;
-            do {
-                frames.emplace_back();
-                (void)sock.recv(frames.back(), zmq::recv_flags::none);
-            } while (frames.back().more());
-            if (frames.size() != 3) continue;
-            v1::Request req;
-            if (!req.ParseFromArray(frames[2].data(), int(frames[2].size()))) continue;
-            v1::Reply reply;
-            reply.set_request_id(req.request_id());
-            if (req.has_hello()) {
-                reply.mutable_hello()->set_major(1);
-                reply.mutable_hello()->set_minor(1);
-            } else {
-                if (req.has_render()) ++renders;
-                reply.mutable_pong();
-            }
-            const std::uint8_t header[6] = {'V', 'X', 'C', 'P', 1, 1};
-            const std::string body = reply.SerializeAsString();
-            sock.send(frames[0], zmq::send_flags::sndmore);
-            sock.send(zmq::buffer(header, 6), zmq::send_flags::sndmore);
-            sock.send(zmq::buffer(body), zmq::send_flags::none);
-        }
-    }
-};
-
 TEST(ServerSegments, TheClientSendsNoSegmentsToAServerThatWouldIgnoreThem) {
-    OldServer old;
+    OldServer old(1);
     net::ClientOptions o;
     o.address = old.endpoint;
     o.timeoutMs = 20000;
