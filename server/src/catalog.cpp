@@ -53,10 +53,11 @@ Volume labelGridOf(const CatalogEntry& e) {
     return grid;
 }
 
-/// `file` (checked against labelGridOf(e)) becomes `e`'s label map.
-void attachLabelMap(CatalogEntry& e, const fs::path& file) {
+/// `file` (`map` as it loaded against labelGridOf(e)) becomes `e`'s label map.
+void attachLabelMap(CatalogEntry& e, const fs::path& file, const Volume& map) {
     e.labelFile = file;
     e.labelVoxels = std::uint64_t(e.dims[0]) * std::uint64_t(e.dims[1]) * std::uint64_t(e.dims[2]);
+    e.labelBytes = map.sizeBytes();
 }
 
 void fillFromVolume(CatalogEntry& e, const Volume& v) {
@@ -184,13 +185,14 @@ Catalog Catalog::scan(const fs::path& root, const std::function<void(const std::
                 " has the segmentation " + target->labelFile.filename().string() + " already");
             continue;
         }
+        Volume map;
         try {
-            (void)loadDicomSeg(sf, labelGridOf(*target));
+            map = loadDicomSeg(sf, labelGridOf(*target));
         } catch (const std::exception& err) {
             log(std::string("catalog: DICOM SEG ignored: ") + err.what());
             continue;
         }
-        attachLabelMap(*target, sf);
+        attachLabelMap(*target, sf, map);
         log("catalog: " + target->id + " has the segmentation " + sf.filename().string() +
             " (DICOM SEG)");
     }
@@ -202,12 +204,13 @@ Catalog Catalog::scan(const fs::path& root, const std::function<void(const std::
             CatalogEntry& e = cat.mEntries[idx];
             const std::string f = folder.string(), d = dir.string();
             if (!e.labelFile.empty() || f.compare(0, d.size(), d) != 0) continue;
+            Volume map;
             try {
-                (void)loadLabelMap(lf, labelGridOf(e));
+                map = loadLabelMap(lf, labelGridOf(e));
             } catch (const std::exception&) {
                 continue;
             }
-            attachLabelMap(e, lf);
+            attachLabelMap(e, lf, map);
             std::string table = "no label table";
             for (const char* csvName : {"labels.csv", "label_names.csv"}) {
                 if (!fs::is_regular_file(dir / csvName)) continue;

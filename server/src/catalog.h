@@ -36,6 +36,7 @@ struct CatalogEntry {
     std::filesystem::path labelFile;   ///< a label map on the same grid, when one was found
     std::filesystem::path labelTable;  ///< its label table (labels.csv), when one was found and reads
     std::uint64_t labelVoxels = 0;     ///< voxels of the label map (0 without one), for the cache ledger
+    std::uint64_t labelBytes = 0;      ///< its size in memory (uint8 or uint16 a voxel), likewise
 };
 
 /// A series as a device loads it: the volume and, when the catalog found one, its label map.

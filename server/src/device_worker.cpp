@@ -13,10 +13,11 @@ namespace vx::server {
 namespace {
 
 /// A series resident on the device: the host volume (renderers read it, and a GPU renderer's
-/// upload needs it to outlive the renderer) and its renderer. The label map is not kept: the
-/// renderers hold its segment indices (setLabels copies them).
+/// upload needs it to outlive the renderer), its label map when it has one (the renderers hold
+/// their own segment indices; navigation reads the labels themselves) and its renderer.
 struct Resident {
     Volume volume;
+    std::optional<Volume> labels;
     std::unique_ptr<CpuRenderer> cpu;
     std::unique_ptr<CudaRenderer> cuda;
     std::uint64_t bytes = 0;
@@ -44,6 +45,30 @@ void addLaunch(RenderTimes& acc, double renderMs, const GpuFrameTimes* t = nullp
     acc.kernelMs += t->kernelMs;
     acc.prepareMs += t->prepareMs;
     if (exact) acc.exactFrames += frames;
+}
+
+/// The Navigation reply of a navigateToSegment result.
+void fillNavigation(voxcast::v1::Navigation& out, const Navigation& n) {
+    out.set_label(std::uint32_t(n.label));
+    for (int i = 0; i < 16; ++i) out.add_projection(n.projection.m[i / 4][i % 4]);
+    for (const Vec4d& p : n.clipPlanes) {
+        voxcast::v1::Plane& q = *out.add_clip_planes();
+        q.set_a(p.x);
+        q.set_b(p.y);
+        q.set_c(p.z);
+        q.set_d(p.w);
+    }
+    out.set_azimuth_deg(n.azimuthDeg);
+    out.set_elevation_deg(n.elevationDeg);
+    out.set_occlusion_mm(n.chosen.occlusion);
+    for (int k = 0; k < 3; ++k) {
+        out.add_position(n.camera.position[k]);
+        out.add_focal_point(n.camera.focalPoint[k]);
+        out.add_view_up(n.camera.viewUp[k]);
+    }
+    out.set_view_angle_deg(n.camera.viewAngleDeg);
+    out.set_clipping_near(n.camera.clippingNear);
+    out.set_clipping_far(n.camera.clippingFar);
 }
 
 /// Frames of one series and one kernel configuration in one launch (CudaRenderer::renderBatch):
@@ -88,13 +113,16 @@ int deviceMaxBatch(const DeviceSpec& spec, int gpuMaxBatch) {
     return spec.kind == DeviceKind::Cuda ? gpuMaxBatch : 1;
 }
 
-std::uint64_t estimateDeviceBytes(const DeviceSpec& spec, std::uint64_t voxelBytes, std::uint64_t labelVoxels) {
+std::uint64_t estimateDeviceBytes(const DeviceSpec& spec, std::uint64_t voxelBytes, std::uint64_t labelVoxels,
+                                  std::uint64_t labelBytes) {
     // The skip pyramid's 8³ bricks add 2 values per 512 voxels; tables add ~1 MiB. Labels: a
     // 1-byte segment index per voxel; per 8³ brick a 32-byte segment mask on the CPU, a class
-    // byte and a float on the GPU (the GPU's masks stay on the host).
+    // byte and a float on the GPU (the GPU's masks stay on the host). The label map itself (kept
+    // for navigation) lives in host memory: the CPU's budget, not a GPU's (nor does the CT's
+    // host copy count there).
     const std::uint64_t tables = std::uint64_t(1) << 20;
     if (spec.kind == DeviceKind::Cuda) return voxelBytes * 2 + voxelBytes / 64 + tables + labelVoxels + labelVoxels / 64;
-    return voxelBytes + voxelBytes / 64 + tables + labelVoxels + labelVoxels / 16;
+    return voxelBytes + voxelBytes / 64 + tables + labelVoxels + labelVoxels / 16 + labelBytes;
 }
 
 void runDeviceWorker(zmq::context_t& ctx, DeviceWorkerConfig cfg) {
@@ -168,8 +196,10 @@ void deviceLoop(zmq::context_t& ctx, DeviceWorkerConfig& cfg) {
                         r->cpu = std::make_unique<CpuRenderer>(r->volume, cfg.spec.threads);
                         if (loaded.labels) r->cpu->setLabels(*loaded.labels);
                         r->bytes = estimateDeviceBytes(cfg.spec, r->volume.sizeBytes(),
-                                                       loaded.labels ? loaded.labels->voxelCount() : 0);
+                                                       loaded.labels ? loaded.labels->voxelCount() : 0,
+                                                       loaded.labels ? loaded.labels->sizeBytes() : 0);
                     }
+                    r->labels = std::move(loaded.labels);
                     done.bytes = r->bytes;
                     done.ok = true;
                     progress(1.0, "loaded on " + cfg.name);
@@ -181,6 +211,31 @@ void deviceLoop(zmq::context_t& ctx, DeviceWorkerConfig& cfg) {
                     done.error = e.what();
                 }
                 sendEvent(std::move(done));
+            } else if (auto* nav = std::get_if<NavigateJob>(&w.work)) {
+                const auto it = cache.find(nav->seriesId);
+                if (it == cache.end()) {
+                    sendError(nav->to, voxcast::v1::ERROR_INTERNAL,
+                              "The series is not resident on " + cfg.name + " (a placement bug).");
+                } else if (!it->second->labels) {
+                    sendError(nav->to, voxcast::v1::ERROR_INTERNAL,
+                              "The series' label map is not resident on " + cfg.name + ".");
+                } else {
+                    try {
+                        const Resident& r = *it->second;
+                        const Navigation n = navigateToSegment(*r.labels, nav->target, nav->options, &r.volume);
+                        Outgoing o;
+                        o.to = nav->to;
+                        o.reply.set_request_id(nav->to.requestId);
+                        fillNavigation(*o.reply.mutable_navigation(), n);
+                        sendEvent(std::move(o));
+                    } catch (const std::invalid_argument& ex) {
+                        sendError(nav->to, voxcast::v1::ERROR_INVALID_ARGUMENT,
+                                  std::string("The navigation failed: ") + ex.what());
+                    } catch (const std::exception& ex) {
+                        sendError(nav->to, voxcast::v1::ERROR_INTERNAL,
+                                  std::string("The navigation failed: ") + ex.what());
+                    }
+                }
             } else {
                 auto& jobs = std::get<std::vector<RenderJob>>(w.work);
                 if (cfg.testRenderDelayMs > 0)

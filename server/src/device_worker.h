@@ -67,10 +67,12 @@ void runDeviceWorker(zmq::context_t& ctx, DeviceWorkerConfig config);
 /// `gpuMaxBatch`; the CPU renders one at a time with all its cores).
 int deviceMaxBatch(const DeviceSpec& spec, int gpuMaxBatch);
 
-/// Bytes a series of `voxelBytes` with a label map of `labelVoxels` voxels (0: none) occupies on
-/// such a device (the placement's estimate before it is loaded; the CPU's figure after): the CPU
-/// keeps the grid plus its skip pyramid, a GPU a linear copy and a texture; with labels, one
-/// segment index per voxel and the segments present per brick.
-std::uint64_t estimateDeviceBytes(const DeviceSpec& spec, std::uint64_t voxelBytes, std::uint64_t labelVoxels = 0);
+/// Bytes a series of `voxelBytes` with a label map of `labelVoxels` voxels and `labelBytes` bytes
+/// (0: none) occupies on such a device (the placement's estimate before it is loaded; the CPU's
+/// figure after): the CPU keeps the grid plus its skip pyramid, a GPU a linear copy and a texture;
+/// with labels, one segment index per voxel and the segments present per brick, and on the CPU
+/// the label map itself (kept in host memory for navigation).
+std::uint64_t estimateDeviceBytes(const DeviceSpec& spec, std::uint64_t voxelBytes, std::uint64_t labelVoxels = 0,
+                                  std::uint64_t labelBytes = 0);
 
 }  // namespace vx::server

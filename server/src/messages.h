@@ -15,6 +15,7 @@
 
 #include "catalog.h"
 #include "voxcast.pb.h"
+#include "vx/geometry/navigate.h"
 #include "vx/kernels/cpu_renderer.h"
 #include "vx/tf/transfer_function.h"
 
@@ -59,9 +60,19 @@ struct LoadJob {
     bool wantSegments = false;  ///< compute the label map's statistics (the frontend has none yet)
 };
 
-/// Frontend → device: the next work, one load or one or more renders of one series (a batch).
+/// One-click navigation to a segment (Navigate, validated): computed on the device that holds the
+/// series, with its label map and its CT (vx::navigateToSegment), and answered from there.
+struct NavigateJob {
+    ReplyTo to;
+    std::string seriesId;
+    SegmentStats target;  ///< the frontend's statistics of the label (mSegments)
+    NavigationOptions options;
+};
+
+/// Frontend → device: the next work, one load, one navigation or one or more renders of one
+/// series (a batch).
 struct DeviceWork {
-    std::variant<LoadJob, std::vector<RenderJob>> work;
+    std::variant<LoadJob, NavigateJob, std::vector<RenderJob>> work;
 };
 
 /// Device → encoder: a rendered frame.

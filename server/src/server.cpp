@@ -83,7 +83,22 @@ struct Session {
     std::map<std::uint32_t, std::shared_ptr<const TransferFunction>> tfs;
 };
 
-using QueuedJob = std::variant<LoadJob, RenderJob>;
+using QueuedJob = std::variant<LoadJob, NavigateJob, RenderJob>;
+
+/// Whom a queued render or navigation answers; null for a load (its OpenVolume waiters are kept
+/// apart, in Frontend::mOpenWaiters).
+const ReplyTo* replyToOf(const QueuedJob& q) {
+    if (const auto* r = std::get_if<RenderJob>(&q)) return &r->to;
+    if (const auto* n = std::get_if<NavigateJob>(&q)) return &n->to;
+    return nullptr;
+}
+
+/// The series of a queued render or navigation; null for a load.
+const std::string* seriesOf(const QueuedJob& q) {
+    if (const auto* r = std::get_if<RenderJob>(&q)) return &r->seriesId;
+    if (const auto* n = std::get_if<NavigateJob>(&q)) return &n->seriesId;
+    return nullptr;
+}
 
 struct DeviceState {
     DeviceSpec spec;
@@ -339,6 +354,7 @@ private:
                 case v1::Request::kOpenVolume: openVolume(to, s, req.open_volume()); break;
                 case v1::Request::kSetTransferFunction: setTf(to, s, req.set_transfer_function()); break;
                 case v1::Request::kRender: render(to, s, req.render()); break;
+                case v1::Request::kNavigate: navigate(to, s, req.navigate()); break;
                 case v1::Request::kClose: close(to, s, req.close()); break;
                 case v1::Request::kStats: stats(to); break;
                 case v1::Request::kPing: {
@@ -453,7 +469,8 @@ private:
 
     std::vector<std::uint64_t> bytesOnDevices(const CatalogEntry& e) const {
         std::vector<std::uint64_t> b;
-        for (const auto& d : mDevices) b.push_back(estimateDeviceBytes(d.spec, e.voxelBytes, e.labelVoxels));
+        for (const auto& d : mDevices)
+            b.push_back(estimateDeviceBytes(d.spec, e.voxelBytes, e.labelVoxels, e.labelBytes));
         return b;
     }
 
@@ -626,6 +643,52 @@ private:
         enqueueRender(d, std::move(job));
     }
 
+    /// One-click navigation (since 1.3): validated here, computed by the device holding the series
+    /// (its label map and CT), in queue order behind what the device has to do before it.
+    void navigate(const ReplyTo& to, Session& s, const v1::Navigate& n) {
+        auto order = toNavigateOrder(n, RenderLimits{mCfg.maxImageSide});
+        if (auto* bad = std::get_if<Invalid>(&order)) {
+            sendError(to, bad->code, bad->message);
+            return;
+        }
+        if (!s.opened.count(n.series_id())) {
+            sendError(to, v1::ERROR_NOT_OPEN, "This session has not opened series '" +
+                                                  n.series_id().substr(0, 80) + "' (OpenVolume first).");
+            return;
+        }
+        const CatalogEntry& e = *mCatalog.find(n.series_id());
+        const auto known = mSegments.find(e.id);
+        if (known == mSegments.end() && !e.labelFile.empty()) {
+            // Opened, but its first load (which brings the segments) is still under way.
+            sendError(to, v1::ERROR_INVALID_ARGUMENT, "Series '" + e.id.substr(0, 80) +
+                                                          "' is still loading: navigate once its VolumeInfo is in.");
+            return;
+        }
+        auto target = navigationTarget(std::get<NavigateOrder>(order),
+                                       known != mSegments.end() ? known->second.get() : nullptr);
+        if (auto* bad = std::get_if<Invalid>(&target)) {
+            sendError(to, bad->code, bad->message);
+            return;
+        }
+        bool loading = false;
+        const int d = ensurePlaced(e, loading);  // an evicted series is loaded again first
+        if (d < 0) {
+            sendError(to, v1::ERROR_NO_MEMORY, "The series does not fit any device's cache budget.");
+            return;
+        }
+        mPlacement.touch(e.id);
+        NavigateJob job;
+        job.to = to;
+        job.seriesId = e.id;
+        job.target = std::move(std::get<SegmentStats>(target));
+        job.options.width = std::get<NavigateOrder>(order).width;
+        job.options.height = std::get<NavigateOrder>(order).height;
+        DeviceState& dev = mDevices[std::size_t(d)];
+        dev.queue.emplace_back(std::move(job));
+        dev.queuedPeak = std::max(dev.queuedPeak, dev.queue.size());
+        dispatch(d);
+    }
+
     /// Puts the Render's hidden labels and segment TFs into `job`, validated (toSegmentOrder, the
     /// session's tf ids, checkSegmentTfUnits against the frame's TF); false when an Error went out.
     bool takeSegments(const ReplyTo& to, const Session& s, const v1::Render& r, const CatalogEntry& e, RenderJob& job) {
@@ -686,6 +749,9 @@ private:
         DeviceWork w;
         if (auto* load = std::get_if<LoadJob>(&dev.queue.front())) {
             w.work = std::move(*load);
+            dev.queue.pop_front();
+        } else if (auto* nav = std::get_if<NavigateJob>(&dev.queue.front())) {
+            w.work = std::move(*nav);
             dev.queue.pop_front();
         } else {
             std::vector<RenderJob> batch;
@@ -790,8 +856,8 @@ private:
         // Its queued frames would go to no one.
         for (auto& dev : mDevices)
             std::erase_if(dev.queue, [&](const QueuedJob& q) {
-                const auto* r = std::get_if<RenderJob>(&q);
-                return r && r->to.routingId == it->first;
+                const ReplyTo* to = replyToOf(q);
+                return to && to->routingId == it->first;
             });
         mLog("session " + std::to_string(s.number) + " ended: " + why);
         mSessions.erase(it);
@@ -841,11 +907,11 @@ private:
                     if (it != mSessions.end() && it->second.opened.erase(done->seriesId))
                         mPlacement.addSessions(done->seriesId, -1);
                 }
-                // Frames queued for it cannot be rendered.
-                std::erase_if(dev.queue, [&](QueuedJob& q) {
-                    auto* r = std::get_if<RenderJob>(&q);
-                    if (!r || r->seriesId != done->seriesId) return false;
-                    sendError(r->to, v1::ERROR_LOAD, "The series could not be loaded: " + done->error);
+                // Frames and navigations queued for it cannot be done.
+                std::erase_if(dev.queue, [&](const QueuedJob& q) {
+                    const std::string* series = seriesOf(q);
+                    if (!series || *series != done->seriesId) return false;
+                    sendError(*replyToOf(q), v1::ERROR_LOAD, "The series could not be loaded: " + done->error);
                     return true;
                 });
             }

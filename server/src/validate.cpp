@@ -30,18 +30,25 @@ std::variant<OpenOrder, Invalid> toOpenOrder(const v1::OpenVolume& o) {
     return OpenOrder{o.series_id(), o.want_progress()};
 }
 
+namespace {
+/// The image size of a Render or a Navigate: 1 … the server's --max-image-side a side.
+std::optional<Invalid> checkImageSize(std::uint32_t width, std::uint32_t height, const RenderLimits& limits) {
+    const int maxSide = std::min(limits.maxImageSide, kMaxImageSide);
+    if (width == 0 || height == 0 || width > std::uint32_t(maxSide) || height > std::uint32_t(maxSide))
+        return invalid("The image size " + std::to_string(width) + "x" + std::to_string(height) +
+                       " is outside 1 … " + std::to_string(maxSide) +
+                       " pixels a side (this server's --max-image-side).");
+    return std::nullopt;
+}
+}  // namespace
+
 std::variant<RenderOptions, Invalid> toRenderOptions(const v1::Render& r, const RenderLimits& limits) {
     RenderOptions o;
     if (r.projection_size() != 16)
         return invalid("The projection P must have exactly 16 numbers (row-major); it has " +
                        std::to_string(r.projection_size()) + ".");
     for (int i = 0; i < 16; ++i) o.projection.m[i / 4][i % 4] = r.projection(i);
-    const int maxSide = std::min(limits.maxImageSide, kMaxImageSide);
-    if (r.width() == 0 || r.height() == 0 || r.width() > std::uint32_t(maxSide) ||
-        r.height() > std::uint32_t(maxSide))
-        return invalid("The image size " + std::to_string(r.width()) + "x" +
-                       std::to_string(r.height()) + " is outside 1 … " + std::to_string(maxSide) +
-                       " pixels a side (this server's --max-image-side).");
+    if (auto bad = checkImageSize(r.width(), r.height(), limits)) return *bad;
     o.width = int(r.width());
     o.height = int(r.height());
     if (!v1::Mode_IsValid(r.mode())) return invalid("Unknown integration mode " + std::to_string(r.mode()) + ".");
@@ -110,6 +117,28 @@ std::variant<SegmentOrder, Invalid> toSegmentOrder(const v1::Render& r, const st
     if (twoTfs != out.tfIds.end())
         return invalid("segment_tfs gives label " + std::to_string(twoTfs->first) + " two transfer functions.");
     return out;
+}
+
+std::variant<NavigateOrder, Invalid> toNavigateOrder(const v1::Navigate& n, const RenderLimits& limits) {
+    if (auto bad = checkImageSize(n.width(), n.height(), limits)) return *bad;
+    if (n.label() == 0)
+        return invalid("Navigate: label 0 is the background, no segment to navigate to (VolumeInfo.segments lists them).");
+    return NavigateOrder{n.series_id(), int(n.label()), int(n.width()), int(n.height())};
+}
+
+std::variant<SegmentStats, Invalid> navigationTarget(const NavigateOrder& order,
+                                                     const std::vector<SegmentStats>* segments) {
+    if (!segments)
+        return invalid("Series '" + order.seriesId.substr(0, 80) +
+                       "' has no label map: it has no segments to navigate to.");
+    for (const SegmentStats& s : *segments)
+        if (s.label == order.label) return s;
+    std::string labels;
+    for (std::size_t i = 0; i < segments->size() && i < 40; ++i)
+        labels += (labels.empty() ? "" : ", ") + std::to_string((*segments)[i].label);
+    if (segments->size() > 40) labels += ", …";
+    return invalid("Navigate: label " + std::to_string(order.label) + " is not in the series' label map (it holds " +
+                   labels + ").");
 }
 
 std::optional<Invalid> checkSegmentTfUnits(

@@ -52,6 +52,23 @@ std::optional<Invalid> checkSegmentTfUnits(
     const TransferFunction& frameTf,
     const std::vector<std::pair<int, std::shared_ptr<const TransferFunction>>>& segmentTfs);
 
+/// What a Navigate asks for (the frontend checks that the session opened the series).
+struct NavigateOrder {
+    std::string seriesId;
+    int label = 0;
+    int width = 0, height = 0;
+};
+
+/// The order of a Navigate, or the first problem: an image size of 0 or above the limit (as
+/// Render's), label 0 (the background is no segment).
+std::variant<NavigateOrder, Invalid> toNavigateOrder(const voxcast::v1::Navigate& n, const RenderLimits& limits);
+
+/// The statistics of the segment a Navigate names, among `segments` (the series' label map;
+/// nullptr: it has none), or ERROR_INVALID_ARGUMENT for a series without a label map or a label
+/// it does not hold.
+std::variant<SegmentStats, Invalid> navigationTarget(const NavigateOrder& order,
+                                                     const std::vector<SegmentStats>* segments);
+
 /// The transfer function of a SetTransferFunction (1 … kMaxTfPoints points, sorted, finite, colours
 /// pre-multiplied), or the problem.
 std::variant<TransferFunction, Invalid> toTransferFunction(const voxcast::v1::SetTransferFunction& s);

@@ -484,6 +484,47 @@ RenderResult Client::receiveRender(int timeoutMs) {
     return impl.toResult(got.first, sent);
 }
 
+NavigationResult Client::navigate(const std::string& seriesId, int label, int width, int height) {
+    if (!mImpl->helloDone) mImpl->establish();  // the server's version decides
+    if (mImpl->serverMinor < int(kNavigateMinor))
+        throw std::invalid_argument("the server at " + mImpl->opts.address + " speaks protocol 1." +
+                                    std::to_string(mImpl->serverMinor) + ", which has no Navigate (1." +
+                                    std::to_string(int(kNavigateMinor)) + ")");
+    v1::Request req;
+    v1::Navigate& n = *req.mutable_navigate();
+    n.set_series_id(seriesId);
+    n.set_label(static_cast<std::uint32_t>(std::max(0, label)));
+    n.set_width(static_cast<std::uint32_t>(std::max(0, width)));
+    n.set_height(static_cast<std::uint32_t>(std::max(0, height)));
+    auto got = mImpl->call(req);
+    const v1::Reply& r = got.first.reply;
+    if (r.has_error()) throwServerError(r.error());
+    if (!r.has_navigation()) throw std::runtime_error("the server answered a Navigate with something else");
+    const v1::Navigation& v = r.navigation();
+    if (v.projection_size() != 16 || v.position_size() != 3 || v.focal_point_size() != 3 || v.view_up_size() != 3)
+        throw std::runtime_error("the server's Navigation lacks its projection or camera");
+    NavigationResult out;
+    out.label = int(v.label());
+    for (int i = 0; i < 16; ++i) out.projection.m[i / 4][i % 4] = v.projection(i);
+    for (const auto& p : v.clip_planes()) out.clipPlanes.emplace_back(p.a(), p.b(), p.c(), p.d());
+    out.camera.position = Vec3d(v.position(0), v.position(1), v.position(2));
+    out.camera.focalPoint = Vec3d(v.focal_point(0), v.focal_point(1), v.focal_point(2));
+    out.camera.viewUp = Vec3d(v.view_up(0), v.view_up(1), v.view_up(2));
+    out.camera.viewAngleDeg = v.view_angle_deg();
+    out.camera.clippingNear = v.clipping_near();
+    out.camera.clippingFar = v.clipping_far();
+    out.camera.parallelProjection = false;
+    out.azimuthDeg = v.azimuth_deg();
+    out.elevationDeg = v.elevation_deg();
+    out.occlusionMm = v.occlusion_mm();
+    return out;
+}
+
+int Client::serverMinor() {
+    if (!mImpl->helloDone) mImpl->establish();
+    return mImpl->serverMinor;
+}
+
 void Client::close(const std::string& seriesId) {
     v1::Request req;
     req.mutable_close()->set_series_id(seriesId);

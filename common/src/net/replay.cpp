@@ -53,6 +53,7 @@ RecordedSession loadRecordedSession(const std::filesystem::path& file) {
         q.render = req.has_render();
         q.hello = req.has_hello();
         q.close = req.has_close();
+        q.navigate = req.has_navigate();
         q.endsSession = q.close && req.close().series_id().empty();
         std::string seriesId;
         if (req.has_open_volume()) seriesId = req.open_volume().series_id();
@@ -75,6 +76,7 @@ std::vector<std::uint8_t> retargetRequest(const std::vector<std::uint8_t>& body,
     if (!req.ParseFromArray(body.data(), int(body.size()))) return body;
     std::string* id = req.has_open_volume()           ? req.mutable_open_volume()->mutable_series_id()
                       : req.has_render()              ? req.mutable_render()->mutable_series_id()
+                      : req.has_navigate()            ? req.mutable_navigate()->mutable_series_id()
                       : req.has_close() && !req.close().series_id().empty() ? req.mutable_close()->mutable_series_id()
                                                                              : nullptr;
     if (!id) return body;
@@ -148,13 +150,15 @@ std::vector<Item> scheduleFor(const RecordedSession& s, int i, int n, const Repl
     const double start = o.staggerS * i / n, phase = d * i / n;
     std::uint32_t j = 0;
     while (j < s.requests.size() && s.requests[j].timeS < phase) ++j;
-    // The prologue: the state the session had built by `phase` (its last Hello on), renders left out.
+    // The prologue: the state the session had built by `phase` (its last Hello on), renders (and
+    // navigations, which build no state) left out.
     std::uint32_t h = j;
     while (h > 0 && !s.requests[h - 1].hello) --h;
     if (h > 0) --h;
     if (j > 0 && s.requests[h].hello)
         for (std::uint32_t k = h; k < j; ++k)
-            if (!s.requests[k].render && !s.requests[k].close) out.push_back({start, k, 0, false});
+            if (!s.requests[k].render && !s.requests[k].close && !s.requests[k].navigate)
+                out.push_back({start, k, 0, false});
     for (std::uint32_t k = j; k < s.requests.size(); ++k)
         out.push_back({start + s.requests[k].timeS - phase, k, 0, true});
     for (std::uint32_t k = 0; k < j; ++k)

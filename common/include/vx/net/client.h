@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "vx/core/math.h"
+#include "vx/geometry/camera.h"
 #include "vx/tf/transfer_function.h"
 #include "vx/volume/segment_stats.h"
 
@@ -148,6 +149,17 @@ struct RenderResult {
     std::uint64_t samples = 0;
 };
 
+/// The server's one-click navigation to a segment (Navigate, protocol 1.3): what
+/// vx::navigateToSegment computed there on the series' label map and CT.
+struct NavigationResult {
+    int label = 0;
+    Mat4d projection = Mat4d::identity();  ///< P for the width × height asked for, volume → image
+    std::vector<Vec4d> clipPlanes;         ///< volume index space; visible iff π·(p, 1) > 0
+    CameraParams camera;                   ///< perspective, patient space (LPS, mm)
+    double azimuthDeg = 0, elevationDeg = 0;  ///< of the view direction (the `--view` convention)
+    double occlusionMm = 0;                ///< the chosen direction's mean weighted occluder length
+};
+
 class Client {
 public:
     /// Connects (lazily: the first request sends Hello). Throws std::invalid_argument for a bad
@@ -173,6 +185,13 @@ public:
     /// The next answer to a sendRender(), in arrival order. Throws ServerError (the error carries
     /// the request's code), TimeoutError after timeoutMs.
     RenderResult receiveRender(int timeoutMs);
+    /// One-click navigation to segment `label` of an opened series, for a width × height view
+    /// (Navigate). Throws ServerError for an Error reply (a label not in the map, label 0, a
+    /// series without one, a bad size, a series not opened), TimeoutError, and
+    /// std::invalid_argument for a server older than 1.3 (which has no such request).
+    NavigationResult navigate(const std::string& seriesId, int label, int width, int height);
+    /// HelloReply.minor of the server (says Hello first if no session is up yet).
+    int serverMinor();
     void close(const std::string& seriesId);
     /// The server's Stats as JSON: {devices: [{name, budgetBytes, usedBytes, resident, queued,
     /// renders, loads, evictions, batches, batchedFrames, rendersPerSecond, queuedPeak, busyMs}],

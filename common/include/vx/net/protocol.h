@@ -12,7 +12,8 @@ namespace vx::net {
 /// Frame 0 of every message: the magic, then the major and minor version, one byte each.
 inline constexpr char kMagic[4] = {'V', 'X', 'C', 'P'};
 inline constexpr std::uint8_t kProtocolMajor = 1;
-inline constexpr std::uint8_t kProtocolMinor = 2;  ///< 1.1: VolumeInfo.histogram, LoadProgress; 1.2: segments, JPEG strips
+/// 1.1: VolumeInfo.histogram, LoadProgress; 1.2: segments, JPEG strips; 1.3: Navigate.
+inline constexpr std::uint8_t kProtocolMinor = 3;
 inline constexpr std::size_t kHeaderBytes = 6;
 
 /// Frames of a message as the peer's socket sees them (a DEALER: no routing identity).
@@ -35,6 +36,9 @@ inline constexpr int kMaxSessions = 1024;
 inline constexpr int kMaxSegmentEntries = 256;
 /// The first minor version whose servers understand Render's segment fields (1.2).
 inline constexpr std::uint8_t kSegmentsMinor = 2;
+/// The first minor version whose servers answer Navigate (1.3); an older one answers
+/// ERROR_BAD_MESSAGE.
+inline constexpr std::uint8_t kNavigateMinor = 3;
 inline constexpr std::size_t kMaxIdBytes = 256;  ///< series ids (a DICOM UID is ≤ 64)
 
 /// Default image side limit of `voxcast serve` (--max-image-side), pixels.

@@ -30,6 +30,7 @@ struct RecordedRequest {
     std::vector<std::uint8_t> body;   ///< the serialized voxcast.v1.Request, as received
     std::uint64_t requestId = 0;
     bool render = false, hello = false, close = false;
+    bool navigate = false;            ///< a Navigate (1.3): replayed in its place, never in a prologue
     bool endsSession = false;         ///< a Close of the whole session
 };
 
