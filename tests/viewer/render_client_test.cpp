@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <thread>
+#include <tuple>
 
 #include <QCoreApplication>
 #include <QElapsedTimer>
@@ -328,6 +329,58 @@ TEST(RenderClient, SegmentTfsAreStoredBeforeTheFrameThatNamesThem) {
     ASSERT_TRUE(rec.errors.empty()) << rec.errors[0].toStdString();
     direct.setTransferFunction(kFirstSegmentTfId, withOpacityScaled(s.tf, 0.2));
     EXPECT_EQ(direct.render(q).rgba8, rec.frames[2]->rgba8);
+}
+
+TEST(RenderClient, NavigatesOnTheServerWithTheRealLabelMapWhileAFrameIsInFlight) {
+    test::ServedFolder folder("viewer-navigate");
+    folder.withLabelledBall("ball", {40, 36, 32}, 0);  // labels 3 (left half) and 7 (right half)
+    const test::TestServer& srv = folder.serve();
+    RenderClient client(srv.clientOptions("viewer-test"));
+    EXPECT_EQ(client.serverMinor(), -1) << "unknown before the Hello";
+    Recorder rec(client);
+    ViewState s = openBall(client, rec, 48, 40);
+    ASSERT_TRUE(rec.meta);
+    s.segments = segmentsOf(rec.meta->segments);
+    EXPECT_TRUE(serverNavigates(client.serverMinor())) << "this server speaks 1." << client.serverMinor();
+
+    std::vector<std::tuple<std::string, int, net::NavigationResult>> answers;
+    QObject::connect(&client, &RenderClient::navigated,
+                     [&](std::string id, int label, net::NavigationResult r) { answers.emplace_back(id, label, r); });
+    client.requestFrame(orderOf(s, 1, false, 48, 40));  // in flight while the navigation goes out
+    client.navigate(s.volume.seriesId, 7, 48, 40);
+    ASSERT_TRUE(waitFor([&] { return (answers.size() == 1 && rec.frames.size() == 1) || !rec.errors.empty(); }));
+    ASSERT_TRUE(rec.errors.empty()) << rec.errors[0].toStdString();
+    EXPECT_EQ(std::get<0>(answers[0]), s.volume.seriesId);
+    EXPECT_EQ(std::get<1>(answers[0]), 7);
+
+    // What navigate.h computes on the real label map and CT (not on the boxes).
+    const std::filesystem::path dir = folder.dir.path / "ball";
+    const Volume ct = loadVolume(dir / "ball.nrrd");
+    const Volume labels = loadLabelMap(dir / "ball_labels.nrrd", ct);
+    const std::vector<SegmentStats> stats = segmentStatistics(labels);
+    NavigationOptions o;
+    o.width = 48;
+    o.height = 40;
+    const Navigation want = navigateToSegment(labels, stats.at(1), o, &ct);
+    const net::NavigationResult& got = std::get<2>(answers[0]);
+    for (int i = 0; i < 16; ++i) EXPECT_NEAR(got.projection.m[i / 4][i % 4], want.projection.m[i / 4][i % 4], 1e-9);
+    ASSERT_EQ(got.clipPlanes.size(), want.clipPlanes.size());
+    for (int k = 0; k < 4; ++k) EXPECT_NEAR(got.clipPlanes[0][k], want.clipPlanes[0][k], 1e-9);
+
+    // Applied to the state as the local navigation would be: its camera, its plane, the focus.
+    applyNavigation(s, navigationFromServer(got));
+    EXPECT_LT(length(s.camera.position - want.camera.position), 1e-9);
+    EXPECT_EQ(s.segments.focus, 7);
+    ASSERT_EQ(s.clipPlanes.size(), 1u);
+    const Vec4d pi = planeInVolumeSpace(s.clipPlanes[0], s.volume.indexToPatient);
+    for (int k = 0; k < 4; ++k)
+        EXPECT_NEAR(pi[k] / length(pi.xyz()), want.clipPlanes[0][k] / length(want.clipPlanes[0].xyz()), 1e-9);
+
+    // A refused Navigate is a failure, not an answer.
+    client.navigate(s.volume.seriesId, 9, 48, 40);
+    ASSERT_TRUE(waitFor([&] { return !rec.errors.empty(); }));
+    EXPECT_TRUE(rec.errors[0].contains("label 9 is not in the series' label map")) << rec.errors[0].toStdString();
+    EXPECT_EQ(answers.size(), 1u);
 }
 
 TEST(RenderClient, ReportsAnUnknownSeries) {

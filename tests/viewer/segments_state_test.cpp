@@ -309,5 +309,45 @@ TEST(SegmentState, NavigateSetsCameraAndClipPlaneAsNavigateHChoosesThem) {
               std::string::npos);
 }
 
+TEST(SegmentState, TheServersNavigationIsUsedFromProtocol13AndAppliedAsTheLocalOne) {
+    // 1.3 servers navigate (Navigate); older ones leave it to the viewer's boxes.
+    EXPECT_FALSE(serverNavigates(-1));
+    EXPECT_FALSE(serverNavigates(2));
+    EXPECT_TRUE(serverNavigates(3));
+    EXPECT_TRUE(serverNavigates(4));
+
+    // A server's answer (here the boxes' navigation, sent as the server sends it) applied to the
+    // state sets what navigateTo sets.
+    ViewState local = labelledState();
+    const Navigation n = navigateTo(local, 7, 80, 60);
+    net::NavigationResult r;
+    r.label = 7;
+    r.projection = n.projection;
+    r.clipPlanes = n.clipPlanes;
+    r.camera = n.camera;
+    r.azimuthDeg = n.azimuthDeg;
+    r.elevationDeg = n.elevationDeg;
+    r.occlusionMm = n.chosen.occlusion;
+    ViewState served = labelledState();
+    served.clipPlanes.push_back(quickPlane(QuickPlane::Axial, 0.3, served.volume));
+    setSegmentVisible(served.segments, 7, false);
+    const Navigation fromServer = navigationFromServer(r);
+    EXPECT_LT(length(fromServer.toCamera - n.toCamera), 1e-12);
+    EXPECT_DOUBLE_EQ(fromServer.chosen.occlusion, n.chosen.occlusion);
+    applyNavigation(served, fromServer);
+    EXPECT_EQ(served.camera.position.x, local.camera.position.x);
+    EXPECT_EQ(served.camera.position.y, local.camera.position.y);
+    EXPECT_EQ(served.camera.position.z, local.camera.position.z);
+    EXPECT_EQ(served.clipPlanes, local.clipPlanes) << "the server's planes replace the axial one";
+    EXPECT_EQ(served.segments.focus, 7);
+    EXPECT_TRUE(segmentLook(served.segments, 7).visible) << "navigating shows the segment";
+
+    // The target is checked before anything is asked of a server.
+    EXPECT_NE(errorOf([&] { navigationTarget(served, 0); }).find("background"), std::string::npos);
+    EXPECT_NE(errorOf([&] { navigationTarget(served, 99); }).find("99"), std::string::npos);
+    r.label = 99;
+    EXPECT_NE(errorOf([&] { applyNavigation(served, navigationFromServer(r)); }).find("99"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace vx::viewer

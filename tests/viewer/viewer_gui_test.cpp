@@ -457,9 +457,11 @@ TEST(ViewerSegments, ThePanelsCheckBoxSliderAndDoubleClickDriveTheFrames) {
                     list->visualItemRect(panel->rowOf(7)).center().y());
     QTest::mouseClick(list->viewport(), Qt::LeftButton, Qt::NoModifier, id);
     QTest::mouseDClick(list->viewport(), Qt::LeftButton, Qt::NoModifier, id);
+    // Asked of the server (protocol 1.3): not settled until its answer is applied and drawn.
+    EXPECT_FALSE(w.isSettled());
+    ASSERT_TRUE(waitUntil([&] { return w.isSettled(); }));
     EXPECT_EQ(w.state().segments.focus, 7);
     EXPECT_EQ(w.view()->clipPlanes().size(), 1u);
-    ASSERT_TRUE(waitUntil([&] { return w.isSettled(); }));
     ASSERT_EQ(runScript(w, "segment all\n"), 0);
     EXPECT_TRUE(hiddenLabels(w.state().segments).empty());
     EXPECT_EQ(panel->rowOf(3)->checkState(SegmentPanel::kName), Qt::Checked);

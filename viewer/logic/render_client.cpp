@@ -15,6 +15,8 @@ void registerTypes() {
     static const bool once = [] {
         qRegisterMetaType<std::vector<vx::net::SeriesSummary>>("std::vector<vx::net::SeriesSummary>");
         qRegisterMetaType<vx::net::VolumeMeta>("vx::net::VolumeMeta");
+        qRegisterMetaType<vx::net::NavigationResult>("vx::net::NavigationResult");
+        qRegisterMetaType<std::string>("std::string");
         qRegisterMetaType<std::shared_ptr<const vx::viewer::Frame>>("std::shared_ptr<const vx::viewer::Frame>");
         return true;
     }();
@@ -40,7 +42,7 @@ RenderClient::~RenderClient() {
 void RenderClient::connectAndList() {
     {
         std::lock_guard<std::mutex> lock(mMutex);
-        mTasks.push_back({Task::Kind::ConnectAndList, {}});
+        mTasks.push_back({Task::Kind::ConnectAndList, {}, 0, 0, 0});
     }
     mWake.notify_all();
 }
@@ -48,7 +50,15 @@ void RenderClient::connectAndList() {
 void RenderClient::openSeries(const std::string& seriesId) {
     {
         std::lock_guard<std::mutex> lock(mMutex);
-        mTasks.push_back({Task::Kind::Open, seriesId});
+        mTasks.push_back({Task::Kind::Open, seriesId, 0, 0, 0});
+    }
+    mWake.notify_all();
+}
+
+void RenderClient::navigate(const std::string& seriesId, int label, int width, int height) {
+    {
+        std::lock_guard<std::mutex> lock(mMutex);
+        mTasks.push_back({Task::Kind::Navigate, seriesId, label, width, height});
     }
     mWake.notify_all();
 }
@@ -109,6 +119,7 @@ void RenderClient::handle(net::Client& client, const Task& task) {
         switch (task.kind) {
             case Task::Kind::ConnectAndList: {
                 const net::HelloInfo h = client.hello();
+                mServerMinor = h.minor;
                 QString devices;
                 for (const auto& d : h.devices) devices += (devices.isEmpty() ? "" : ", ") + QString::fromStdString(d);
                 emit connected(QString::fromStdString(h.server) + " (" + devices + ")");
@@ -119,6 +130,11 @@ void RenderClient::handle(net::Client& client, const Task& task) {
                 emit volumeOpened(client.openVolume(task.seriesId, [this](double fraction, const std::string& stage) {
                     emit loadProgress(fraction, QString::fromStdString(stage));
                 }));
+                break;
+            case Task::Kind::Navigate:
+                // A frame in flight meanwhile is kept: the client library holds its reply.
+                emit navigated(task.seriesId, task.label,
+                               client.navigate(task.seriesId, task.label, task.width, task.height));
                 break;
         }
     } catch (const std::exception& e) {

@@ -4,6 +4,7 @@
 // (queued across threads), so no request ever blocks the UI. One frame is in flight at a time:
 // while it renders, newer orders wait in a one-deep slot (an interactive order replaces an unsent
 // interactive one; a still replaces anything unsent), so the server always gets the latest camera.
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
@@ -60,8 +61,13 @@ public:
     /// once the series is resident on the server (its meta carries the value histogram), or failed().
     void openSeries(const std::string& seriesId);
     void requestFrame(FrameOrder order);
+    /// One-click navigation computed by the server (Navigate, protocol 1.3): navigated() with its
+    /// answer, or failed(). Only for a server whose serverMinor() passes serverNavigates().
+    void navigate(const std::string& seriesId, int label, int width, int height);
     /// Frames ordered but not yet answered (sent or waiting), for tests and the status bar.
     int framesOutstanding() const;
+    /// HelloReply.minor of the server, known from connected() on; −1 before.
+    int serverMinor() const { return mServerMinor.load(); }
 
 signals:
     void connected(QString serverDescription);
@@ -69,14 +75,17 @@ signals:
     /// The load of the series being opened: `fraction` 0 … 1 (never decreasing), `stage` for a person.
     void loadProgress(double fraction, QString stage);
     void volumeOpened(vx::net::VolumeMeta meta);
+    /// The server's answer to navigate() for `label` of series `seriesId`.
+    void navigated(std::string seriesId, int label, vx::net::NavigationResult result);
     void frameReady(std::shared_ptr<const vx::viewer::Frame> frame);
     /// A request failed; `what` is a sentence for the status bar or the script's error.
     void failed(QString what);
 
 private:
     struct Task {
-        enum class Kind { ConnectAndList, Open } kind;
+        enum class Kind { ConnectAndList, Open, Navigate } kind;
         std::string seriesId;
+        int label = 0, width = 0, height = 0;  ///< Navigate
     };
     void run();
     void handle(net::Client& client, const Task& task);
@@ -90,6 +99,7 @@ private:
     std::optional<FrameOrder> mPending;  ///< the next frame to send
     bool mStop = false;
     int mOutstanding = 0;
+    std::atomic<int> mServerMinor{-1};
 
     // Worker-thread state.
     struct InFlight {

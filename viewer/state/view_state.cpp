@@ -7,6 +7,8 @@
 #include <string>
 #include <utility>
 
+#include "vx/net/protocol.h"
+
 namespace vx::viewer {
 
 namespace {
@@ -338,22 +340,40 @@ ClipPlane clipPlaneFromVolumeSpace(const Vec4d& plane, const Mat4d& indexToPatie
     return out;
 }
 
-Navigation navigateTo(ViewState& state, int label, int width, int height) {
+bool serverNavigates(int serverMinor) { return serverMinor >= int(net::kNavigateMinor); }
+
+const SegmentStats& navigationTarget(const ViewState& state, int label) {
     if (!state.volume.valid()) throw std::invalid_argument("no series is open");
     if (label == 0)
         throw std::invalid_argument("the background (label 0) is no segment to navigate to");
-    SegmentLook& look = segmentLook(state.segments, label);
+    (void)segmentLook(state.segments, label);  // throws, naming the labels, for one the series lacks
     const SegmentStats& target =
         *std::find_if(state.segments.stats.begin(), state.segments.stats.end(),
                       [&](const SegmentStats& s) { return s.label == label; });
     if (target.voxels == 0)
         throw std::invalid_argument("the server sent no statistics for segment " +
                                     std::to_string(label) + " (a server older than 1.2)");
-    NavigationOptions options;
-    options.width = width;
-    options.height = height;
-    const Navigation n = vx::navigateToSegment(
-        boxLabelMap(state.volume, state.segments.stats, label), target, options);
+    return target;
+}
+
+Navigation navigationFromServer(const net::NavigationResult& result) {
+    Navigation n;
+    n.label = result.label;
+    n.camera = result.camera;
+    n.projection = result.projection;
+    n.clipPlanes = result.clipPlanes;
+    n.azimuthDeg = result.azimuthDeg;
+    n.elevationDeg = result.elevationDeg;
+    const Vec3d toCamera = result.camera.position - result.camera.focalPoint;
+    const double len = length(toCamera);
+    n.toCamera = len > 0 ? toCamera / len : Vec3d(0, -1, 0);
+    n.chosen.toCamera = n.toCamera;
+    n.chosen.occlusion = result.occlusionMm;
+    return n;
+}
+
+void applyNavigation(ViewState& state, const Navigation& n) {
+    const SegmentStats& target = navigationTarget(state, n.label);
     state.camera = n.camera;
     Vec3d centre;
     for (std::size_t a = 0; a < 3; ++a)
@@ -363,8 +383,18 @@ Navigation navigateTo(ViewState& state, int label, int width, int height) {
     for (const Vec4d& p : n.clipPlanes)
         state.clipPlanes.push_back(
             clipPlaneFromVolumeSpace(p, state.volume.indexToPatient, centre));
-    look.visible = true;
-    state.segments.focus = label;
+    segmentLook(state.segments, n.label).visible = true;
+    state.segments.focus = n.label;
+}
+
+Navigation navigateTo(ViewState& state, int label, int width, int height) {
+    const SegmentStats& target = navigationTarget(state, label);
+    NavigationOptions options;
+    options.width = width;
+    options.height = height;
+    const Navigation n = vx::navigateToSegment(
+        boxLabelMap(state.volume, state.segments.stats, label), target, options);
+    applyNavigation(state, n);
     return n;
 }
 

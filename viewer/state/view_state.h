@@ -170,10 +170,31 @@ Volume boxLabelMap(const VolumeGeometry& volume, const std::vector<SegmentStats>
 ClipPlane clipPlaneFromVolumeSpace(const Vec4d& plane, const Mat4d& indexToPatient,
                                    const Vec3d& near);
 
-/// One-click navigation to `label` for a width × height view (navigate.h's navigateToSegment on
-/// boxLabelMap, so other segments' boxes count as occluders and unlabelled tissue does not): the
-/// camera frames the segment, the clip planes are replaced by the one that cuts away what lies
-/// in front of it, and the segment is shown and in focus. Returns what navigate.h chose.
+// One-click navigation. A server of protocol 1.3 or later computes it (Navigate) on the series'
+// real label map and CT: the viewer asks for it (RenderClient::navigate) and applies the answer
+// (navigationFromServer, applyNavigation). Against an older server the viewer computes it itself
+// on boxLabelMap (navigateTo), a coarser occlusion.
+
+/// Whether the server of this HelloReply.minor navigates (Navigate, net::kNavigateMinor).
+bool serverNavigates(int serverMinor);
+
+/// The segment `label` of the open series that navigation may go to. Throws std::invalid_argument
+/// with a sentence for no open series, label 0 (the background), a label the series lacks, and
+/// statistics a server older than 1.2 did not send.
+const SegmentStats& navigationTarget(const ViewState& state, int label);
+
+/// The server's answer (Client::navigate) as navigate.h's Navigation: label, camera, P, clip
+/// planes, azimuth and elevation, the chosen direction's occlusion (no candidate list).
+Navigation navigationFromServer(const net::NavigationResult& result);
+
+/// Applies a navigation to the state: its camera; the clip planes replaced by its planes (patient
+/// space, each anchored near the segment's box centre); the segment shown and in focus, so the
+/// others fade. Throws as navigationTarget for a label the series lacks.
+void applyNavigation(ViewState& state, const Navigation& navigation);
+
+/// One-click navigation computed here, for a server older than 1.3, to `label` for a width ×
+/// height view (navigate.h's navigateToSegment on boxLabelMap, so other segments' boxes count as
+/// occluders and unlabelled tissue does not), then applyNavigation. Returns what navigate.h chose.
 Navigation navigateTo(ViewState& state, int label, int width, int height);
 
 }  // namespace vx::viewer

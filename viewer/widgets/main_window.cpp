@@ -302,6 +302,7 @@ void MainWindow::connectTo(const net::ClientOptions& options) {
     connect(mClient.get(), &RenderClient::frameReady, this, &MainWindow::onFrame);
     connect(mClient.get(), &RenderClient::loadProgress, this, &MainWindow::onLoadProgress);
     connect(mClient.get(), &RenderClient::failed, this, &MainWindow::onFailed);
+    connect(mClient.get(), &RenderClient::navigated, this, &MainWindow::onNavigated);
     mConnectionLabel->setText("Connecting to " + QString::fromStdString(options.address) + "…");
     mClient->connectAndList();
 }
@@ -380,6 +381,8 @@ void MainWindow::onLoadProgress(double fraction, QString stage) {
 }
 
 void MainWindow::onFailed(QString what) {
+    // A failed Navigate (or a lost connection) answers no navigation: stop waiting for it.
+    mPendingNavigation.reset();
     if (mOpening) {
         mOpening = false;
         mOpenProgress->setVisible(false);
@@ -485,20 +488,55 @@ void MainWindow::setColourBySegment(bool on) {
     onSegmentsEdited(false);
 }
 
-void MainWindow::navigateToSegment(int label) {
+bool MainWindow::navigateToSegment(int label) {
+    (void)navigationTarget(mState, label);  // throws, with a sentence, for a bad label
     const QSize size = mView->frameSize();
-    const Navigation n =
-        navigateTo(mState, label, std::max(1, size.width()), std::max(1, size.height()));
+    const int width = std::max(1, size.width()), height = std::max(1, size.height());
+    if (mClient && serverNavigates(mClient->serverMinor())) {
+        // The server has the label map and the CT: the real occlusion (protocol 1.3).
+        mPendingNavigation.emplace(mState.volume.seriesId, label);
+        mSettleTimer.stop();
+        mClient->navigate(mState.volume.seriesId, label, width, height);
+        statusBar()->showMessage("navigating to " + QString::fromStdString(segmentLook(mState.segments, label).name) + "…");
+        return true;
+    }
+    // A server older than 1.3 has no Navigate: navigate here on a label map painted from the
+    // segments' bounding boxes (coarser: other boxes occlude, unlabelled tissue does not).
+    const Navigation n = navigateTo(mState, label, width, height);
+    showNavigation(label, n, "the segments' boxes");
+    return false;
+}
+
+void MainWindow::onNavigated(const std::string& seriesId, int label, const net::NavigationResult& result) {
+    // Only the answer awaited: not one for a series since closed, nor one overtaken by a newer ask.
+    if (!mPendingNavigation || mPendingNavigation->first != seriesId || mPendingNavigation->second != label ||
+        mState.volume.seriesId != seriesId)
+        return;
+    mPendingNavigation.reset();
+    const Navigation n = navigationFromServer(result);
+    try {
+        applyNavigation(mState, n);
+    } catch (const std::exception& e) {
+        onFailed(e.what());
+        return;
+    }
+    showNavigation(label, n, "the server");
+}
+
+void MainWindow::showNavigation(int label, const Navigation& n, const char* where) {
     mView->setCamera(mState.camera);
     mView->setClipPlanes(mState.clipPlanes);
     refreshClipList();
     statusBar()->showMessage(
-        QString("%1 seen from azimuth %2°, elevation %3°")
+        QString("%1 seen from azimuth %2°, elevation %3° (occlusion %4 mm, by %5)")
             .arg(QString::fromStdString(segmentLook(mState.segments, label).name))
             .arg(n.azimuthDeg, 0, 'f', 0)
-            .arg(n.elevationDeg, 0, 'f', 0),
+            .arg(n.elevationDeg, 0, 'f', 0)
+            .arg(n.chosen.occlusion, 0, 'f', 1)
+            .arg(where),
         5000);
     onSegmentsEdited(false);
+    emit navigated(label);
 }
 
 void MainWindow::onSegmentsEdited(bool dragging) {
@@ -584,7 +622,7 @@ void MainWindow::onFrame(std::shared_ptr<const Frame> frame) {
 }
 
 bool MainWindow::isSettled() const {
-    return mState.volume.valid() && !mSettleTimer.isActive() && mLastStillSequence != 0 &&
+    return mState.volume.valid() && !mPendingNavigation && !mSettleTimer.isActive() && mLastStillSequence != 0 &&
            mLastStillSequence == mSequencer.lastIssued() && mSequencer.lastShown() >= mLastStillSequence;
 }
 

@@ -4,6 +4,9 @@
 // render statistics in the status bar. It owns the ViewState and the interactive-versus-still
 // policy; the RenderClient does the talking.
 #include <memory>
+#include <optional>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include <QElapsedTimer>
@@ -74,10 +77,15 @@ public:
     void setSegmentOpacity(int label, double opacity, bool dragging = false);
     void setSegmentColour(int label, const Vec3d& rgb);
     void setColourBySegment(bool on);
-    /// One-click navigation (view_state.h: navigateTo): camera, clip plane, the others faded.
-    void navigateToSegment(int label);
+    /// One-click navigation: camera, clip plane, the others faded. A server of protocol 1.3 or
+    /// later computes it on the real label map (true: asked; navigated() follows with the answer
+    /// applied, or errorOccurred()); an older one has no Navigate, and the window computes it at
+    /// once on the segments' boxes (view_state.h: navigateTo; false: done). Throws
+    /// std::invalid_argument for label 0 or a label the series lacks.
+    bool navigateToSegment(int label);
 
-    /// The still frame of the current state is on screen and nothing newer is asked for.
+    /// The still frame of the current state is on screen, nothing newer is asked for, and no
+    /// navigation is awaited from the server.
     bool isSettled() const;
     const ViewState& state() const { return mState; }
     RenderView* view() const { return mView; }
@@ -92,6 +100,8 @@ signals:
     void catalogReady();
     void volumeOpened();
     void stillShown();
+    /// A navigation to `label` is applied (the server's answer, or the local one).
+    void navigated(int label);
     /// A request failed (also shown in the status bar).
     void errorOccurred(QString what);
 
@@ -102,6 +112,9 @@ private:
     void onLoadProgress(double fraction, QString stage);
     void onFrame(std::shared_ptr<const Frame> frame);
     void onFailed(QString what);
+    void onNavigated(const std::string& seriesId, int label, const net::NavigationResult& result);
+    /// Shows a navigation applied to mState: the view's camera and planes, the status, a frame.
+    void showNavigation(int label, const Navigation& n, const char* where);
     void onViewChanged(bool interacting);
     void onTfEdited(bool dragging);
     void onSegmentsEdited(bool dragging);
@@ -122,6 +135,8 @@ private:
     bool mOpening = false;
     bool mWasWaiting = false;
     bool mDragging = false;  ///< a TF keypoint or an opacity slider is held
+    /// The navigation asked of the server and not yet answered: series, label.
+    std::optional<std::pair<std::string, int>> mPendingNavigation;
     QTimer mSettleTimer;  ///< a still once the user pauses
     QTimer mTicker;       ///< the UI-responsiveness probe
     QElapsedTimer mSinceTick;

@@ -26,6 +26,12 @@ ScriptRunner::ScriptRunner(MainWindow& window, std::vector<ScriptCommand> comman
             next();
         }
     });
+    connect(&mWindow, &MainWindow::navigated, this, [this] {
+        if (mWaiting && mWaiting->kind == ScriptCommand::Kind::Navigate) {
+            mWaiting = nullptr;
+            next();
+        }
+    });
     connect(&mWindow, &MainWindow::errorOccurred, this, [this](const QString& what) {
         // Errors while waiting for a series or a frame end the script; others are only shown.
         if (mWaiting) fail(what);
@@ -112,7 +118,12 @@ void ScriptRunner::run(const ScriptCommand& c) {
             break;
         }
         case K::Navigate:
-            mWindow.navigateToSegment(int(c.args[0]));
+            // Asked of the server: navigated() continues (an error fails the script); computed
+            // here for an older server: done.
+            if (mWindow.navigateToSegment(int(c.args[0]))) {
+                mWaiting = &c;
+                return;
+            }
             break;
         case K::Wait: QTimer::singleShot(int(c.args[0]), this, &ScriptRunner::next); return;
         case K::Screenshot:

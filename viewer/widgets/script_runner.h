@@ -1,7 +1,8 @@
 #pragma once
 // Runs a parsed script (state/script.h) against the main window, one command after another on the
 // Qt event loop: commands that change the view return at once (the still frame follows), `open`
-// waits for the series, `wait` for its time, `screenshot` for the still frame of the current state.
+// waits for the series, `navigate` for the server's answer, `wait` for its time, `screenshot` for
+// the still frame of the current state.
 #include <vector>
 
 #include <QObject>
@@ -38,7 +39,7 @@ private:
     QString mName;
     int mStillTimeoutMs;
     std::size_t mNext = 0;
-    const ScriptCommand* mWaiting = nullptr;  ///< the open or screenshot in progress
+    const ScriptCommand* mWaiting = nullptr;  ///< the open, navigate or screenshot in progress
     QTimer mPoll;
     qint64 mWaitStartedMs = 0;
     bool mDone = false;
