@@ -41,6 +41,20 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
             }
             break;
         }
+        case voxcast::v1::Request::kNavigate: {
+            const auto v = vx::server::toNavigateOrder(req.navigate(), vx::server::RenderLimits{4096});
+            if (const auto* order = std::get_if<vx::server::NavigateOrder>(&v)) {
+                static const std::vector<vx::SegmentStats> segments = [] {
+                    std::vector<vx::SegmentStats> s(2);
+                    s[0].label = 1;
+                    s[1].label = 5;
+                    return s;
+                }();
+                (void)vx::server::navigationTarget(*order, nullptr);
+                (void)vx::server::navigationTarget(*order, &segments);
+            }
+            break;
+        }
         case voxcast::v1::Request::kOpenVolume: (void)vx::server::plausibleId(req.open_volume().series_id()); break;
         case voxcast::v1::Request::kClose: (void)vx::server::plausibleId(req.close().series_id()); break;
         default: break;

@@ -74,6 +74,14 @@ int main(int argc, char** argv) {
     q.set_width(100000);
     writeRequest(dir, "render-huge", r);
     r.Clear();
+    auto& n = *r.mutable_navigate();
+    n.set_series_id("nrrd:deca8d5cdddfcb9a");
+    n.set_label(5);
+    n.set_width(512);
+    n.set_height(384);
+    writeRequest(dir, "navigate", r);
+    n.set_label(0);
+    writeRequest(dir, "navigate-background", r);    r.Clear();
     r.mutable_stats();
     writeRequest(dir, "stats", r);
     r.Clear();
