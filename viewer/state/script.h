@@ -18,8 +18,9 @@
 //   segment solo ID       only ID shown: every other label hidden, the background too
 //   segment all           every label shown, the background included; no segment in focus
 //   segment colour on|off each segment in its colour (the panel's swatch), or the TF's colours
-//   navigate ID           one-click navigation to segment ID (view_state.h: navigateTo): a camera
-//                         that frames it, one clip plane in front of it, the others faded
+//   navigate ID           one-click navigation to segment ID (the server's Navigate, else
+//                         view_state.h's navigateTo): a camera that frames it, one clip plane in
+//                         front of it, the others faded; waits for the server's answer
 //   wait MS               let the event loop run for MS milliseconds
 //   screenshot PATH       the whole window as PNG, once the still frame of the current state arrived
 //   quit
