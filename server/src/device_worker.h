@@ -70,10 +70,12 @@ int deviceMaxBatch(const DeviceSpec& spec, int gpuMaxBatch);
 /// Series whose batches one dispatch may hold (GPU: `gpuConcurrentSeries`, side by side; CPU: 1).
 int deviceMaxSeries(const DeviceSpec& spec, int gpuConcurrentSeries);
 
-/// Bytes a series of `voxelBytes` with a label map of `labelVoxels` voxels (0: none) occupies on
-/// such a device (the placement's estimate before it is loaded; the CPU's figure after): the CPU
-/// keeps the grid plus its skip pyramid, a GPU a linear copy and a texture; with labels, one
-/// segment index per voxel and the segments present per brick.
-std::uint64_t estimateDeviceBytes(const DeviceSpec& spec, std::uint64_t voxelBytes, std::uint64_t labelVoxels = 0);
+/// Bytes a series of `voxelBytes` with a label map of `labelVoxels` voxels and `labelBytes` bytes
+/// (0: none) occupies on such a device (the placement's estimate before it is loaded; the CPU's
+/// figure after): the CPU keeps the grid plus its skip pyramid, a GPU a linear copy and a texture;
+/// with labels, one segment index per voxel and the segments present per brick, and on the CPU
+/// the label map itself (kept in host memory for navigation).
+std::uint64_t estimateDeviceBytes(const DeviceSpec& spec, std::uint64_t voxelBytes, std::uint64_t labelVoxels = 0,
+                                  std::uint64_t labelBytes = 0);
 
 }  // namespace vx::server

@@ -15,6 +15,7 @@
 
 #include "catalog.h"
 #include "voxcast.pb.h"
+#include "vx/geometry/navigate.h"
 #include "vx/kernels/cpu_renderer.h"
 #include "vx/tf/transfer_function.h"
 
@@ -59,13 +60,22 @@ struct LoadJob {
     bool wantSegments = false;  ///< compute the label map's statistics (the frontend has none yet)
 };
 
+/// One-click navigation to a segment (Navigate, validated): computed on the device that holds the
+/// series, with its label map and its CT (vx::navigateToSegment), and answered from there.
+struct NavigateJob {
+    ReplyTo to;
+    std::string seriesId;
+    SegmentStats target;  ///< the frontend's statistics of the label (mSegments)
+    NavigationOptions options;
+};
+
 /// Renders of one series that share a launch (batching.h).
 using RenderBatch = std::vector<RenderJob>;
 
-/// Frontend → device: the next work, one load or the batches of one or more series (at most one
-/// batch per series; a GPU renders them side by side).
+/// Frontend → device: the next work, one load, one navigation or the batches of one or more
+/// series (at most one batch per series; a GPU renders them side by side).
 struct DeviceWork {
-    std::variant<LoadJob, std::vector<RenderBatch>> work;
+    std::variant<LoadJob, NavigateJob, std::vector<RenderBatch>> work;
 };
 
 /// Device → encoder: a rendered frame.
