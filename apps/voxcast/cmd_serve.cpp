@@ -26,6 +26,7 @@ struct ServeArgs {
     int raySegments = 0;
     int gpuMaxBatch = 8;
     int gpuConcurrentSeries = 4;
+    int gpuTfsPerLaunch = 4;
     bool insecure = false;
 };
 }  // namespace
@@ -70,6 +71,9 @@ Command addServeCommand(CLI::App& app) {
                     "CUDA devices: the most series whose launches run side by side, each on its own stream, "
                     "1 … 16 (1: one launch at a time)")
         ->capture_default_str();
+    cmd->add_option("--gpu-tfs-per-launch", a->gpuTfsPerLaunch,
+                    "CUDA devices: the most transfer functions among the frames of one launch, 1 … 4")
+        ->capture_default_str();
     cmd->add_option("--curve-secret", a->curveSecret,
                     "CurveZMQ: the server's secret-key file (voxcast keygen); clients need its .pub");
     cmd->add_option("--curve-allow", a->curveAllow,
@@ -96,6 +100,7 @@ Command addServeCommand(CLI::App& app) {
         cfg.gpuRaySegments = a->raySegments;
         cfg.gpuMaxBatch = a->gpuMaxBatch;
         cfg.gpuConcurrentSeries = a->gpuConcurrentSeries;
+        cfg.gpuTfsPerLaunch = a->gpuTfsPerLaunch;
         cfg.allowInsecureRemote = a->insecure;
         cfg.commandLogDir = a->logCommands;
         if (!a->curveSecret.empty()) {

@@ -15,7 +15,7 @@ void CudaRenderer::render(const RenderOptions&, const TransferFunction&, std::ve
                           GpuFrameTimes*, RenderStats*) {}
 void CudaRenderer::renderBatch(const std::vector<RenderOptions>&, const TransferFunction&,
                                std::vector<std::vector<std::uint8_t>>&, GpuSampler, GpuFrameTimes*) {}
-void CudaRenderer::submitBatch(const std::vector<RenderOptions>&, const TransferFunction&, GpuSampler) {}
+void CudaRenderer::submitBatch(const std::vector<RenderOptions>&, const std::vector<const TransferFunction*>&, GpuSampler) {}
 void CudaRenderer::finishBatch(std::vector<std::vector<std::uint8_t>>&, GpuFrameTimes*) {}
 std::uint64_t CudaRenderer::deviceBytes() const { return 0; }
 void CudaRenderer::setLabels(const Volume&) {}

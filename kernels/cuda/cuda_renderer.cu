@@ -200,7 +200,21 @@ struct CudaRenderer::Impl {
     // upload (and again only for other brick sizes), and the TF tables with the pyramid's
     // classification, rebuilt by kernels when the TF or a table option changes.
     GpuPyramid pyramid;
-    GpuTables tables;
+    /// One TF's tables and their texture copies for the hardware sampler (and what those were
+    /// copied from). A renderer keeps kTableSlots of them, so that the frames of a launch may
+    /// each have their own TF and TFs used in turn are not rebuilt; the least recently used goes.
+    struct TableSlot {
+        GpuTables tables;
+        TableTexture tex1d, tex2d;
+        std::uint64_t texturesVersion = ~std::uint64_t(0);
+        const Vec4f* tex1dFor = nullptr;
+        const Vec4f* tex2dFor = nullptr;
+        std::uint64_t lastUse = 0;
+    };
+    static constexpr std::size_t kTableSlots = 2 * CudaRenderer::kMaxTfsPerBatch;
+    std::vector<std::unique_ptr<TableSlot>> tableSlots;
+    std::uint64_t slotClock = 0;
+    std::uint64_t framesBegan = 0;  ///< slotClock when the frames being prepared began (beginFrames)
     std::array<double, 2> valueRange{0.0, 0.0};  ///< Volume::valueRange(), from the pyramid
     double prepareMs = 0.0;                      ///< prepare()'s wall time since the frame began
     void* pinned = nullptr;
@@ -236,11 +250,6 @@ struct CudaRenderer::Impl {
     DeviceBuffer intervals;         ///< RayInterval per pixel per frame (breadth-first)
     GpuGradient gradientSource = GpuGradient::OnTheFly;
     GradientVolume gradient;  ///< built at the first frame that needs it
-    // Texture copies of the TF tables for the hardware sampler, and what they were copied from.
-    TableTexture tex1d, tex2d;
-    std::uint64_t tablesVersion = 0, texturesVersion = ~std::uint64_t(0);
-    const Vec4f* tex1dFor = nullptr;
-    const Vec4f* tex2dFor = nullptr;
     // Segments (setLabels): the device copy of the segment indices; the host's tables (segments.h)
     // and their device copies; per pyramid level the segments per brick and the level's min/max
     // (host copies, for the host classification) and the device copies of its classes.
@@ -303,18 +312,43 @@ struct CudaRenderer::Impl {
         return pinned;
     }
 
+    /// Starts the preparation of a render or a batch: the table slots its frames take from here
+    /// on stay theirs until it is launched.
+    void beginFrames() {
+        prepareMs = 0.0;
+        framesBegan = slotClock;
+    }
+
+    /// The table slot for `tf`: the one that holds it, else a new one, else the least recently
+    /// used one that no frame of the current render or batch has taken.
+    TableSlot& slotFor(const TransferFunction& tf) {
+        TableSlot* slot = nullptr;
+        for (auto& s : tableSlots)
+            if (s->tables.holds(tf)) slot = s.get();
+        if (!slot && tableSlots.size() < kTableSlots) slot = tableSlots.emplace_back(std::make_unique<TableSlot>()).get();
+        if (!slot)
+            for (auto& s : tableSlots)
+                if (s->lastUse <= framesBegan && (!slot || s->lastUse < slot->lastUse)) slot = s.get();
+        if (!slot)  // submitBatch admits at most kMaxTfsPerBatch TFs, half the slots
+            throw std::logic_error("CudaRenderer: every table slot is taken by the frames being prepared.");
+        slot->lastUse = ++slotClock;
+        return *slot;
+    }
+
     /// The frame with device pointers: the host's geometry (prepareFrameGeometry: validation,
     /// matrices, planes, jitter), the device's tables and pyramid. What a TF edit or a change of
     /// table size, theta or brick sizes made stale is rebuilt on the device (gpu_tables.h),
     /// exactly when the CPU backend's prepareFrame would rebuild it; the time goes to prepareMs.
-    FrameParams prepare(const RenderOptions& o, const TransferFunction& tf) {
+    /// `slot` is the frame's table slot (for ready()).
+    FrameParams prepare(const RenderOptions& o, const TransferFunction& tf, TableSlot*& slot) {
         const auto t0 = std::chrono::steady_clock::now();
         FrameParams fp = prepareFrameGeometry(*volume, o);
         fp.batchSamples = sampleBatching == GpuSampleBatching::Batched;
         if (o.skip && pyramid.brickSizes() != o.brickSizes)
             pyramid.build(voxels.get<void>(), volume->type(), volume->dims, o.brickSizes);
-        tables.update(tf, o, valueRange, o.skip ? &pyramid : nullptr);
-        tablesVersion = tables.version();
+        slot = &slotFor(tf);
+        const GpuTables& tables = slot->tables;
+        slot->tables.update(tf, o, valueRange, o.skip ? &pyramid : nullptr);
         fp.tf1d = tables.lut1D();
         if (fp.preintegrate) fp.tf2d = tables.lut2D();
         if (fp.jitter) {  // a constant table: uploaded once
@@ -325,7 +359,7 @@ struct CudaRenderer::Impl {
         if (o.skip) {  // coarse to fine, as prepareFrame
             const int levels = pyramid.levelCount();
             fp.numSkipLevels = levels;
-            for (int l = 0; l < levels; ++l) fp.skipLevels[l] = pyramid.view(levels - 1 - l);
+            for (int l = 0; l < levels; ++l) fp.skipLevels[l] = tables.levelView(pyramid, levels - 1 - l);
         }
         if (labels) {
             prepareSegments(o, tf, fp);
@@ -388,18 +422,19 @@ struct CudaRenderer::Impl {
     }
 
     /// With the hardware sampler the TF tables are read through filtered textures (tf_lut.h);
-    /// refreshes the texture copies when prepare() rebuilt the tables, and sets the handles.
-    void useTableTextures(FrameParams& fp, GpuSampler sampler) {
+    /// refreshes the slot's texture copies when prepare() rebuilt its tables, and sets the handles.
+    static void useTableTextures(FrameParams& fp, GpuSampler sampler, TableSlot& slot) {
         if (sampler != GpuSampler::Hardware) return;
-        if (texturesVersion != tablesVersion || tex1dFor != fp.tf1d.rgba || tex2dFor != fp.tf2d.rgba) {
-            tex1d.update(fp.tf1d.rgba, fp.tf1d.n, 1);
-            if (fp.preintegrate) tex2d.update(fp.tf2d.rgba, fp.tf2d.n, fp.tf2d.n);
-            texturesVersion = tablesVersion;
-            tex1dFor = fp.tf1d.rgba;
-            tex2dFor = fp.preintegrate ? fp.tf2d.rgba : nullptr;
+        const std::uint64_t version = slot.tables.version();
+        if (slot.texturesVersion != version || slot.tex1dFor != fp.tf1d.rgba || slot.tex2dFor != fp.tf2d.rgba) {
+            slot.tex1d.update(fp.tf1d.rgba, fp.tf1d.n, 1);
+            if (fp.preintegrate) slot.tex2d.update(fp.tf2d.rgba, fp.tf2d.n, fp.tf2d.n);
+            slot.texturesVersion = version;
+            slot.tex1dFor = fp.tf1d.rgba;
+            slot.tex2dFor = fp.preintegrate ? fp.tf2d.rgba : nullptr;
         }
-        fp.tf1d.texture = tex1d.texture();
-        if (fp.preintegrate) fp.tf2d.texture = tex2d.texture();
+        fp.tf1d.texture = slot.tex1d.texture();
+        if (fp.preintegrate) fp.tf2d.texture = slot.tex2d.texture();
     }
 
     /// The tile order for a frame size (rebuilt when the size or the order changes): row by row,
@@ -427,9 +462,9 @@ struct CudaRenderer::Impl {
     }
 
     /// Everything a frame needs on the device besides prepare()'s tables: the texture copies of
-    /// the tables and, for shaded frames that use it, the gradient volume (built once).
-    void ready(FrameParams& fp, GpuSampler sampler) {
-        useTableTextures(fp, sampler);
+    /// its slot's tables and, for shaded frames that use it, the gradient volume (built once).
+    void ready(FrameParams& fp, GpuSampler sampler, TableSlot& slot) {
+        useTableTextures(fp, sampler, slot);
         if (sampler == GpuSampler::Hardware && fp.shade && gradientSource == GpuGradient::Volume && !gradient.built())
             gradient.build(voxels.get<void>(), volume->type(), volume->dims, valueRange);
     }
@@ -587,8 +622,9 @@ CudaRenderer::~CudaRenderer() = default;
 std::uint64_t CudaRenderer::deviceBytes() const {
     const Impl& m = *mImpl;
     std::uint64_t b = m.voxels.bytes() + m.volume->sizeBytes() + m.jitter.bytes() + m.frames.bytes() + m.output.bytes();
-    b += m.pyramid.bytes() + m.tables.bytes();
-    b += m.intervals.bytes() + m.gradient.bytes() + m.tex1d.bytes() + m.tex2d.bytes();
+    b += m.pyramid.bytes();
+    for (const auto& s : m.tableSlots) b += s->tables.bytes() + s->tex1d.bytes() + s->tex2d.bytes();
+    b += m.intervals.bytes() + m.gradient.bytes();
     b += m.labelIndex.bytes() + m.segLut1d.bytes() + m.segLut2d.bytes();
     for (const DeviceBuffer& d : m.segOccupancy) b += d.bytes();
     for (const DeviceBuffer& d : m.segMinOpacity) b += d.bytes();
@@ -631,10 +667,11 @@ void CudaRenderer::render(const RenderOptions& o, const TransferFunction& tf, st
     Impl& m = *mImpl;
     m.requireIdle();
     const auto t0 = std::chrono::steady_clock::now();
-    m.prepareMs = 0.0;
+    m.beginFrames();
     VX_CUDA_CHECK(cudaSetDevice(m.device));
-    FrameParams fp = m.prepare(o, tf);
-    m.ready(fp, sampler);
+    Impl::TableSlot* slot = nullptr;
+    FrameParams fp = m.prepare(o, tf, slot);
+    m.ready(fp, sampler, *slot);
     (void)m.tileMap(fp.width, fp.height);  // its upload, if any, before the sync
     const std::size_t bytes = std::size_t(o.width) * std::size_t(o.height) * 4 * sizeof(float);
     m.output.resize(bytes);
@@ -672,20 +709,37 @@ void CudaRenderer::render(const RenderOptions& o, const TransferFunction& tf, st
 
 void CudaRenderer::renderBatch(const std::vector<RenderOptions>& frames, const TransferFunction& tf,
                                std::vector<std::vector<std::uint8_t>>& rgba8, GpuSampler sampler, GpuFrameTimes* times) {
-    submitBatch(frames, tf, sampler);
+    submitBatch(frames, {&tf}, sampler);
     finishBatch(rgba8, times);
 }
 
-void CudaRenderer::submitBatch(const std::vector<RenderOptions>& frames, const TransferFunction& tf, GpuSampler sampler) {
+void CudaRenderer::submitBatch(const std::vector<RenderOptions>& frames, const std::vector<const TransferFunction*>& tfs,
+                               GpuSampler sampler) {
     Impl& m = *mImpl;
     m.requireIdle();
+    if (tfs.size() != 1 && tfs.size() != frames.size())
+        throw std::invalid_argument("A batch takes one transfer function, or one per frame.");
+    for (const TransferFunction* tf : tfs)
+        if (tf == nullptr) throw std::invalid_argument("A batch's transfer function is missing.");
+    const auto tfOf = [&](std::size_t f) -> const TransferFunction& { return *tfs[tfs.size() == 1 ? 0 : f]; };
+    std::vector<const TransferFunction*> distinct;
+    for (const TransferFunction* tf : tfs)
+        if (std::none_of(distinct.begin(), distinct.end(), [&](const TransferFunction* d) { return *d == *tf; }))
+            distinct.push_back(tf);
+    if (distinct.size() > kMaxTfsPerBatch)
+        throw std::invalid_argument("A batch holds at most " + std::to_string(kMaxTfsPerBatch) + " transfer functions.");
     const auto t0 = std::chrono::steady_clock::now();
-    m.prepareMs = 0.0;
+    m.beginFrames();
     VX_CUDA_CHECK(cudaSetDevice(m.device));
     std::vector<FrameParams> fps;
+    std::vector<Impl::TableSlot*> slots(frames.size());
     fps.reserve(frames.size());
-    for (const RenderOptions& o : frames) {
-        fps.push_back(m.prepare(o, tf));
+    for (std::size_t f = 0; f < frames.size(); ++f) {
+        const RenderOptions& o = frames[f];
+        // The segment tables are built from the frame's TF: one copy per launch.
+        if (m.labels && !(tfOf(f) == tfOf(0)))
+            throw std::invalid_argument("The frames of a batch over a label volume must share their transfer function.");
+        fps.push_back(m.prepare(o, tfOf(f), slots[f]));
         const FrameParams& a = fps.front();
         const FrameParams& b = fps.back();
         if (b.width != a.width || b.height != a.height || b.mode != a.mode || b.preintegrate != a.preintegrate ||
@@ -696,17 +750,17 @@ void CudaRenderer::submitBatch(const std::vector<RenderOptions>& frames, const T
         if (o.hiddenLabels != frames.front().hiddenLabels || o.segmentTfs != frames.front().segmentTfs)
             throw std::invalid_argument("The frames of a batch must share their hidden labels and segment TFs.");
     }
-    Impl::InFlight f;
-    f.started = t0;
-    f.frames = fps.size();
+    Impl::InFlight flight;
+    flight.started = t0;
+    flight.frames = fps.size();
     if (fps.empty()) {
-        m.inFlight = f;
+        m.inFlight = flight;
         return;
     }
-    for (FrameParams& fp : fps) m.ready(fp, sampler);
+    for (std::size_t f = 0; f < fps.size(); ++f) m.ready(fps[f], sampler, *slots[f]);
     (void)m.tileMap(fps[0].width, fps[0].height);  // its upload, if any, before the sync
-    f.bytesPerFrame = std::size_t(fps[0].width) * std::size_t(fps[0].height) * 4;
-    const std::size_t bytes = f.bytesPerFrame * fps.size();
+    flight.bytesPerFrame = std::size_t(fps[0].width) * std::size_t(fps[0].height) * 4;
+    const std::size_t bytes = flight.bytesPerFrame * fps.size();
     m.output.resize(bytes);
     void* pinned = m.pinnedFor(bytes);
     m.syncPreparation();
@@ -721,8 +775,8 @@ void CudaRenderer::submitBatch(const std::vector<RenderOptions>& frames, const T
         cudaStreamSynchronize(m.stream);  // what was enqueued ends before the next batch reuses the buffers
         throw;
     }
-    f.prepareMs = m.prepareMs;
-    m.inFlight = f;
+    flight.prepareMs = m.prepareMs;
+    m.inFlight = flight;
 }
 
 void CudaRenderer::finishBatch(std::vector<std::vector<std::uint8_t>>& rgba8, GpuFrameTimes* times) {

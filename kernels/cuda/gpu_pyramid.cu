@@ -142,11 +142,6 @@ void GpuPyramid::build(const void* voxels, ScalarType type, std::array<int, 3> d
         for (int a = 0; a < 3; ++a) lv.bricks[std::size_t(a)] = bricksAlong(dims[std::size_t(a)], lv.brickSize);
         const std::size_t n = lv.count();
         lv.minMax.resize(2 * n * sizeof(float));
-        lv.occupancy.resize(n);
-        lv.minOpacity.resize(n * sizeof(float));
-        // Unclassified, as the host's: every brick visible, no opacity bound.
-        VX_CUDA_CHECK(cudaMemsetAsync(lv.occupancy.get<void>(), kBrickVisible, n, stream));
-        VX_CUDA_CHECK(cudaMemsetAsync(lv.minOpacity.get<void>(), 0, n * sizeof(float), stream));
         const long long total = static_cast<long long>(n);
         if (i > 0 && brickSizes[i] % brickSizes[i - 1] == 0) {
             const Level& fine = levels[i - 1];
@@ -180,8 +175,8 @@ SkipLevelView GpuPyramid::view(int i) const {
     const Level& lv = mLevels[std::size_t(i)];
     SkipLevelView v;
     v.minMax = lv.minMax.get<float>();
-    v.occupancy = lv.occupancy.get<std::uint8_t>();
-    v.minOpacity = lv.minOpacity.get<float>();
+    v.occupancy = nullptr;
+    v.minOpacity = nullptr;
     v.nbx = lv.bricks[0];
     v.nby = lv.bricks[1];
     v.nbz = lv.bricks[2];
@@ -191,7 +186,7 @@ SkipLevelView GpuPyramid::view(int i) const {
 
 std::uint64_t GpuPyramid::bytes() const {
     std::uint64_t b = 0;
-    for (const Level& lv : mLevels) b += lv.minMax.bytes() + lv.occupancy.bytes() + lv.minOpacity.bytes();
+    for (const Level& lv : mLevels) b += lv.minMax.bytes();
     return b;
 }
 

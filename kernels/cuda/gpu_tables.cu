@@ -243,11 +243,15 @@ bool GpuTables::update(const TransferFunction& tf, const RenderOptions& o, std::
             ClassifyArgs a{};
             a.levels = pyramid->levelCount();
             a.total = 0;
+            mOccupancy.resize(std::size_t(a.levels));
+            mMinOpacity.resize(std::size_t(a.levels));
             for (int l = 0; l < a.levels; ++l) {
-                GpuPyramid::Level& lv = pyramid->level(l);
+                const GpuPyramid::Level& lv = pyramid->level(l);
+                mOccupancy[std::size_t(l)].resize(lv.count());
+                mMinOpacity[std::size_t(l)].resize(lv.count() * sizeof(float));
                 a.minMax[l] = lv.minMax.get<float>();
-                a.occupancy[l] = lv.occupancy.get<std::uint8_t>();
-                a.minOpacity[l] = lv.minOpacity.get<float>();
+                a.occupancy[l] = mOccupancy[std::size_t(l)].get<std::uint8_t>();
+                a.minOpacity[l] = mMinOpacity[std::size_t(l)].get<float>();
                 a.count[l] = static_cast<long long>(lv.count());
                 a.total += a.count[l];
             }
@@ -296,8 +300,19 @@ TfLut2DView GpuTables::lut2D() const {
     return v;
 }
 
+SkipLevelView GpuTables::levelView(const GpuPyramid& pyramid, int i) const {
+    SkipLevelView v = pyramid.view(i);
+    if (std::size_t(i) < mOccupancy.size()) {
+        v.occupancy = mOccupancy[std::size_t(i)].get<std::uint8_t>();
+        v.minOpacity = mMinOpacity[std::size_t(i)].get<float>();
+    }
+    return v;
+}
+
 std::uint64_t GpuTables::bytes() const {
-    return mPoints.bytes() + mDevLut1d.bytes() + mDevLut2d.bytes() + mGrid.bytes() + mRange.bytes();
+    std::uint64_t b = mPoints.bytes() + mDevLut1d.bytes() + mDevLut2d.bytes() + mGrid.bytes() + mRange.bytes();
+    for (std::size_t l = 0; l < mOccupancy.size(); ++l) b += mOccupancy[l].bytes() + mMinOpacity[l].bytes();
+    return b;
 }
 
 }  // namespace vx

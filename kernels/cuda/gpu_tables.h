@@ -20,6 +20,7 @@
 #include <array>
 #include <cstdint>
 #include <optional>
+#include <vector>
 
 #include <cuda_runtime.h>
 
@@ -50,6 +51,12 @@ public:
     TfLut1DView lut1D() const;
     /// The pre-integrated table's view (device pointer), valid after an update with o.preintegrate.
     TfLut2DView lut2D() const;
+    /// Level `i` (fine 0 … coarse) of `pyramid` with this TF's classification of it (device
+    /// pointers), valid after an update with that pyramid.
+    SkipLevelView levelView(const GpuPyramid& pyramid, int i) const;
+    /// Whether the tables were last built for `tf` (a cheap test for a cache of several tables;
+    /// update still decides what else is stale).
+    bool holds(const TransferFunction& tf) const { return mTf && *mTf == tf; }
     /// The host copy of the 1D table (what buildLut1D returned).
     const TfLut1D& hostLut1D() const { return mLut1d; }
     /// Bumped whenever the 1D or the 2D table changed (for copies such as textures).
@@ -80,6 +87,8 @@ private:
     DeviceBuffer mDevLut2d;  ///< Vec4f × n2², row = a, column = b
     DeviceBuffer mGrid;      ///< per grid point of the 2D table: x, prefix and density (double)
     DeviceBuffer mRange;     ///< sparse tables of the range table's bin maxima and minima
+    // The classification of each pyramid level: BrickClass and minOpacity per brick.
+    std::vector<DeviceBuffer> mOccupancy, mMinOpacity;
     int mPointCount = 0;
     void* mPinned = nullptr;
     std::size_t mPinnedBytes = 0;

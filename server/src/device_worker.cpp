@@ -118,13 +118,15 @@ void renderGpuBatches(const std::vector<std::pair<Resident*, RenderBatch*>>& wor
         if (std::any_of(pending.begin(), pending.end(), [&](const Submitted& s) { return s.resident == resident; }))
             finishAll();
         std::vector<RenderOptions> frames;
+        std::vector<const TransferFunction*> tfs;
         for (auto& j : *jobs) {
             fillSegmentTfs(j);
             frames.push_back(j.options);
+            tfs.push_back(j.tf.get());
         }
         const Submitted s{resident, jobs, Clock::now(), !jobs->front().hardwareSampler};
         try {
-            resident->cuda->submitBatch(frames, *jobs->front().tf, s.exact ? GpuSampler::Software : GpuSampler::Hardware);
+            resident->cuda->submitBatch(frames, tfs, s.exact ? GpuSampler::Software : GpuSampler::Hardware);
         } catch (const std::exception& ex) {
             for (const auto& j : *jobs)
                 sendError(j.to, voxcast::v1::ERROR_INTERNAL, std::string("The render failed: ") + ex.what());

@@ -46,6 +46,7 @@ struct RenderJob {
     /// compares them by identity. The device copies them into options.segmentTfs just before it
     /// renders, so a queued frame holds pointers, not copies.
     std::vector<std::pair<int, std::shared_ptr<const TransferFunction>>> segmentTfs;
+    bool labelled = false;  ///< the series has a label map (its frames share one TF per launch)
     bool interactive = true;
     bool hardwareSampler = false;
     voxcast::v1::Codec codec = voxcast::v1::CODEC_JPEG;

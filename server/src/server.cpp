@@ -220,8 +220,8 @@ private:
     /// the catalog's file, which does not change; a few kB a series), so a reload computes nothing.
     std::map<std::string, std::shared_ptr<const std::vector<SegmentStats>>> mSegments;
     /// Every stored TF by content (points and unit distance, not the name): sessions that store
-    /// the same TF share one object, so their frames are batchable into one launch (a device
-    /// batches frames of one TF) and a device's tables follow one TF instead of flipping between copies.
+    /// the same TF share one object, so batching counts a launch's TFs by identity (batching.h)
+    /// and a device keeps one set of tables per TF, not one per copy.
     std::map<std::string, std::weak_ptr<const TransferFunction>> mSharedTfs;
     std::size_t mSharedTfsPruned = 0;  ///< live entries at the last pruning
     std::uint64_t mRequests = 0, mErrors = 0, mSuperseded = 0;
@@ -616,6 +616,7 @@ private:
         const CatalogEntry& e = *mCatalog.find(r.series_id());
         RenderJob job;
         job.options = std::move(std::get<RenderOptions>(opts));
+        job.labelled = e.labelVoxels > 0;
         const auto tfIt = s.tfs.find(r.tf_id());
         if (tfIt != s.tfs.end()) {
             job.tf = tfIt->second;
@@ -775,7 +776,7 @@ private:
                 if (!passedOver.count(who)) {
                     if (same == batches.end()) {
                         if (int(batches.size()) < dev.maxSeries) into = &batches.emplace_back();
-                    } else if (int(same->size()) < dev.maxBatch && batchable(same->front(), *next)) {
+                    } else if (joins(*same, *next, dev.maxBatch, std::size_t(mCfg.gpuTfsPerLaunch))) {
                         into = &*same;
                     }
                 }
@@ -1063,6 +1064,9 @@ Server::Server(ServerConfig config) : mImpl(std::make_unique<Impl>()) {
         throw std::invalid_argument("--gpu-max-batch must lie in 1 … 64");
     if (cfg.gpuConcurrentSeries < 1 || cfg.gpuConcurrentSeries > 16)
         throw std::invalid_argument("--gpu-concurrent-series must lie in 1 … 16");
+    if (cfg.gpuTfsPerLaunch < 1 || std::size_t(cfg.gpuTfsPerLaunch) > CudaRenderer::kMaxTfsPerBatch)
+        throw std::invalid_argument("--gpu-tfs-per-launch must lie in 1 … " +
+                                    std::to_string(CudaRenderer::kMaxTfsPerBatch));
     if (cfg.jpegStripThreads < 1 || cfg.jpegStripThreads > net::kMaxJpegStrips)
         throw std::invalid_argument("--jpeg-strip-threads must lie in 1 … " + std::to_string(net::kMaxJpegStrips));
     for (const auto& ep : cfg.listen)

@@ -360,11 +360,11 @@ TEST(CudaRenderer, BatchesOfTwoRenderersSideBySideEqualThoseRenderedAlone) {
     std::vector<std::vector<std::uint8_t>> aloneA, aloneB, sideA, sideB;
     ga.renderBatch(fa, tf, aloneA, GpuSampler::Hardware);
     gb.renderBatch(fb, tf, aloneB, GpuSampler::Software);
-    ga.submitBatch(fa, tf, GpuSampler::Hardware);
-    gb.submitBatch(fb, tf, GpuSampler::Software);
+    ga.submitBatch(fa, {&tf}, GpuSampler::Hardware);
+    gb.submitBatch(fb, {&tf}, GpuSampler::Software);
     // One batch at a time per renderer: a second submit, or a render, waits for finishBatch.
     std::vector<float> single;
-    EXPECT_THROW(ga.submitBatch(fa, tf, GpuSampler::Hardware), std::logic_error);
+    EXPECT_THROW(ga.submitBatch(fa, {&tf}, GpuSampler::Hardware), std::logic_error);
     EXPECT_THROW(ga.render(fa[0], tf, single), std::logic_error);
     GpuFrameTimes ta, tb;
     gb.finishBatch(sideB, &tb);  // in either order
@@ -377,9 +377,61 @@ TEST(CudaRenderer, BatchesOfTwoRenderersSideBySideEqualThoseRenderedAlone) {
     // A submit that throws leaves the renderer free for the next.
     RenderOptions bad = fa[0];
     bad.width = 0;
-    EXPECT_THROW(ga.submitBatch({bad}, tf, GpuSampler::Hardware), std::invalid_argument);
+    EXPECT_THROW(ga.submitBatch({bad}, {&tf}, GpuSampler::Hardware), std::invalid_argument);
     ga.renderBatch(fa, tf, sideA, GpuSampler::Hardware);
     EXPECT_EQ(sideA, aloneA);
+}
+
+TEST(CudaRenderer, ABatchOfSeveralTfsEqualsEachFrameWithItsOwnTf) {
+    VX_REQUIRE_GPU();
+    const Volume v = test::makeCtLikeVolume({96, 100, 80});
+    CudaRenderer gpu(v);
+    gpu.setSkipScheme(GpuSkipScheme::BreadthFirst);
+    gpu.setPoisonOutput(true);
+    const GpuCase c{"", IntegrationMode::Composite, true, true, true, false, false};
+    // Nine TFs (more than the renderer keeps tables of): opacity ramps that start at other values.
+    std::vector<TransferFunction> tfs;
+    for (int k = 0; k < 9; ++k)
+        tfs.push_back(TransferFunction({{-1024, 0, 0, 0, 0},
+                                        {-300.0 + 150.0 * k, 0, 0, 0, 0},
+                                        {-100.0 + 150.0 * k, 0.05, 0.05, 0.03, 0.02},
+                                        {3071, 0.8, 0.8, 0.7, 0.6}}));
+    for (GpuSampler sampler : {GpuSampler::Hardware, GpuSampler::Software}) {
+        // Rounds of 8 frames over 4 of the TFs each, so that the tables of earlier rounds are
+        // evicted and rebuilt: each frame as rendered alone with its own TF.
+        for (int round = 0; round < 3; ++round) {
+            std::vector<RenderOptions> frames;
+            std::vector<const TransferFunction*> each;
+            for (int k = 0; k < 8; ++k) {
+                frames.push_back(optionsFor(c, v, 96, 80, {45.0 * k + 10.0 * round, 10, 1.2}));
+                each.push_back(&tfs[std::size_t((3 * round + k % 4) % 9)]);
+            }
+            std::vector<std::vector<std::uint8_t>> mixed;
+            gpu.submitBatch(frames, each, sampler);
+            gpu.finishBatch(mixed);
+            ASSERT_EQ(mixed.size(), frames.size());
+            for (std::size_t k = 0; k < frames.size(); ++k) {
+                std::vector<std::vector<std::uint8_t>> alone;
+                gpu.renderBatch({frames[k]}, *each[k], alone, sampler);
+                EXPECT_EQ(mixed[k], alone[0]) << "round " << round << ", frame " << k;
+            }
+        }
+    }
+    // More TFs than a batch holds: a clear error, and the renderer goes on.
+    std::vector<RenderOptions> frames;
+    std::vector<const TransferFunction*> each;
+    for (std::size_t k = 0; k <= CudaRenderer::kMaxTfsPerBatch; ++k) {
+        frames.push_back(optionsFor(c, v, 96, 80));
+        each.push_back(&tfs[k]);
+    }
+    EXPECT_THROW(gpu.submitBatch(frames, each, GpuSampler::Hardware), std::invalid_argument);
+    each.pop_back();
+    EXPECT_THROW(gpu.submitBatch(frames, each, GpuSampler::Hardware), std::invalid_argument) << "one TF a frame";
+    frames.pop_back();
+    std::vector<std::vector<std::uint8_t>> out;
+    gpu.submitBatch(frames, each, GpuSampler::Hardware);
+    gpu.finishBatch(out);
+    EXPECT_EQ(out.size(), frames.size());
 }
 
 TEST(CudaRenderer, BadRequestsAreErrorsNotCrashes) {

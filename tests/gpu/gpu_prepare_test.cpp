@@ -302,7 +302,7 @@ void expectPreparedAlike(const Volume& v, CpuRenderer& cpu, GpuPyramid& p, GpuTa
         expectLevelsEqual(h, p, what);
         for (int l = 0; l < h.numSkipLevels; ++l) {
             const SkipLevelView& hv = h.skipLevels[l];
-            const SkipLevelView dv = p.view(h.numSkipLevels - 1 - l);
+            const SkipLevelView dv = t.levelView(p, h.numSkipLevels - 1 - l);
             const std::size_t n = std::size_t(hv.nbx) * std::size_t(hv.nby) * std::size_t(hv.nbz);
             const std::vector<std::uint8_t> occ = download(dv.occupancy, n);
             const std::vector<float> mo = download(dv.minOpacity, n);

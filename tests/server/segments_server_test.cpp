@@ -437,6 +437,38 @@ TEST(ServerSegments, FramesOfDifferentSegmentsNeverShareALaunch) {
     EXPECT_FALSE(server::batchable(a, b)) << "a launch skips or not";
 }
 
+TEST(ServerBatching, FramesOfSeveralTfsShareALaunchUpToTheLimitButOneTfOverALabelVolume) {
+    auto tfOf = [](double a) {
+        return std::make_shared<const TransferFunction>(std::vector<TfPoint>{{0, 0, 0, 0, 0}, {1, a, a, a, a}});
+    };
+    server::RenderJob first;
+    first.seriesId = "s";
+    first.tf = tfOf(0.1);
+    first.options.width = first.options.height = 64;
+    server::RenderBatch batch{first};
+    server::RenderJob other = first;
+    other.tf = tfOf(0.2);
+    EXPECT_TRUE(server::batchable(first, other)) << "per-frame tables: another TF shares the launch";
+    EXPECT_TRUE(server::joins(batch, other, 8));
+    EXPECT_FALSE(server::joins(batch, other, 1)) << "the batch is full";
+    for (std::size_t k = 1; k < CudaRenderer::kMaxTfsPerBatch; ++k) {
+        server::RenderJob j = first;
+        j.tf = tfOf(0.1 + 0.1 * double(k));
+        batch.push_back(j);
+    }
+    server::RenderJob fifth = first;
+    fifth.tf = tfOf(0.9);
+    EXPECT_FALSE(server::joins(batch, fifth, 64)) << "a launch holds at most kMaxTfsPerBatch TFs";
+    EXPECT_TRUE(server::joins(batch, batch.back(), 64)) << "one of the batch's TFs joins";
+    server::RenderJob elsewhere = other;
+    elsewhere.seriesId = "t";
+    EXPECT_FALSE(server::batchable(first, elsewhere)) << "one series per launch";
+    first.labelled = other.labelled = true;
+    EXPECT_FALSE(server::batchable(first, other)) << "a label volume's segment tables are built from one TF";
+    other.tf = first.tf;
+    EXPECT_TRUE(server::batchable(first, other));
+}
+
 TEST(ServerSegments, TheClientSendsNoSegmentsToAServerThatWouldIgnoreThem) {
     OldServer old(1);
     net::ClientOptions o;

@@ -24,8 +24,8 @@ namespace vx {
 /// measured by the parity test and the benchmark, never hidden).
 enum class GpuSampler { Software, Hardware };
 
-/// One frame of a batch; every frame of a batch must share the kernel configuration (mode,
-/// pre-integration, shading, precision) and the transfer function.
+/// The times of a frame or a batch; every frame of a batch must share the kernel configuration
+/// (mode, pre-integration, shading, precision).
 struct GpuFrameTimes {
     double kernelMs = 0.0;  ///< CUDA events around the render launch(es)
     double totalMs = 0.0;   ///< request to image in host memory: preparation, uploads, launch, read-back
@@ -79,13 +79,20 @@ public:
                      std::vector<std::vector<std::uint8_t>>& rgba8, GpuSampler sampler,
                      GpuFrameTimes* times = nullptr);
 
+    /// The most transfer functions the frames of one batch may have between them (the renderer
+    /// keeps the tables of twice as many, least recently used out).
+    static constexpr std::size_t kMaxTfsPerBatch = 4;
+
     /// renderBatch in two halves: submitBatch prepares the frames and enqueues their launch and
     /// read-back on this renderer's own stream, then returns; finishBatch waits for them and
     /// copies the images out (times->totalMs: submit to images). Between the two the renderer
     /// takes no other frame (std::logic_error), but other renderers on the same GPU do, and their
     /// batches run beside this one (a server renders several series' frames at once this way).
-    /// A submitBatch that throws leaves nothing to finish.
-    void submitBatch(const std::vector<RenderOptions>& frames, const TransferFunction& tf, GpuSampler sampler);
+    /// `tfs`: one transfer function for every frame, or one per frame (at most kMaxTfsPerBatch
+    /// different ones, and one over a label volume; else std::invalid_argument). A submitBatch
+    /// that throws leaves nothing to finish.
+    void submitBatch(const std::vector<RenderOptions>& frames, const std::vector<const TransferFunction*>& tfs,
+                     GpuSampler sampler);
     void finishBatch(std::vector<std::vector<std::uint8_t>>& rgba8, GpuFrameTimes* times = nullptr);
 
     /// Fills the device output with all-ones bytes (NaN floats, 255 bytes) before each launch, so a

@@ -53,6 +53,9 @@ struct ServerConfig {
     /// its series' own stream so that they run side by side on the GPU and fill each other's
     /// tails; 1: one launch at a time.
     int gpuConcurrentSeries = 4;
+    /// CUDA devices: the most transfer functions among the frames of one launch (1 …
+    /// CudaRenderer::kMaxTfsPerBatch, 4), each frame with its TF's tables; 1: one TF a launch.
+    int gpuTfsPerLaunch = 4;
     /// CurveZMQ: the server's secret key (Z85); empty: plain TCP, allowed on loopback and ipc only.
     std::string curveSecretKey;
     std::vector<std::string> curveAllowedClients;  ///< Z85 public keys the ZAP handler accepts
