@@ -131,6 +131,9 @@ TEST(ServerGpu, BatchesOfSeveralSeriesRunSideBySideAndGiveTheImagesRenderedAlone
     writeBallVolume(f.dir.path / "b.nrrd", {56, 60, 52}, 9);
     f.cfg.devices = {cuda0()};
     f.cfg.testRenderDelayMs = 30;  // the frames queue up behind each dispatch
+    // Whole rays: pieces chosen by the launch's size would move a frame alone and a frame of a
+    // batch of three apart by up to 1 − ERT (CudaRenderer::setRaySegments), whatever runs beside.
+    f.cfg.gpuRaySegments = 1;
     TestServer& ts = f.serve();
     std::vector<std::unique_ptr<net::Client>> clients;
     std::vector<net::VolumeMeta> metas;
