@@ -37,6 +37,9 @@ cp "$root"/../shared/presets/*.json "$stage/vx/presets/"
 cp "$root"/data/presets/*.json "$stage/vx/presets/"
 # voxcast replay's plot (found beside the binary); the recorded sessions travel in the checkout.
 cp "$root/scripts/plot_replay.py" "$stage/vx/bin/"
+# DCMTK's data dictionaries (Debian keeps them outside the libraries; the card's machine has none).
+mkdir -p "$stage/vx/share/dcmtk"
+cp /usr/share/libdcmtk17/dicom.dic /usr/share/libdcmtk17/private.dic "$stage/vx/share/dcmtk/"
 # The abdomen CT (DICOM, unpacked) and its label map for the GPU segment tests, which look for them
 # where this build's tests were compiled to (paths.env; unpack_bundle.sh links them there): 3.6 MB.
 abdomen=ct_abdomen_organs_dicom_seg

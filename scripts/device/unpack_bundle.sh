@@ -29,3 +29,4 @@ fi
 export LD_LIBRARY_PATH="$vx/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
 export VOXCAST_STANDIN_PRESETS_DIR="$vx/presets"
 export VOXCAST_PRESETS_DIR="$vx/presets"
+if [ -d "$vx/share/dcmtk" ]; then export DCMDICTPATH="$vx/share/dcmtk/dicom.dic:$vx/share/dcmtk/private.dic"; fi
