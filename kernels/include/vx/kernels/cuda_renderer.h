@@ -10,6 +10,11 @@
 /// after a TF edit, with the CPU backend's values (the same 1D table and classification, the
 /// pre-integrated table within float rounding), so both backends render from matching
 /// FrameParams; only the arithmetic and, with the hardware sampler, the interpolation differ.
+/// A renderer keeps the tables of up to 2 · kMaxTfsPerBatch TFs (least recently used out), so the
+/// frames of one launch may each have their own TF and TFs used in turn are not rebuilt.
+///
+/// Each renderer launches on its own non-blocking CUDA stream: the launches of several renderers
+/// (series) on one GPU run side by side (submitBatch … finishBatch).
 
 #include <cstdint>
 #include <memory>
