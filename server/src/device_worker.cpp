@@ -154,9 +154,15 @@ std::uint64_t estimateDeviceBytes(const DeviceSpec& spec, std::uint64_t voxelByt
     // 1-byte segment index per voxel; per 8³ brick a 32-byte segment mask on the CPU, a class
     // byte and a float on the GPU (the GPU's masks stay on the host). The label map itself (kept
     // for navigation) lives in host memory: the CPU's budget, not a GPU's (nor does the CT's
-    // host copy count there).
+    // host copy count there). A GPU renderer keeps the tables of 2 · kMaxTfsPerBatch TFs, each
+    // ≈ 8.2 MiB (the 512² pre-integrated table and its texture, the 1D table and its texture)
+    // plus its classification, a byte and a float per 8³ brick (≤ voxelBytes / 128 with both levels).
     const std::uint64_t tables = std::uint64_t(1) << 20;
-    if (spec.kind == DeviceKind::Cuda) return voxelBytes * 2 + voxelBytes / 64 + tables + labelVoxels + labelVoxels / 64;
+    if (spec.kind == DeviceKind::Cuda) {
+        const std::uint64_t tfTables =
+            2 * CudaRenderer::kMaxTfsPerBatch * ((std::uint64_t(33) << 18) + voxelBytes / 128);
+        return voxelBytes * 2 + voxelBytes / 64 + tfTables + labelVoxels + labelVoxels / 64;
+    }
     return voxelBytes + voxelBytes / 64 + tables + labelVoxels + labelVoxels / 16 + labelBytes;
 }
 
@@ -260,7 +266,10 @@ void deviceLoop(zmq::context_t& ctx, DeviceWorkerConfig& cfg) {
                         if (cfg.gpuBreadthFirst) r->cuda->setSkipScheme(GpuSkipScheme::BreadthFirst);
                         r->cuda->setRaySegments(cfg.gpuRaySegments);
                         if (loaded.labels) r->cuda->setLabels(*loaded.labels);
-                        r->bytes = r->cuda->deviceBytes();
+                        // What it holds now, or what it will hold once its TF tables are built.
+                        r->bytes = std::max(r->cuda->deviceBytes(),
+                                            estimateDeviceBytes(cfg.spec, r->volume.sizeBytes(),
+                                                                loaded.labels ? loaded.labels->voxelCount() : 0));
                     } else {
                         r->cpu = std::make_unique<CpuRenderer>(r->volume, cfg.spec.threads);
                         if (loaded.labels) r->cpu->setLabels(*loaded.labels);
