@@ -183,8 +183,6 @@ void deviceLoop(zmq::context_t& ctx, DeviceWorkerConfig& cfg) {
     events.connect(cfg.eventEndpoint);
     for (const auto& e : cfg.encoderEndpoints) encode.connect(e);
     std::map<std::string, std::unique_ptr<Resident>> cache;
-    const int maxBatch = deviceMaxBatch(cfg.spec, cfg.gpuMaxBatch);
-    const int maxSeries = deviceMaxSeries(cfg.spec, cfg.gpuConcurrentSeries);
     auto sendEvent = [&](auto&& body) { sendObject(events, Event{std::forward<decltype(body)>(body)}); };
     auto sendError = [&](const ReplyTo& to, voxcast::v1::ErrorCode code, const std::string& message) {
         Outgoing o;
@@ -229,7 +227,7 @@ void deviceLoop(zmq::context_t& ctx, DeviceWorkerConfig& cfg) {
     };
 
     try {
-        sendEvent(Ready{cfg.index, maxBatch, maxSeries, {}});
+        sendEvent(Ready{cfg.index, {}});
         while (true) {
             zmq::message_t m;
             if (!work.recv(m, zmq::recv_flags::none)) continue;
@@ -336,7 +334,7 @@ void deviceLoop(zmq::context_t& ctx, DeviceWorkerConfig& cfg) {
                 }
                 renderGpuBatches(gpuBatches, cfg, encode, sendError, times);
             }
-            sendEvent(Ready{cfg.index, maxBatch, maxSeries, times});
+            sendEvent(Ready{cfg.index, times});
         }
     } catch (const zmq::error_t&) {
         // ETERM: the server is stopping.

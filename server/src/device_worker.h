@@ -25,8 +25,6 @@ struct DeviceWorkerConfig {
     int testRenderDelayMs = 0;
     bool gpuBreadthFirst = true;  ///< ServerConfig::gpuBreadthFirst
     int gpuRaySegments = 0;       ///< ServerConfig::gpuRaySegments
-    int gpuMaxBatch = 8;          ///< ServerConfig::gpuMaxBatch
-    int gpuConcurrentSeries = 4;  ///< ServerConfig::gpuConcurrentSeries
     std::function<void(const std::string&)> log;
 };
 
@@ -64,7 +62,7 @@ inline constexpr double kReadShareOfLoad = 0.9;
 /// Runs the device loop until the context terminates. `ready` is set once its sockets are connected.
 void runDeviceWorker(zmq::context_t& ctx, DeviceWorkerConfig config);
 
-/// Renders per batch this device takes (a GPU fills better with several frames at once, up to
+/// Renders per batch the frontend gives this device (a GPU fills better with several frames at once, up to
 /// `gpuMaxBatch`; the CPU renders one at a time with all its cores).
 int deviceMaxBatch(const DeviceSpec& spec, int gpuMaxBatch);
 /// Series whose batches one dispatch may hold (GPU: `gpuConcurrentSeries`, side by side; CPU: 1).

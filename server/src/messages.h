@@ -103,10 +103,8 @@ struct RenderTimes {
         prepareMs += o.prepareMs;
     }
 };
-struct Ready {  ///< a device is idle and takes up to maxBatch renders a series of up to maxSeries series
+struct Ready {  ///< a device is idle and takes the next work
     int device = 0;
-    int maxBatch = 1;
-    int maxSeries = 1;
     RenderTimes done;  ///< the render work just finished (none after a load)
 };
 struct LoadDone {

@@ -105,7 +105,6 @@ struct DeviceState {
     DeviceSpec spec;
     std::string name;
     bool idle = false;
-    int maxBatch = 1, maxSeries = 1;
     std::deque<QueuedJob> queue;
     std::uint64_t renders = 0, loads = 0, evictions = 0, batches = 0, batchedFrames = 0, sideBySide = 0;
     // For Stats: the longest the queue has been, the time spent working (dispatch → Ready), and
@@ -764,6 +763,8 @@ private:
             // series' batch (up to maxBatch frames), or starts the batch of a series not yet in this
             // work (up to maxSeries series). A session's frames keep their order (none is taken
             // past one of its own left waiting), and what stays keeps its place.
+            const int maxBatch = deviceMaxBatch(dev.spec, mCfg.gpuMaxBatch);
+            const int maxSeries = deviceMaxSeries(dev.spec, mCfg.gpuConcurrentSeries);
             std::set<std::pair<std::uint64_t, std::string>> passedOver;  // (session, routing id)
             for (auto it = dev.queue.begin(); it != dev.queue.end();) {
                 auto* next = std::get_if<RenderJob>(&*it);
@@ -775,8 +776,8 @@ private:
                 RenderBatch* into = nullptr;
                 if (!passedOver.count(who)) {
                     if (same == batches.end()) {
-                        if (int(batches.size()) < dev.maxSeries) into = &batches.emplace_back();
-                    } else if (joins(*same, *next, dev.maxBatch, std::size_t(mCfg.gpuTfsPerLaunch))) {
+                        if (int(batches.size()) < maxSeries) into = &batches.emplace_back();
+                    } else if (joins(*same, *next, maxBatch, std::size_t(mCfg.gpuTfsPerLaunch))) {
                         into = &*same;
                     }
                 }
@@ -900,8 +901,6 @@ private:
             if (dev.working) dev.busyMs += msBetween(dev.workingSince, Clock::now());
             dev.working = false;
             dev.idle = true;
-            dev.maxBatch = std::max(1, ready->maxBatch);
-            dev.maxSeries = std::max(1, ready->maxSeries);
             dev.renderTimes.add(ready->done);
             dispatch(ready->device);
         } else if (auto* done = std::get_if<LoadDone>(&ev.body)) {
@@ -1147,8 +1146,6 @@ Server::Server(ServerConfig config) : mImpl(std::make_unique<Impl>()) {
         w.testRenderDelayMs = cfg.testRenderDelayMs;
         w.gpuBreadthFirst = cfg.gpuBreadthFirst;
         w.gpuRaySegments = cfg.gpuRaySegments;
-        w.gpuMaxBatch = cfg.gpuMaxBatch;
-        w.gpuConcurrentSeries = cfg.gpuConcurrentSeries;
         w.log = s.log;
         workers.push_back(std::move(w));
     }
