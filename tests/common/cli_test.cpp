@@ -199,6 +199,10 @@ TEST(CliRender, BadOptionsAreRefusedWithTheReason) {
              {"serve --listen tcp://127.0.0.1:0 --data /nonexistent --ray-segments 3", "--ray-segments"},
              {"serve --listen tcp://127.0.0.1:0 --data /nonexistent --gpu-max-batch 0", "--gpu-max-batch"},
              {"serve --listen tcp://127.0.0.1:0 --data /nonexistent --gpu-max-batch 65", "--gpu-max-batch"},
+             {"serve --listen tcp://127.0.0.1:0 --data /nonexistent --gpu-concurrent-series 0", "--gpu-concurrent-series"},
+             {"serve --listen tcp://127.0.0.1:0 --data /nonexistent --gpu-concurrent-series 17", "--gpu-concurrent-series"},
+             {"serve --listen tcp://127.0.0.1:0 --data /nonexistent --gpu-tfs-per-launch 0", "--gpu-tfs-per-launch"},
+             {"serve --listen tcp://127.0.0.1:0 --data /nonexistent --gpu-tfs-per-launch 5", "--gpu-tfs-per-launch"},
              {"serve --listen tcp://127.0.0.1:0 --data /nonexistent --jpeg-strip-threads 0", "--jpeg-strip-threads"},
          }) {
         const RunResult r = runVoxcast(c.args);

@@ -427,6 +427,7 @@ TEST(CudaRenderer, ABatchOfSeveralTfsEqualsEachFrameWithItsOwnTf) {
     EXPECT_THROW(gpu.submitBatch(frames, each, GpuSampler::Hardware), std::invalid_argument);
     each.pop_back();
     EXPECT_THROW(gpu.submitBatch(frames, each, GpuSampler::Hardware), std::invalid_argument) << "one TF a frame";
+    EXPECT_THROW(gpu.submitBatch(frames, {nullptr}, GpuSampler::Hardware), std::invalid_argument) << "a missing TF";
     frames.pop_back();
     std::vector<std::vector<std::uint8_t>> out;
     gpu.submitBatch(frames, each, GpuSampler::Hardware);

@@ -42,6 +42,24 @@ Volume labelsFor(const Volume& v) {
     return l;
 }
 
+TEST(CudaSegments, ABatchOverALabelVolumeTakesOneTf) {
+    VX_REQUIRE_GPU_FOR_SEGMENTS();
+    const Volume v = test::makeCtLikeVolume({64, 60, 48});
+    CudaRenderer gpu(v);
+    gpu.setLabels(labelsFor(v));
+    RenderOptions o;
+    o.width = o.height = 64;
+    o.projection = projectionForNamedView({35, 20, 1.2}, v.dims, v.indexToPatient, 64, 64);
+    const TransferFunction a = redTf(0.02), b = redTf(0.05);
+    // Its segment tables are built from the frame's TF: one copy a launch.
+    EXPECT_THROW(gpu.submitBatch({o, o}, {&a, &b}, GpuSampler::Software), std::invalid_argument);
+    std::vector<std::vector<std::uint8_t>> out;
+    gpu.submitBatch({o, o}, {&a, &a}, GpuSampler::Software);  // the renderer goes on
+    gpu.finishBatch(out);
+    EXPECT_EQ(out.size(), 2u);
+    EXPECT_EQ(out[0], out[1]);
+}
+
 TEST(CudaSegments, SoftwareSamplerMatchesTheCpuBackend) {
     VX_REQUIRE_GPU_FOR_SEGMENTS();
     const Volume v = test::makeCtLikeVolume({64, 60, 48});
