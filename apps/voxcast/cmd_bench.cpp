@@ -50,19 +50,23 @@ struct BenchArgs {
 };
 
 // The CUDA variants' names on the command line (checked before anything loads).
-const std::vector<std::string> kSkipSchemeNames{"fused", "breadth-first"};
+const std::vector<std::string> kSkipSchemeNames{"fused", "breadth-first", "runs"};
 const std::vector<std::string> kGradientNames{"on-the-fly", "volume"};
 const std::vector<std::string> kTileOrderNames{"row-major", "centre-first"};
 const std::vector<std::string> kSampleBatchingNames{"single", "batched"};
 void requireNames(const std::vector<std::string>& given, const std::vector<std::string>& names,
                   const std::string& option) {
     for (const std::string& g : given) {
-        if (std::find(names.begin(), names.end(), g) == names.end())
-            throw std::invalid_argument(option + " takes " + names[0] + " or " + names[1] + ", not '" + g + "'");
+        if (std::find(names.begin(), names.end(), g) == names.end()) {
+            std::string list;
+            for (std::size_t i = 0; i < names.size(); ++i)
+                list += (i == 0 ? "" : i + 1 == names.size() ? " or " : ", ") + names[i];
+            throw std::invalid_argument(option + " takes " + list + ", not '" + g + "'");
+        }
     }
 }
 GpuSkipScheme skipSchemeNamed(const std::string& n) {
-    return n == "breadth-first" ? GpuSkipScheme::BreadthFirst : GpuSkipScheme::Fused;
+    return n == "runs" ? GpuSkipScheme::Runs : n == "breadth-first" ? GpuSkipScheme::BreadthFirst : GpuSkipScheme::Fused;
 }
 GpuGradient gradientNamed(const std::string& n) { return n == "volume" ? GpuGradient::Volume : GpuGradient::OnTheFly; }
 GpuTileOrder tileOrderNamed(const std::string& n) {
@@ -391,8 +395,8 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
             for (const std::string& t : a.tileOrder)
                 for (const std::string& b : a.sampleBatching)
                     for (const int r : a.raySegments) {
-                        // Pieces of rays apply to the breadth-first integration pass only.
-                        if (k != "breadth-first" && r != a.raySegments.front()) continue;
+                        // Pieces of rays apply to the breadth-first (and runs) integration pass only.
+                        if (k == "fused" && r != a.raySegments.front()) continue;
                         variants.push_back({k, g, t, b, r});
                     }
         }
@@ -524,7 +528,7 @@ Command addBenchCommand(CLI::App& app) {
     cmd->add_option("--device", a->device, "CUDA device index")->capture_default_str();
     cmd->add_option("--batch", a->batches, "CUDA: frames per launch to measure (frames per second per GPU)")
         ->capture_default_str();
-    cmd->add_option("--gpu-skip", a->gpuSkip, "CUDA skipping schemes to measure: fused, breadth-first (TR §4.2)")
+    cmd->add_option("--gpu-skip", a->gpuSkip, "CUDA skipping schemes to measure: fused, breadth-first (TR §4.2), runs (its passes keeping the gaps)")
         ->capture_default_str();
     cmd->add_option("--gradient", a->gradient,
                     "CUDA hardware sampler's gradients to measure: on-the-fly (6 taps), volume (precomputed)")

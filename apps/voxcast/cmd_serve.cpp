@@ -58,10 +58,11 @@ Command addServeCommand(CLI::App& app) {
                     "Threads each encoder gives the strips of one JPEG frame, for clients that ask for "
                     "strips (Render.jpeg_strips)")
         ->capture_default_str();
-    cmd->add_option("--gpu-skip", a->gpuSkip, "CUDA devices' empty-space skipping: fused or breadth-first (TR §4.2)")
+    cmd->add_option("--gpu-skip", a->gpuSkip, "CUDA devices' empty-space skipping: fused, breadth-first (TR §4.2) or runs "
+                    "(the TR's passes, the finest keeping the gaps between visible bricks)")
         ->capture_default_str();
     cmd->add_option("--ray-segments", a->raySegments,
-                    "CUDA devices with --gpu-skip breadth-first: pieces per ray, 1, 2, 4, or 0 (4 for a lone "
+                    "CUDA devices with --gpu-skip breadth-first or runs: pieces per ray, 1, 2, 4, or 0 (4 for a lone "
                     "frame, fewer for batches)")
         ->capture_default_str();
     cmd->add_option("--gpu-max-batch", a->gpuMaxBatch,
@@ -94,9 +95,7 @@ Command addServeCommand(CLI::App& app) {
         cfg.sessionTimeoutS = a->sessionTimeout;
         cfg.encoderThreads = a->encoders;
         cfg.jpegStripThreads = a->jpegStripThreads;
-        if (a->gpuSkip != "fused" && a->gpuSkip != "breadth-first")
-            throw std::invalid_argument("--gpu-skip must be fused or breadth-first");
-        cfg.gpuBreadthFirst = a->gpuSkip == "breadth-first";
+        cfg.gpuSkip = server::parseGpuSkip(a->gpuSkip);
         cfg.gpuRaySegments = a->raySegments;
         cfg.gpuMaxBatch = a->gpuMaxBatch;
         cfg.gpuConcurrentSeries = a->gpuConcurrentSeries;

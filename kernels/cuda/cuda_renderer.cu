@@ -121,11 +121,12 @@ __global__ void __launch_bounds__(kTileThreads, kRayThreadsPerSm / kTileThreads)
     addCounts(ps, counters);
 }
 
-/// Breadth-first skipping (breadth_first.h): pass `level` over every ray of every frame.
+/// Breadth-first skipping (breadth_first.h): pass `level` over every ray of every frame; the TR's
+/// last pass also writes each ray's tightened interval as its one run (`runs`, else null).
 template <class Real>
 __global__ void __launch_bounds__(kTileThreads, kRayThreadsPerSm / kTileThreads)
     tightenKernel(const FrameParams* __restrict__ frames, int level, TileMap tiles,
-                  RayInterval<Real>* intervals) {
+                  RayInterval<Real>* intervals, SampleRuns* runs) {
     const int frame = int(blockIdx.z);
     const FrameParams& fp = frames[frame];
     int x, y;
@@ -133,18 +134,32 @@ __global__ void __launch_bounds__(kTileThreads, kRayThreadsPerSm / kTileThreads)
     if (x >= fp.width || y >= fp.height) return;
     const std::int64_t pixel = std::int64_t(frame) * fp.width * fp.height + y * fp.width + x;
     RayInterval<Real> iv = intervals[pixel];
-    tightenPass(x, y, fp, level, iv);
+    tightenPass(x, y, fp, level, iv, runs != nullptr ? &runs[pixel] : nullptr);
     intervals[pixel] = iv;
 }
 
-/// Breadth-first skipping: the integration pass over the tightened intervals (composite only),
-/// each ray in kSegments pieces on neighbouring lanes (integrateSegment).
+/// The runs scheme's last pass (breadth_first.h, runsPass): the finest level walked over what the
+/// coarse passes left (with one level, over the clipped rays), each ray's samples kept as runs.
+template <class Real>
+__global__ void __launch_bounds__(kTileThreads, kRayThreadsPerSm / kTileThreads)
+    runsKernel(const FrameParams* __restrict__ frames, TileMap tiles,
+               const RayInterval<Real>* __restrict__ intervals, SampleRuns* runs) {
+    const int frame = int(blockIdx.z);
+    const FrameParams& fp = frames[frame];
+    int x, y;
+    tiles.pixel(x, y);
+    if (x >= fp.width || y >= fp.height) return;
+    const std::int64_t pixel = std::int64_t(frame) * fp.width * fp.height + y * fp.width + x;
+    runsPass<Real>(x, y, fp, fp.numSkipLevels > 1 ? &intervals[pixel] : nullptr, &runs[pixel]);
+}
+
+/// Breadth-first skipping: the integration pass over the runs the passes left (composite only),
+/// each ray in kSegments pieces on neighbouring lanes (integrateRuns).
 template <class Sampler, class Config, bool kRgba8, int kSegments>
 __global__ void __launch_bounds__(kTileThreads* kSegments,
                                   kRayThreadsPerSm / (kTileThreads * kSegments))
-    integrateIntervalsKernel(const FrameParams* __restrict__ frames, Sampler sampler, TileMap tiles,
-                             const RayInterval<typename Config::Real>* __restrict__ intervals,
-                             void* out, unsigned long long* counters) {
+    integrateRunsKernel(const FrameParams* __restrict__ frames, Sampler sampler, TileMap tiles,
+                        const SampleRuns* __restrict__ runs, void* out, unsigned long long* counters) {
     using Real = typename Config::Real;
     const int frame = int(blockIdx.z);
     const FrameParams& fp = frames[frame];
@@ -155,8 +170,8 @@ __global__ void __launch_bounds__(kTileThreads* kSegments,
     const std::int64_t pixel = std::int64_t(frame) * fp.width * fp.height + y * fp.width + x;
     Vec4<Real> c{};
     if (inside)
-        ps = integrateSegment<Sampler, typename Config::Tf, typename Config::Shade, Real>(
-            x, y, fp, sampler, intervals[pixel], segment, kSegments, c);
+        ps = integrateRuns<Sampler, typename Config::Tf, typename Config::Shade, Real>(
+            x, y, fp, sampler, &runs[pixel], segment, kSegments, c);
     if constexpr (kSegments > 1) c = composeSegments<kSegments>(c, segment);
     if (inside && segment == 0) {
         float rgba[4];
@@ -248,6 +263,7 @@ struct CudaRenderer::Impl {
     std::array<int, 2> tileOrderFor{0, 0};        ///< the frame size it was built for
     bool usedBreadthFirst = false;  ///< the last launch ran the breadth-first passes
     DeviceBuffer intervals;         ///< RayInterval per pixel per frame (breadth-first)
+    DeviceBuffer sampleRuns;        ///< SampleRuns per pixel per frame (breadth-first)
     GpuGradient gradientSource = GpuGradient::OnTheFly;
     GradientVolume gradient;  ///< built at the first frame that needs it
     // Segments (setLabels): the device copy of the segment indices; the host's tables (segments.h)
@@ -493,22 +509,32 @@ struct CudaRenderer::Impl {
         void* out = output.get<void>();
         usedBreadthFirst = false;
         if constexpr (C::Mode::kComposite) {  // the scalar modes' skipping rules follow the running value
-            if (skipScheme == GpuSkipScheme::BreadthFirst && first.numSkipLevels > 0) {
+            if (skipScheme != GpuSkipScheme::Fused && first.numSkipLevels > 0) {
                 usedBreadthFirst = true;
-                intervals.resize(sizeof(RayInterval<Real>) * std::size_t(first.width) *
-                                 std::size_t(first.height) * std::size_t(count));
+                const std::size_t rays = std::size_t(first.width) * std::size_t(first.height) * std::size_t(count);
+                intervals.resize(sizeof(RayInterval<Real>) * rays);
+                sampleRuns.resize(sizeof(SampleRuns) * rays);
                 auto* iv = intervals.get<RayInterval<Real>>();
-                for (int l = 0; l < first.numSkipLevels; ++l) {
-                    tightenKernel<Real><<<grid, block, 0, stream>>>(df, l, tiles, iv);
+                auto* runs = sampleRuns.get<SampleRuns>();
+                // The TR's scheme tightens on every level, the last pass writing one run a ray;
+                // the runs scheme tightens on the coarse levels and walks the finest (runsPass).
+                const bool keepGaps = skipScheme == GpuSkipScheme::Runs;
+                const int last = first.numSkipLevels - 1;
+                for (int l = 0; l < (keepGaps ? last : last + 1); ++l) {
+                    tightenKernel<Real><<<grid, block, 0, stream>>>(df, l, tiles, iv, !keepGaps && l == last ? runs : nullptr);
+                    VX_CUDA_CHECK_LAUNCH();
+                }
+                if (keepGaps) {
+                    runsKernel<Real><<<grid, block, 0, stream>>>(df, tiles, iv, runs);
                     VX_CUDA_CHECK_LAUNCH();
                 }
                 VX_CUDA_CHECK(cudaEventRecord(skipDone, stream));
                 const int segments = raySegmentsFor(count);
                 const dim3 pieces(unsigned(kTileX * segments), kTileY, 1);
                 switch (segments) {
-                    case 1: integrateIntervalsKernel<Sampler, C, kRgba8, 1><<<grid, block, 0, stream>>>(df, s, tiles, iv, out, ctr); break;
-                    case 2: integrateIntervalsKernel<Sampler, C, kRgba8, 2><<<grid, pieces, 0, stream>>>(df, s, tiles, iv, out, ctr); break;
-                    default: integrateIntervalsKernel<Sampler, C, kRgba8, 4><<<grid, pieces, 0, stream>>>(df, s, tiles, iv, out, ctr); break;
+                    case 1: integrateRunsKernel<Sampler, C, kRgba8, 1><<<grid, block, 0, stream>>>(df, s, tiles, runs, out, ctr); break;
+                    case 2: integrateRunsKernel<Sampler, C, kRgba8, 2><<<grid, pieces, 0, stream>>>(df, s, tiles, runs, out, ctr); break;
+                    default: integrateRunsKernel<Sampler, C, kRgba8, 4><<<grid, pieces, 0, stream>>>(df, s, tiles, runs, out, ctr); break;
                 }
             }
         }
@@ -551,6 +577,32 @@ struct CudaRenderer::Impl {
                     });
                 },
                 volume->storage());
+        }
+    }
+
+    /// Enqueues the launch of `count` prepared frames on the renderer's stream, once the frame
+    /// preparation is done: their parameters, the counters (`ctr`, if any) zeroed, the output
+    /// poisoned (setPoisonOutput), the events around the launch and the read-back of the `bytes`
+    /// of output into the pinned buffer. Should one of these throw, what was enqueued ends before
+    /// the exception leaves, so that the next launch may reuse the buffers.
+    template <bool kRgba8>
+    void enqueueLaunch(const FrameParams* fps, std::size_t count, bool float64, GpuSampler sampler,
+                       std::size_t bytes, unsigned long long* ctr) {
+        (void)tileMap(fps[0].width, fps[0].height);  // its upload, if any, before the sync
+        output.resize(bytes);
+        void* host = pinnedFor(bytes);
+        syncPreparation();
+        try {
+            enqueueFrames(fps, count);
+            if (ctr) VX_CUDA_CHECK(cudaMemsetAsync(ctr, 0, 2 * sizeof(unsigned long long), stream));
+            if (poison) VX_CUDA_CHECK(cudaMemsetAsync(output.get<void>(), 0xff, bytes, stream));
+            VX_CUDA_CHECK(cudaEventRecord(start, stream));
+            launch<kRgba8>(fps[0], int(count), float64, sampler, ctr);
+            VX_CUDA_CHECK(cudaEventRecord(stop, stream));
+            VX_CUDA_CHECK(cudaMemcpyAsync(host, output.get<void>(), bytes, cudaMemcpyDeviceToHost, stream));
+        } catch (...) {
+            cudaStreamSynchronize(stream);
+            throw;
         }
     }
 };
@@ -624,7 +676,7 @@ std::uint64_t CudaRenderer::deviceBytes() const {
     std::uint64_t b = m.voxels.bytes() + m.volume->sizeBytes() + m.jitter.bytes() + m.frames.bytes() + m.output.bytes();
     b += m.pyramid.bytes();
     for (const auto& s : m.tableSlots) b += s->tables.bytes() + s->tex1d.bytes() + s->tex2d.bytes();
-    b += m.intervals.bytes() + m.gradient.bytes();
+    b += m.intervals.bytes() + m.sampleRuns.bytes() + m.gradient.bytes();
     b += m.labelIndex.bytes() + m.segLut1d.bytes() + m.segLut2d.bytes();
     for (const DeviceBuffer& d : m.segOccupancy) b += d.bytes();
     for (const DeviceBuffer& d : m.segMinOpacity) b += d.bytes();
@@ -672,25 +724,12 @@ void CudaRenderer::render(const RenderOptions& o, const TransferFunction& tf, st
     Impl::TableSlot* slot = nullptr;
     FrameParams fp = m.prepare(o, tf, slot);
     m.ready(fp, sampler, *slot);
-    (void)m.tileMap(fp.width, fp.height);  // its upload, if any, before the sync
     const std::size_t bytes = std::size_t(o.width) * std::size_t(o.height) * 4 * sizeof(float);
-    m.output.resize(bytes);
-    void* pinned = m.pinnedFor(bytes);
-    m.syncPreparation();
-    m.enqueueFrames(&fp, 1);
-    unsigned long long* ctr = nullptr;
-    if (stats) {
-        ctr = m.counters.get<unsigned long long>();
-        VX_CUDA_CHECK(cudaMemsetAsync(ctr, 0, 2 * sizeof(unsigned long long), m.stream));
-    }
-    if (m.poison) VX_CUDA_CHECK(cudaMemsetAsync(m.output.get<void>(), 0xff, bytes, m.stream));
-    VX_CUDA_CHECK(cudaEventRecord(m.start, m.stream));
-    m.launch<false>(fp, 1, o.float64, sampler, ctr);
-    VX_CUDA_CHECK(cudaEventRecord(m.stop, m.stream));
-    VX_CUDA_CHECK(cudaMemcpyAsync(pinned, m.output.get<void>(), bytes, cudaMemcpyDeviceToHost, m.stream));
+    unsigned long long* ctr = stats ? m.counters.get<unsigned long long>() : nullptr;
+    m.enqueueLaunch<false>(&fp, 1, o.float64, sampler, bytes, ctr);
     VX_CUDA_CHECK(cudaStreamSynchronize(m.stream));
     rgba.resize(bytes / sizeof(float));
-    std::memcpy(rgba.data(), pinned, bytes);
+    std::memcpy(rgba.data(), m.pinned, bytes);
     const double total = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     if (times) {
         m.eventTimes(*times);
@@ -758,23 +797,9 @@ void CudaRenderer::submitBatch(const std::vector<RenderOptions>& frames, const s
         return;
     }
     for (std::size_t f = 0; f < fps.size(); ++f) m.ready(fps[f], sampler, *slots[f]);
-    (void)m.tileMap(fps[0].width, fps[0].height);  // its upload, if any, before the sync
     flight.bytesPerFrame = std::size_t(fps[0].width) * std::size_t(fps[0].height) * 4;
-    const std::size_t bytes = flight.bytesPerFrame * fps.size();
-    m.output.resize(bytes);
-    void* pinned = m.pinnedFor(bytes);
-    m.syncPreparation();
-    try {
-        m.enqueueFrames(fps.data(), fps.size());
-        if (m.poison) VX_CUDA_CHECK(cudaMemsetAsync(m.output.get<void>(), 0xff, bytes, m.stream));
-        VX_CUDA_CHECK(cudaEventRecord(m.start, m.stream));
-        m.launch<true>(fps[0], int(fps.size()), frames.front().float64, sampler, nullptr);
-        VX_CUDA_CHECK(cudaEventRecord(m.stop, m.stream));
-        VX_CUDA_CHECK(cudaMemcpyAsync(pinned, m.output.get<void>(), bytes, cudaMemcpyDeviceToHost, m.stream));
-    } catch (...) {
-        cudaStreamSynchronize(m.stream);  // what was enqueued ends before the next batch reuses the buffers
-        throw;
-    }
+    m.enqueueLaunch<true>(fps.data(), fps.size(), frames.front().float64, sampler, flight.bytesPerFrame * fps.size(),
+                          nullptr);
     flight.prepareMs = m.prepareMs;
     m.inFlight = flight;
 }

@@ -5,7 +5,7 @@
 //
 //   vx_server_latency --data DIR [--series ID] [--devices cpu|cuda:0] [--size 512] [--frames 200]
 //                     [--codec jpeg|png|raw] [--quality 85] [--jpeg-strips 4] [--sampler hardware|software]
-//                     [--gpu-skip fused|breadth-first] [--ray-segments 0|1|2|4] [--no-shade] [--no-preintegrate]
+//                     [--gpu-skip fused|breadth-first|runs] [--ray-segments 0|1|2|4] [--no-shade] [--no-preintegrate]
 //                     [--server ADDR (an external server instead of an in-process one)] [--out F.json]
 #include <algorithm>
 #include <chrono>
@@ -46,8 +46,8 @@ int main(int argc, char** argv) {
     app.add_option("--sampler", sampler, "CUDA sampler: hardware (the viewer's interactive frames) or software")
         ->check(CLI::IsMember({"hardware", "software"}))
         ->capture_default_str();
-    app.add_option("--gpu-skip", gpuSkip, "In-process server's CUDA skipping: fused or breadth-first")
-        ->check(CLI::IsMember({"fused", "breadth-first"}))
+    app.add_option("--gpu-skip", gpuSkip, "In-process server's CUDA skipping: fused, breadth-first or runs")
+        ->check(CLI::IsMember({"fused", "breadth-first", "runs"}))
         ->capture_default_str();
     app.add_option("--ray-segments", raySegments, "In-process server's pieces per ray (breadth-first): 0, 1, 2, 4")
         ->capture_default_str();
@@ -63,7 +63,7 @@ int main(int argc, char** argv) {
             cfg.listen = {"tcp://127.0.0.1:0"};
             cfg.dataDir = data;
             cfg.devices = vx::server::parseDeviceList(devices);
-            cfg.gpuBreadthFirst = gpuSkip == "breadth-first";
+            cfg.gpuSkip = vx::server::parseGpuSkip(gpuSkip);
             cfg.gpuRaySegments = raySegments;
             cfg.log = [](const std::string& l) { std::fprintf(stderr, "server: %s\n", l.c_str()); };
             srv = std::make_unique<vx::server::Server>(cfg);

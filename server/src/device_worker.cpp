@@ -261,7 +261,9 @@ void deviceLoop(zmq::context_t& ctx, DeviceWorkerConfig& cfg) {
                     progress(kReadShareOfLoad, "preparing " + cfg.name);
                     if (cfg.spec.kind == DeviceKind::Cuda) {
                         r->cuda = std::make_unique<CudaRenderer>(r->volume, cfg.spec.index);
-                        if (cfg.gpuBreadthFirst) r->cuda->setSkipScheme(GpuSkipScheme::BreadthFirst);
+                        r->cuda->setSkipScheme(cfg.gpuSkip == GpuSkip::Runs           ? GpuSkipScheme::Runs
+                                               : cfg.gpuSkip == GpuSkip::BreadthFirst ? GpuSkipScheme::BreadthFirst
+                                                                                      : GpuSkipScheme::Fused);
                         r->cuda->setRaySegments(cfg.gpuRaySegments);
                         if (loaded.labels) r->cuda->setLabels(*loaded.labels);
                         // What it holds now, or what it will hold once its TF tables are built.

@@ -57,6 +57,13 @@ std::vector<DeviceSpec> parseDeviceList(const std::string& text) {
     return out;
 }
 
+GpuSkip parseGpuSkip(const std::string& name) {
+    if (name == "fused") return GpuSkip::Fused;
+    if (name == "breadth-first") return GpuSkip::BreadthFirst;
+    if (name == "runs") return GpuSkip::Runs;
+    throw std::invalid_argument("--gpu-skip must be fused, breadth-first or runs (got '" + name + "')");
+}
+
 namespace {
 
 
@@ -1144,7 +1151,7 @@ Server::Server(ServerConfig config) : mImpl(std::make_unique<Impl>()) {
         w.eventEndpoint = "inproc://vx-events";
         w.encoderEndpoints = encoderEndpoints;
         w.testRenderDelayMs = cfg.testRenderDelayMs;
-        w.gpuBreadthFirst = cfg.gpuBreadthFirst;
+        w.gpuSkip = cfg.gpuSkip;
         w.gpuRaySegments = cfg.gpuRaySegments;
         w.log = s.log;
         workers.push_back(std::move(w));

@@ -126,6 +126,8 @@ TEST_P(CudaParity, HardwareSamplerStaysWithinItsMeasuredBound) {
     EXPECT_LE(mean, kHardwareMeanTolerance) << c.name;
 }
 
+// The TR's breadth-first kernels and the runs scheme's against the same shared passes run on the
+// host (breadth_first.h), and the runs scheme against the fused walk, whose samples it takes.
 TEST_P(CudaParity, BreadthFirstSkippingMatchesTheSharedPasses) {
     VX_REQUIRE_GPU();
     const GpuCase c = GetParam();
@@ -134,28 +136,45 @@ TEST_P(CudaParity, BreadthFirstSkippingMatchesTheSharedPasses) {
     CpuRenderer cpu(v, 0);
     CudaRenderer gpu(v);
     gpu.setPoisonOutput(true);
-    gpu.setSkipScheme(GpuSkipScheme::BreadthFirst);
     const RenderOptions o = optionsFor(c, v, 160, 144);
-    std::vector<float> off, hostBf, device;
+    std::vector<float> off, fused;
     RenderOptions oOff = o;
     oOff.skip = false;
     cpu.render(oOff, tf, off);
-    const RenderStats hs = test::renderBreadthFirst(v, cpu.prepareFrame(o, tf), o.float64, hostBf);
-    RenderStats gs;
-    GpuFrameTimes t;
-    gpu.render(o, tf, device, GpuSampler::Software, &t, &gs);
-    ASSERT_TRUE(allFinite(device)) << "unwritten (poisoned) or non-finite pixels";
-    const float worst = test::maxAbsDiff(device, hostBf);
-    std::printf("[ gpu      ] %s breadth-first: max |GPU - host passes| = %.3g, |GPU - skip off| = %.3g, "
-                "skip passes %.3f of %.3f ms\n",
-                c.name, double(worst), double(test::maxAbsDiff(device, off)), t.skipPassMs, t.kernelMs);
-    EXPECT_LE(worst, c.float64 ? kSoftwareDoubleTolerance : kSoftwareFloatTolerance) << c.name;
-    EXPECT_LE(test::maxAbsDiff(device, off), 1.0f / 255.0f) << c.name;
-    EXPECT_EQ(gs.samplesTaken, hs.samplesTaken);
-    EXPECT_EQ(gs.samplesSkipped, hs.samplesSkipped);
-    if (o.skip && c.mode == IntegrationMode::Composite) {
-        EXPECT_GT(gs.samplesSkipped, 0u);
-        EXPECT_GT(t.skipPassMs, 0.0);
+    RenderStats fusedStats;
+    gpu.render(o, tf, fused, GpuSampler::Software, nullptr, &fusedStats);
+    for (const GpuSkipScheme scheme : {GpuSkipScheme::BreadthFirst, GpuSkipScheme::Runs}) {
+        const bool runs = scheme == GpuSkipScheme::Runs;
+        const char* name = runs ? "runs" : "breadth-first";
+        gpu.setSkipScheme(scheme);
+        std::vector<float> host, device;
+        const RenderStats hs = test::renderBreadthFirst(v, cpu.prepareFrame(o, tf), o.float64, host, 1, runs);
+        RenderStats gs;
+        GpuFrameTimes t;
+        gpu.render(o, tf, device, GpuSampler::Software, &t, &gs);
+        ASSERT_TRUE(allFinite(device)) << name << ": unwritten (poisoned) or non-finite pixels";
+        const float worst = test::maxAbsDiff(device, host);
+        std::printf("[ gpu      ] %s %s: max |GPU - host passes| = %.3g, |GPU - skip off| = %.3g, "
+                    "|GPU - fused| = %.3g, skip passes %.3f of %.3f ms, samples %llu (fused %llu)\n",
+                    c.name, name, double(worst), double(test::maxAbsDiff(device, off)),
+                    double(test::maxAbsDiff(device, fused)), t.skipPassMs, t.kernelMs,
+                    static_cast<unsigned long long>(gs.samplesTaken),
+                    static_cast<unsigned long long>(fusedStats.samplesTaken));
+        const float tolerance = c.float64 ? kSoftwareDoubleTolerance : kSoftwareFloatTolerance;
+        EXPECT_LE(worst, tolerance) << c.name << " " << name;
+        EXPECT_LE(test::maxAbsDiff(device, off), 1.0f / 255.0f) << c.name << " " << name;
+        EXPECT_EQ(gs.samplesTaken, hs.samplesTaken) << name;
+        EXPECT_EQ(gs.samplesSkipped, hs.samplesSkipped) << name;
+        // The runs scheme takes the fused walk's samples (this volume leaves no ray more gaps than
+        // runs: breadth_first_test.cpp), so its image is the fused walk's up to the device's rounding.
+        if (runs && c.mode == IntegrationMode::Composite) {
+            EXPECT_LE(test::maxAbsDiff(device, fused), tolerance) << c.name;
+            EXPECT_EQ(gs.samplesTaken, fusedStats.samplesTaken) << c.name;
+        }
+        if (o.skip && c.mode == IntegrationMode::Composite) {
+            EXPECT_GT(gs.samplesSkipped, 0u);
+            EXPECT_GT(t.skipPassMs, 0.0);
+        }
     }
 }
 
@@ -226,7 +245,7 @@ TEST(CudaRenderer, TileOrderDoesNotChangeTheImage) {
     // 100 × 70: partial tiles on both axes.
     std::vector<RenderOptions> frames;
     for (int k = 0; k < 3; ++k) frames.push_back(optionsFor(c, v, 100, 70, {60.0 * k, 10, 1.2}));
-    for (GpuSkipScheme scheme : {GpuSkipScheme::Fused, GpuSkipScheme::BreadthFirst}) {
+    for (GpuSkipScheme scheme : {GpuSkipScheme::Fused, GpuSkipScheme::BreadthFirst, GpuSkipScheme::Runs}) {
         gpu.setSkipScheme(scheme);
         for (GpuSampler sampler : {GpuSampler::Software, GpuSampler::Hardware}) {
             std::vector<float> rowMajor, centreFirst;
@@ -256,7 +275,7 @@ TEST(CudaRenderer, SampleBatchingDoesNotChangeTheImage) {
                              GpuCase{"", IntegrationMode::Composite, true, false, false, false, false}}) {
         const TransferFunction tf = tfFor(c.mode);
         const RenderOptions o = optionsFor(c, v, 100, 70, {35.0, 20, 1.3});
-        for (GpuSkipScheme scheme : {GpuSkipScheme::Fused, GpuSkipScheme::BreadthFirst}) {
+        for (GpuSkipScheme scheme : {GpuSkipScheme::Fused, GpuSkipScheme::BreadthFirst, GpuSkipScheme::Runs}) {
             gpu.setSkipScheme(scheme);
             for (GpuSampler sampler : {GpuSampler::Software, GpuSampler::Hardware}) {
                 std::vector<float> single, batched;
@@ -274,17 +293,19 @@ TEST(CudaRenderer, SampleBatchingDoesNotChangeTheImage) {
 
 // Rays in pieces (setRaySegments, breadth-first integration): every pixel written; with early ray
 // termination off the image is the uncut one up to rounding, with it on within 1 − ert per channel
-// (integrateSegment, breadth_first.h; the host-side composition is tested in breadth_first_test.cpp).
+// (integrateRuns, breadth_first.h; the host-side composition is tested in breadth_first_test.cpp),
+// for the TR's passes and the runs scheme's.
 // The fused walk and batches of four or more frames (segments 0) are left as they were.
 TEST(CudaRenderer, RaySegmentsKeepTheImageWithinTheirBound) {
     VX_REQUIRE_GPU();
     const Volume v = test::makeCtLikeVolume({96, 100, 80});
     CudaRenderer gpu(v);
     gpu.setPoisonOutput(true);
-    gpu.setSkipScheme(GpuSkipScheme::BreadthFirst);
+    for (const GpuSkipScheme scheme : {GpuSkipScheme::BreadthFirst, GpuSkipScheme::Runs})
     for (const GpuCase& c : {GpuCase{"", IntegrationMode::Composite, true, true, true, false, false},
                              GpuCase{"", IntegrationMode::Composite, false, false, true, true, false},
                              GpuCase{"", IntegrationMode::Composite, true, true, true, false, true}}) {
+        gpu.setSkipScheme(scheme);
         const TransferFunction tf = tfFor(c.mode);
         for (const float ert : {1.0f, 0.99f}) {
             RenderOptions o = optionsFor(c, v, 100, 70, {35.0, 20, 1.3});
@@ -301,7 +322,8 @@ TEST(CudaRenderer, RaySegmentsKeepTheImageWithinTheirBound) {
                     ASSERT_TRUE(allFinite(pieces)) << "unwritten (poisoned) pixels, segments " << segments;
                     const float bound = (ert < 1.0f ? 1.0f - ert : 0.0f) + (c.float64 ? 1e-9f : 1e-5f);
                     EXPECT_LE(test::maxAbsDiff(whole, pieces), bound)
-                        << "segments " << segments << " ert " << ert << " shade " << c.shade << " float64 " << c.float64;
+                        << "segments " << segments << " ert " << ert << " shade " << c.shade << " float64 " << c.float64
+                        << (scheme == GpuSkipScheme::Runs ? " runs" : " breadth-first");
                 }
                 // Four frames per launch: segments 0 takes whole rays, the same bits as segments 1.
                 std::vector<RenderOptions> frames(4, o);
@@ -494,10 +516,15 @@ TEST(CudaRenderer, RealCtParityForEveryModeAndOption) {
             gpu.render(o, t, device, GpuSampler::Software);
             ASSERT_TRUE(allFinite(device)) << c.name;
             const float worstBf = test::maxAbsDiff(device, host);
-            std::printf("[ gpu      ] real CT %s %s: max |GPU - CPU| = %.3g, breadth-first %.3g\n", c.name,
-                        t.name().c_str(), double(worst), double(worstBf));
+            gpu.setSkipScheme(GpuSkipScheme::Runs);
+            gpu.render(o, t, device, GpuSampler::Software);
+            ASSERT_TRUE(allFinite(device)) << c.name;
+            const float worstRuns = test::maxAbsDiff(device, host);
+            std::printf("[ gpu      ] real CT %s %s: max |GPU - CPU| = %.3g, breadth-first %.3g, runs %.3g\n", c.name,
+                        t.name().c_str(), double(worst), double(worstBf), double(worstRuns));
             EXPECT_LE(worst, kRealCtTolerance) << c.name << " " << t.name();
             EXPECT_LE(worstBf, kRealCtTolerance) << c.name << " " << t.name() << " breadth-first";
+            EXPECT_LE(worstRuns, kRealCtTolerance) << c.name << " " << t.name() << " runs";
             if (c.shade) {
                 gpu.setGradient(GpuGradient::Volume);
                 gpu.render(o, t, device, GpuSampler::Hardware);

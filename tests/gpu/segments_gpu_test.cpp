@@ -79,16 +79,19 @@ TEST(CudaSegments, SoftwareSamplerMatchesTheCpuBackend) {
                 o.shade = shade;
                 o.segmentTfs = {{2, redTf(0.3)}};
                 o.hiddenLabels = hidden;
-                std::vector<float> host, device, deviceOff, deviceBf;
+                std::vector<float> host, device, deviceOff, deviceBf, deviceRuns;
                 cpu.render(o, tf, host);
                 gpu.setSkipScheme(GpuSkipScheme::Fused);
                 gpu.render(o, tf, device, GpuSampler::Software);
                 gpu.setSkipScheme(GpuSkipScheme::BreadthFirst);
                 gpu.render(o, tf, deviceBf, GpuSampler::Software);
+                gpu.setSkipScheme(GpuSkipScheme::Runs);
+                gpu.render(o, tf, deviceRuns, GpuSampler::Software);
                 o.skip = false;
                 gpu.render(o, tf, deviceOff, GpuSampler::Software);
                 EXPECT_LE(test::maxAbsDiff(device, host), kSoftwareFloatTolerance) << pre << shade << hidden.size();
                 EXPECT_LE(test::maxAbsDiff(deviceBf, host), kSoftwareFloatTolerance) << pre << shade << hidden.size();
+                EXPECT_LE(test::maxAbsDiff(deviceRuns, host), kSoftwareFloatTolerance) << pre << shade << hidden.size();
                 EXPECT_LE(test::maxAbsDiff(device, deviceOff), 1.0f / 255.0f) << "skipping on ≡ off on the GPU";
             }
         }

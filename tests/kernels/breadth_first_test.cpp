@@ -126,6 +126,154 @@ TEST(BreadthFirst, RayPiecesComposeToTheWholeRay) {
     }
 }
 
+// The runs scheme (breadth_first.h: coarse passes, runsPass, integrateRuns) takes the fused walk's
+// samples: every ray with fewer than kMaxSampleRuns runs renders the fused walk's pixel to the bit
+// (the same samples in the same order, the same arithmetic); a ray with more has its last gaps
+// filled, which keeps it within skipping's tolerance of skipping off. Over a frame whose rays all
+// kept their gaps the sample counts are the fused walk's too.
+TEST_P(BreadthFirstTest, RunsTakeTheFusedWalksSamples) {
+    const auto& [tfName, caseIndex] = GetParam();
+    const Case& c = kCases[caseIndex];
+    if (!std::filesystem::exists(test::presetPath(tfName))) {
+        GTEST_SKIP() << "Preset " << tfName << " not found at " << test::presetPath(tfName)
+                     << "; set VOXCAST_SHARED_DIR to the shared/ folder.";
+    }
+    const TransferFunction tf = TransferFunction::load(test::presetPath(tfName));
+    static const Volume v = test::makeCtLikeVolume({72, 76, 60});
+    CpuRenderer r(v, 2);
+    int view = 0, withGaps = 0, full = 0;
+    for (const NamedView& nv : {NamedView{0, 0, 1}, NamedView{60, 25, 1.3}, NamedView{170, -35, 2.5}}) {
+        RenderOptions o;
+        o.width = o.height = 40;
+        o.projection = projectionForNamedView(nv, v.dims, v.indexToPatient, 40, 40);
+        o.preintegrate = c.preintegrate;
+        o.shade = c.shade;
+        o.float64 = c.float64;
+        o.jitter = view == 1;
+        if (view == 2) o.clipPlanes = {{0.3, -1, 0.2, 40}};
+        std::vector<float> off, fused, runs;
+        o.skip = false;
+        r.render(o, tf, off);
+        o.skip = true;
+        RenderStats sFused;
+        r.render(o, tf, fused, &sFused);
+        const FrameParams fp = r.prepareFrame(o, tf);
+        std::vector<int> runCounts;
+        const RenderStats sRuns = test::renderBreadthFirst(v, fp, c.float64, runs, 1, true, &runCounts);
+        SCOPED_TRACE(tfName + " " + c.name + " view " + std::to_string(view));
+        bool anyFull = false;
+        for (std::size_t p = 0; p < runCounts.size(); ++p) {
+            ASSERT_GE(runCounts[p], 0) << "pixel " << p << " did not go through the runs pass";
+            for (int ch = 0; ch < 4; ++ch) ASSERT_GE(runs[4 * p + ch], 0.0f) << "a pixel was not written";
+            withGaps += runCounts[p] > 1;
+            if (runCounts[p] == kMaxSampleRuns) {
+                anyFull = true;
+                ++full;
+                for (int ch = 0; ch < 4; ++ch)
+                    ASSERT_LE(std::abs(runs[4 * p + ch] - off[4 * p + ch]), kSkipTolerance) << "pixel " << p;
+            } else {
+                for (int ch = 0; ch < 4; ++ch)
+                    ASSERT_EQ(runs[4 * p + ch], fused[4 * p + ch]) << "pixel " << p << " channel " << ch;
+            }
+        }
+        if (!anyFull) {
+            EXPECT_EQ(sRuns.samplesTaken, sFused.samplesTaken);
+            EXPECT_EQ(sRuns.samplesSkipped, sFused.samplesSkipped);
+        } else {
+            EXPECT_GE(sRuns.samplesTaken, sFused.samplesTaken);
+        }
+        ++view;
+    }
+    // The case is only worth its name where some rays cross a gap (air between couch and body).
+    EXPECT_GT(withGaps, 0) << "no ray had a gap between its runs";
+    RecordProperty("raysWithGaps", withGaps);
+    RecordProperty("raysWithEveryRun", full);
+}
+
+// More gaps than runs: five thin faint plates in air, 32 voxels apart (each in one 8³ brick with
+// its apron), seen along their normal; plate k covers x > 6k + 4, so rays cross one to five plates
+// and those that cross five have more gaps than runs. Its last gaps are filled (their samples taken), which
+// keeps the image within skipping's tolerance of skipping off; a ray with fewer runs is still the
+// fused walk's to the bit.
+TEST(BreadthFirst, RaysWithMoreGapsThanRunsFillTheirLastGaps) {
+    const Volume v = test::makeInt16Volume({40, 40, 160}, {1, 1, 1}, [](int x, int, int z) {
+        return z % 32 == 12 && x > 6 * (z / 32) + 4 ? 200 : -1000;
+    });
+    CpuRenderer r(v, 2);
+    const TransferFunction tf({{-1000, 0, 0, 0, 0}, {0, 0, 0, 0, 0}, {200, 0.2, 0.2, 0.1, 0.1}});
+    for (const bool preintegrate : {false, true}) {
+        RenderOptions o;
+        o.width = o.height = 32;
+        o.projection = test::axisAlignedProjection(v.dims, 32, 32);
+        o.preintegrate = preintegrate;
+        o.ertThreshold = 1.0f;
+        std::vector<float> off, fused, runs;
+        o.skip = false;
+        r.render(o, tf, off);
+        o.skip = true;
+        RenderStats sFused;
+        r.render(o, tf, fused, &sFused);
+        std::vector<int> runCounts;
+        const RenderStats sRuns =
+            test::renderBreadthFirst(v, r.prepareFrame(o, tf), false, runs, 1, true, &runCounts);
+        SCOPED_TRACE(preintegrate ? "pre-integrated" : "plain");
+        int full = 0, fewer = 0;
+        for (std::size_t p = 0; p < runCounts.size(); ++p) {
+            const bool isFull = runCounts[p] == kMaxSampleRuns;
+            full += isFull;
+            fewer += !isFull;
+            for (int ch = 0; ch < 4; ++ch) {
+                ASSERT_LE(std::abs(runs[4 * p + ch] - off[4 * p + ch]), kSkipTolerance) << "pixel " << p;
+                if (!isFull) {
+                    ASSERT_EQ(runs[4 * p + ch], fused[4 * p + ch]) << "pixel " << p;
+                }
+            }
+        }
+        EXPECT_GT(full, 0) << "the plates should leave rays with more gaps than runs";
+        EXPECT_GT(fewer, 0) << "the rays at small x cross fewer plates";
+        EXPECT_GT(sRuns.samplesTaken, sFused.samplesTaken) << "filled gaps are sampled";
+        EXPECT_LT(sRuns.samplesTaken, std::uint64_t(o.width * o.height) * 160) << "the first gaps stay skipped";
+        EXPECT_GT(test::meanAlpha(off), 0.05) << "the plates should show";
+    }
+}
+
+// Rays in pieces over runs: as over one interval (RayPiecesComposeToTheWholeRay), the pieces are the
+// whole ray up to rounding with termination off, within 1 − ert with it on.
+TEST(BreadthFirst, RunsInPiecesComposeToTheWholeRay) {
+    static const Volume v = test::makeCtLikeVolume({72, 76, 60});
+    CpuRenderer r(v, 2);
+    for (const std::string name : {"internal", "native"}) {
+        if (!std::filesystem::exists(test::presetPath(name)))
+            GTEST_SKIP() << "Preset " << name << " not found at " << test::presetPath(name)
+                         << "; set VOXCAST_SHARED_DIR to the shared/ folder.";
+        const TransferFunction tf = TransferFunction::load(test::presetPath(name));
+        for (const float ert : {1.0f, 0.99f}) {
+            RenderOptions o;
+            o.width = o.height = 40;
+            o.projection = projectionForNamedView({60, 25, 1.3}, v.dims, v.indexToPatient, 40, 40);
+            o.preintegrate = true;
+            o.shade = true;
+            o.ertThreshold = ert;
+            const FrameParams fp = r.prepareFrame(o, tf);
+            std::vector<float> whole;
+            const RenderStats sWhole = test::renderBreadthFirst(v, fp, false, whole, 1, true);
+            for (const int segments : {2, 4}) {
+                std::vector<float> pieces;
+                const RenderStats sPieces = test::renderBreadthFirst(v, fp, false, pieces, segments, true);
+                for (float f : pieces) ASSERT_GE(f, 0.0f) << "a pixel was not written";
+                SCOPED_TRACE(name + " ert " + std::to_string(ert) + " segments " + std::to_string(segments));
+                EXPECT_LE(test::maxAbsDiff(pieces, whole), (ert < 1.0f ? 1.0f - ert : 0.0f) + 1e-5f);
+                EXPECT_GE(sPieces.samplesTaken, sWhole.samplesTaken);
+                if (ert >= 1.0f) {
+                    // Each piece after the first may fetch pre-integration's previous sample anew.
+                    EXPECT_LE(sPieces.samplesTaken,
+                              sWhole.samplesTaken + std::uint64_t(segments - 1) * std::uint64_t(o.width * o.height));
+                }
+            }
+        }
+    }
+}
+
 TEST(BreadthFirst, ScalarModesFallBackToTheFusedWalk) {
     static const Volume v = test::makeCtLikeVolume({40, 44, 36});
     CpuRenderer r(v, 2);

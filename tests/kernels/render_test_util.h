@@ -141,11 +141,15 @@ inline const std::array<std::string, 4>& presetNames() {
 /// The breadth-first passes of breadth_first.h run back to back per pixel on the host, for every
 /// pixel of `fp` (the reference of the CUDA backend's breadth-first kernels). `rgba` starts at −1,
 /// so an unwritten pixel shows; returns the samples taken and skipped. With `segments` > 1 each
-/// composite ray's integration pass runs in that many pieces (integrateSegment), composited front
-/// to back, as the CUDA backend's setRaySegments does it on neighbouring lanes.
+/// composite ray's integration pass runs in that many pieces (integrateRuns), composited front
+/// to back, as the CUDA backend's setRaySegments does it on neighbouring lanes. `runs`: the runs
+/// scheme (GpuSkipScheme::Runs) instead of the TR's; `runCounts` (optional) gets each pixel's
+/// number of runs (−1 where the fallback, renderPixel, rendered it).
 inline RenderStats renderBreadthFirst(const Volume& v, const FrameParams& fp, bool float64,
-                                      std::vector<float>& rgba, int segments = 1) {
+                                      std::vector<float>& rgba, int segments = 1, bool runs = false,
+                                      std::vector<int>* runCounts = nullptr) {
     rgba.assign(std::size_t(fp.width) * fp.height * 4, -1.0f);
+    if (runCounts) runCounts->assign(std::size_t(fp.width) * fp.height, -1);
     RenderStats st;
     std::visit(
         [&](const auto& voxels) {
@@ -155,30 +159,13 @@ inline RenderStats renderBreadthFirst(const Volume& v, const FrameParams& fp, bo
                 using C = decltype(config);
                 using S = TrilinearSampler<T, typename C::Real>;
                 const S s{view};
-                using Real = typename C::Real;
                 for (int i = 0; i < fp.width * fp.height; ++i) {
-                    float* out = &rgba[std::size_t(i) * 4];
-                    if (segments <= 1 || !C::Mode::kComposite || fp.numSkipLevels == 0) {
-                        const PixelStats ps =
-                            renderPixelBreadthFirst<S, typename C::Tf, typename C::Mode, typename C::Shade, Real>(
-                                i, fp, s, out);
-                        st.samplesTaken += ps.taken;
-                        st.samplesSkipped += ps.skipped;
-                        continue;
-                    }
-                    const int px = i % fp.width, py = i / fp.width;
-                    RayInterval<Real> iv;
-                    for (int l = 0; l < fp.numSkipLevels; ++l) tightenPass(px, py, fp, l, iv);
-                    Vec4<Real> whole{};
-                    for (int k = 0; k < segments; ++k) {
-                        Vec4<Real> piece;
-                        const PixelStats ps = integrateSegment<S, typename C::Tf, typename C::Shade, Real>(
-                            px, py, fp, s, iv, k, segments, piece);
-                        whole = composeOver(whole, piece);
-                        st.samplesTaken += ps.taken;
-                        st.samplesSkipped += ps.skipped;
-                    }
-                    storePixel(whole, out);
+                    int* count = runCounts ? &(*runCounts)[std::size_t(i)] : nullptr;
+                    const PixelStats ps =
+                        renderPixelBreadthFirst<S, typename C::Tf, typename C::Mode, typename C::Shade, typename C::Real>(
+                            i, fp, s, &rgba[std::size_t(i) * 4], runs, segments, count);
+                    st.samplesTaken += ps.taken;
+                    st.samplesSkipped += ps.skipped;
                 }
             });
         },

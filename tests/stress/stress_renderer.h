@@ -56,11 +56,13 @@ inline Backend& defaultBackend() {
 
 #if VX_STRESS_HAS_CUDA
 /// The CUDA backend's skipping scheme for the suite: VOXCAST_STRESS_SKIP_SCHEME=breadth-first
-/// selects the TR's breadth-first passes, anything else (or unset) the default fused scheme.
+/// selects the TR's breadth-first passes, =runs the runs scheme, anything else (or unset) the
+/// default fused scheme.
 inline GpuSkipScheme stressSkipScheme() {
     const char* e = std::getenv("VOXCAST_STRESS_SKIP_SCHEME");
-    return e && !std::strcmp(e, "breadth-first") ? GpuSkipScheme::BreadthFirst
-                                                 : GpuSkipScheme::Fused;
+    if (e && !std::strcmp(e, "breadth-first")) return GpuSkipScheme::BreadthFirst;
+    if (e && !std::strcmp(e, "runs")) return GpuSkipScheme::Runs;
+    return GpuSkipScheme::Fused;
 }
 /// VOXCAST_STRESS_SAMPLE_BATCHING=batched: composite samples in batches (GpuSampleBatching).
 inline GpuSampleBatching stressSampleBatching() {
@@ -74,7 +76,9 @@ inline std::string backendDescription(Backend b) {
     if (b == Backend::Cpu) return "cpu";
 #if VX_STRESS_HAS_CUDA
     return std::string("cuda (software sampler; skip scheme ") +
-           (stressSkipScheme() == GpuSkipScheme::BreadthFirst ? "breadth-first" : "fused") +
+           (stressSkipScheme() == GpuSkipScheme::BreadthFirst ? "breadth-first"
+            : stressSkipScheme() == GpuSkipScheme::Runs       ? "runs"
+                                                               : "fused") +
            (stressSampleBatching() == GpuSampleBatching::Batched ? "; batched samples)" : ")");
 #else
     return "cuda (not built)";

@@ -3,9 +3,10 @@
 /// The TR's breadth-first empty-space skipping (TR §4.2), shared host/device: one pass per pyramid
 /// level over every ray, each tightening the ray's [λ_near, λ_far] with tightenInterval() (and
 /// charging its skip budget), then one integration pass that samples the tightened interval
-/// without further skipping. A backend runs the passes as separate launches (the CUDA backend) or
-/// back to back per pixel (tests). The samples are those of the fused walk's coarse levels: the
-/// grid stays anchored at the clipped λ_near (march.h), so skipping never moves a sample.
+/// without further skipping; and the runs scheme, whose last pass keeps the gaps between visible
+/// bricks (below). Both hand the integration pass SampleRuns. A backend runs the passes as
+/// separate launches (the CUDA backend) or back to back per pixel (tests). Skipping never moves a
+/// sample: the grid stays anchored at the clipped λ_near (march.h).
 
 #include <cstdint>
 
@@ -25,60 +26,204 @@ struct RayInterval {
     int state = kMissed;              ///< kMissed: no samples; kEmpty: every brick transparent
 };
 
+/// The most runs of samples a ray keeps (runsPass): with the count, 36 bytes a ray and frame.
+inline constexpr int kMaxSampleRuns = 4;
+
+/// The samples a ray's integration pass takes: runs [begin[k], end[k]) of sample indices, front to
+/// back, with gaps between them; count 0: none. The TR's passes leave one run (their tightened
+/// interval), the runs pass up to kMaxSampleRuns. On the device it lives in global memory (a run
+/// index into a local array would put the ray's state in local memory).
+struct SampleRuns {
+    int count = 0;
+    int begin[kMaxSampleRuns] = {};
+    int end[kMaxSampleRuns] = {};
+};
+
+/// A ray's interval before any pass: the clipped ray, the whole skip budget.
+template <class Real>
+VX_HOSTDEV inline RayInterval<Real> clippedInterval(const RaySetup<Real>& s) {
+    RayInterval<Real> iv;
+    iv.state = s.count > 0 ? RayInterval<Real>::kOpen : RayInterval<Real>::kMissed;
+    iv.t0 = s.t.t0;
+    iv.t1 = s.t.t1;
+    iv.depthLeft = Real(kSkipOpticalDepthBudget);
+    return iv;
+}
+
 /// Pass `level` (0 = the coarsest of fp.skipLevels) for pixel (px, py). Pass 0 initialises `iv`
-/// from the clipped ray; later passes tighten what the previous one left.
+/// from the clipped ray; later passes tighten what the previous one left. `runs` (the last pass
+/// of the TR's scheme): also writes the samples of the tightened interval, as one run.
 template <class Real>
 VX_HOSTDEV inline void tightenPass(int px, int py, const FrameParams& fp, int level,
-                                   RayInterval<Real>& iv) {
+                                   RayInterval<Real>& iv, SampleRuns* runs = nullptr) {
     const RaySetup<Real> s = setupRay<Real>(px, py, fp);
-    if (level == 0) {
-        iv.state = s.count > 0 ? RayInterval<Real>::kOpen : RayInterval<Real>::kMissed;
-        iv.t0 = s.t.t0;
-        iv.t1 = s.t.t1;
-        iv.depthLeft = Real(kSkipOpticalDepthBudget);
-    }
-    if (iv.state != RayInterval<Real>::kOpen) return;
-    if (!tightenInterval(s.ray, fp.skipLevels[level], iv.t0, iv.t1, s.grid.step, s.exponent,
+    if (level == 0) iv = clippedInterval(s);
+    if (iv.state == RayInterval<Real>::kOpen &&
+        !tightenInterval(s.ray, fp.skipLevels[level], iv.t0, iv.t1, s.grid.step, s.exponent,
                          fp.ertThreshold, &iv.depthLeft)) {
         iv.state = RayInterval<Real>::kEmpty;
     }
-}
-
-/// Piece `segment` of `segments` of the integration pass (composite only) for pixel (px, py) over
-/// the interval the passes left: the pass's samples j0 … jEnd − 1 cut into `segments` runs of
-/// (nearly) equal length, so that as many threads integrate one long ray side by side (a lone
-/// frame's time is that of its longest rays). `c` is the piece's own pre-multiplied RGBA, front
-/// to back; composeSegments() joins the pieces. One piece is the whole pass, sample for sample.
-/// Each piece stops at its own early ray termination, so a ray cut in pieces takes the samples
-/// behind its opaque front that one thread would have left out: the image differs from the uncut
-/// one by at most 1 − ert per channel (plus rounding), and not at all with termination off.
-template <class Sampler, class Tf, class Shade, class Real>
-VX_HOSTDEV inline PixelStats integrateSegment(int px, int py, const FrameParams& fp,
-                                              const Sampler& sample, const RayInterval<Real>& iv,
-                                              int segment, int segments, Vec4<Real>& c) {
-    PixelStats stats;
-    c = Vec4<Real>{};
-    const RaySetup<Real> s = setupRay<Real>(px, py, fp);
-    if (s.count <= 0 || iv.state != RayInterval<Real>::kOpen) {
-        if (s.count > 0 && segment == 0) stats.skipped = std::uint32_t(s.count);
-        return stats;
-    }
+    if (runs == nullptr) return;
+    runs->count = 0;
+    if (iv.state != RayInterval<Real>::kOpen) return;
     Real tf = iv.t1;
     // As in marchRay: a tightened end gets the rounding tolerance of the clipped far end.
     if (tf < s.t.t1) tf = vxMin(tf + s.endTolerance, s.t.t1);
     // The samples at or after λ_near and at or before λ_far (at() is non-decreasing in j).
     const int j0 = vxMin(s.grid.firstAtOrAfter(iv.t0), s.count);
     const int jEnd = vxMax(j0, vxMin(s.grid.firstAfter(tf), s.count));
-    const int n = jEnd - j0;
-    const int begin = j0 + int(std::int64_t(n) * segment / segments);
-    const int end = j0 + int(std::int64_t(n) * (segment + 1) / segments);
+    if (jEnd > j0) {
+        runs->count = 1;
+        runs->begin[0] = j0;
+        runs->end[0] = jEnd;
+    }
+}
+
+// ---- Runs: breadth-first passes whose last one keeps the gaps ----------------------------------
+//
+// The TR's passes leave one interval per ray, from its first to its last non-transparent brick of
+// the finest level, and the integration pass samples all of it, the transparent bricks between
+// included (on the torso with Bones or Native, most of what it takes: rays graze a visible brick,
+// cross air, then reach the body). The runs scheme (GpuSkipScheme::Runs) tightens on the coarse
+// levels as the TR does, then walks the finest level exactly as the fused walk (marchRay) does —
+// the same bricks taken, the same skip budget — without sampling, and records the samples it would
+// take as up to kMaxSampleRuns runs; the integration pass samples just those. The samples, their
+// order and so the image are the fused walk's, to the bit, for every ray with fewer runs than the
+// limit; a ray with more has its last gaps filled (their samples taken, as skipping off takes
+// them), which moves the image only where a skipped brick's α bound is not 0.
+
+/// The runs pass for pixel (px, py): the finest level of fp.skipLevels walked over what the coarse
+/// passes left in `coarse` (null with one level: the clipped interval), as marchRay's fused walk
+/// walks it, writing the samples it takes to `runs`.
+template <class Real>
+VX_HOSTDEV inline void runsPass(int px, int py, const FrameParams& fp, const RayInterval<Real>* coarse,
+                                SampleRuns* runs) {
+    const RaySetup<Real> s = setupRay<Real>(px, py, fp);
+    const RayInterval<Real> iv = coarse != nullptr ? *coarse : clippedInterval(s);
+    int n = 0;  // runs written; the current one is [b, e), open while e > b
+    int b = 0, e = 0;
+    // Appends samples [from, to) (from ≥ e): joins the current run when they follow it, else
+    // starts a run, or, with every run taken, fills the gap (its samples are taken).
+    auto add = [&](int from, int to) {
+        if (to <= from) return;
+        if (e > b && from > e && n + 1 < kMaxSampleRuns) {
+            runs->begin[n] = b;
+            runs->end[n] = e;
+            ++n;
+            b = from;
+        } else if (!(e > b)) {
+            b = from;
+        }
+        e = to;
+    };
+    if (s.count > 0 && iv.state == RayInterval<Real>::kOpen) {
+        const SampleGrid<Real>& grid = s.grid;
+        const int count = s.count;
+        Real tn = iv.t0, tf = iv.t1;
+        // As marchRay: a tightened end gets the rounding tolerance of the clipped far end.
+        const bool tightenedEnd = tf < s.t.t1;
+        if (tightenedEnd) tf = vxMin(tf + s.endTolerance, s.t.t1);
+        Real depthLeft = iv.depthLeft;
+        const SkipLevelView& fine = fp.skipLevels[fp.numSkipLevels - 1];
+        int j = vxMin(grid.firstAtOrAfter(tn), count);
+        BrickDda<Real> dda(s.ray, fine, tn, tf);
+        int brick = 0;
+        Real enter = tn, exit = tn;
+        bool pending = false, ended = false;
+        Real pendingExit = tn;
+        while (dda.next(fine, brick, enter, exit)) {
+            const bool transparent = fine.occupancy[brick] == kBrickTransparent;
+            bool take = !transparent;
+            if (!take && skipsForFree(fine, brick)) {
+                pending = true;
+                pendingExit = exit;
+                continue;
+            }
+            if (pending) {  // a run of free bricks, skipped at its end as marchRay does
+                pending = false;
+                j = vxMax(j, vxMin(grid.firstAfter(pendingExit), count));
+            }
+            int after = j;
+            if (!take) {
+                after = vxMin(grid.firstAfter(exit), count);
+                const Real d = skippedDepth(fine, brick, Real(vxMax(after - j, 0)), s.exponent);
+                if (d <= depthLeft) {
+                    depthLeft -= d;
+                } else {
+                    take = true;
+                }
+            }
+            if (take) {
+                // marchRay's processRun<true>(j, count, exit), then pre-integration's one more.
+                int to = vxMax(j, vxMin(grid.firstAfter(exit), count));
+                if (fp.preintegrate && to < count) ++to;
+                add(j, to);
+                j = to;
+                // An opaque brick ends the ray by its exit (skip.h): nothing behind it is taken.
+                if (!transparent && fine.minOpacity != nullptr &&
+                    brickEndsRay(fine.minOpacity[brick], enter, exit, grid.step, s.exponent, fp.ertThreshold)) {
+                    ended = true;
+                    break;
+                }
+            } else if (after > j) {
+                j = after;
+            }
+        }
+        if (!ended) {
+            if (pending) j = vxMax(j, vxMin(grid.firstAfter(pendingExit), count));
+            // marchRay takes what rounding left after the walk, unless a coarse level found it transparent.
+            add(j, tightenedEnd ? vxMax(j, vxMin(grid.firstAfter(tf), count)) : count);
+        }
+    }
+    if (e > b) {
+        runs->begin[n] = b;
+        runs->end[n] = e;
+        ++n;
+    }
+    runs->count = n;
+}
+
+/// Piece `segment` of `segments` of the integration pass (composite only) for pixel (px, py): the
+/// samples of `runs`, counted through the runs and cut into `segments` pieces of (nearly) equal
+/// length, so that as many threads integrate one long ray side by side (a lone frame's time is
+/// that of its longest rays). `c` is the piece's own pre-multiplied RGBA, front to back;
+/// composeSegments() joins the pieces. One piece is the whole pass, sample for sample.
+/// Each piece stops at its own early ray termination, so a ray cut in pieces takes the samples
+/// behind its opaque front that one thread would have left out: the image differs from the uncut
+/// one by at most 1 − ert per channel (plus rounding), and not at all with termination off.
+template <class Sampler, class Tf, class Shade, class Real>
+VX_HOSTDEV inline PixelStats integrateRuns(int px, int py, const FrameParams& fp, const Sampler& sample,
+                                           const SampleRuns* runs, int segment, int segments, Vec4<Real>& c) {
+    PixelStats stats;
+    c = Vec4<Real>{};
+    const RaySetup<Real> s = setupRay<Real>(px, py, fp);
+    const int count = runs->count;
+    if (s.count <= 0 || count == 0) {
+        if (s.count > 0 && segment == 0) stats.skipped = std::uint32_t(s.count);
+        return stats;
+    }
+    int total = 0;
+    for (int k = 0; k < count; ++k) total += runs->end[k] - runs->begin[k];
+    const int lo = int(std::int64_t(total) * segment / segments);
+    const int hi = int(std::int64_t(total) * (segment + 1) / segments);
     CompositeMarcher<Sampler, Tf, Shade, Real> m{&fp, &sample, s.ray, s.shade, s.grid, s.exponent};
-    int j = begin;
-    // A piece after the first starts with pre-integration's previous sample fetched anew
-    // (CompositeMarcher::process), the one the uncut ray carries over.
-    const bool finished = m.template processRun<false>(j, end, Real(0));
-    if (segment == 0) stats.skipped += std::uint32_t(j0);
-    if (segment == segments - 1 && !finished) stats.skipped += std::uint32_t(s.count - jEnd);
+    bool finished = false;
+    int ordinal = 0;  // samples of the runs before run k
+    for (int k = 0; k < count && ordinal < hi && !finished; ++k) {
+        const int b = runs->begin[k], len = runs->end[k] - b;
+        const int from = vxMax(lo, ordinal), to = vxMin(hi, ordinal + len);
+        if (from < to) {
+            // The samples skipped before a run count for the piece that starts it, once it gets
+            // there (the fused walk never reaches the gaps behind its early termination).
+            if (ordinal >= lo) stats.skipped += std::uint32_t(b - (k > 0 ? runs->end[k - 1] : 0));
+            int j = b + (from - ordinal);
+            // A piece or a run after a gap starts with pre-integration's previous sample fetched
+            // anew, as the fused walk resumes after a skipped brick (CompositeMarcher::process).
+            finished = m.template processRun<false>(j, b + (to - ordinal), Real(0));
+        }
+        ordinal += len;
+    }
+    if (segment == segments - 1 && !finished) stats.skipped += std::uint32_t(s.count - runs->end[count - 1]);
     stats.taken = m.taken;
     stats.visible = m.visible;
     c = m.acc.c;
@@ -92,31 +237,42 @@ VX_HOSTDEV VX_ALWAYS_INLINE inline Vec4<Real> composeOver(const Vec4<Real>& fron
     return Vec4<Real>{front.x + t * back.x, front.y + t * back.y, front.z + t * back.z, front.w + t * back.w};
 }
 
-/// The integration pass (composite only) for pixel (px, py) over the interval the passes left.
-template <class Sampler, class Tf, class Shade, class Real>
-VX_HOSTDEV inline PixelStats integratePass(int px, int py, const FrameParams& fp,
-                                           const Sampler& sample, const RayInterval<Real>& iv,
-                                           float* rgba) {
-    Vec4<Real> c;
-    const PixelStats stats = integrateSegment<Sampler, Tf, Shade, Real>(px, py, fp, sample, iv, 0, 1, c);
-    storePixel(c, rgba);
-    return stats;
-}
-
-/// Every pass for one pixel in turn: the breadth-first result of a pixel, for tests and for a
-/// backend without separate launches. Falls back to renderPixel where breadth-first does not
-/// apply (no skip levels, or a scalar mode, whose skipping rules depend on the running value).
+/// Every pass for one pixel in turn, for tests and for a backend without separate launches: the
+/// TR's passes (`runs` false) or the runs scheme's, then the integration pass in `segments`
+/// pieces, composited front to back. `runCount` (optional) gets the ray's number of runs. Falls
+/// back to renderPixel where breadth-first does not apply (no skip levels, or a scalar mode,
+/// whose skipping rules depend on the running value).
 template <class Sampler, class Tf, class Mode, class Shade, class Real>
-VX_HOSTDEV inline PixelStats renderPixelBreadthFirst(int i, const FrameParams& fp,
-                                                     const Sampler& sample, float* rgba) {
+VX_HOSTDEV inline PixelStats renderPixelBreadthFirst(int i, const FrameParams& fp, const Sampler& sample,
+                                                     float* rgba, bool runs = false, int segments = 1,
+                                                     int* runCount = nullptr) {
     if constexpr (!Mode::kComposite) {
         return renderPixel<Sampler, Tf, Mode, Shade, Real>(i, fp, sample, rgba);
     } else {
         if (fp.numSkipLevels == 0) return renderPixel<Sampler, Tf, Mode, Shade, Real>(i, fp, sample, rgba);
         const int px = i % fp.width, py = i / fp.width;
         RayInterval<Real> iv;
-        for (int l = 0; l < fp.numSkipLevels; ++l) tightenPass(px, py, fp, l, iv);
-        return integratePass<Sampler, Tf, Shade, Real>(px, py, fp, sample, iv, rgba);
+        SampleRuns sr;
+        const int last = fp.numSkipLevels - 1;
+        for (int l = 0; l < last; ++l) tightenPass(px, py, fp, l, iv);
+        if (runs) {
+            runsPass(px, py, fp, last > 0 ? &iv : nullptr, &sr);
+        } else {
+            tightenPass(px, py, fp, last, iv, &sr);
+        }
+        if (runCount) *runCount = sr.count;
+        PixelStats stats;
+        Vec4<Real> whole{};
+        for (int k = 0; k < segments; ++k) {
+            Vec4<Real> piece;
+            const PixelStats ps = integrateRuns<Sampler, Tf, Shade, Real>(px, py, fp, sample, &sr, k, segments, piece);
+            whole = composeOver(whole, piece);
+            stats.taken += ps.taken;
+            stats.skipped += ps.skipped;
+            stats.visible += ps.visible;
+        }
+        storePixel(whole, rgba);
+        return stats;
     }
 }
 

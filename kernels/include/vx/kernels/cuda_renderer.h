@@ -44,9 +44,13 @@ struct GpuFrameTimes {
 /// Empty-space skipping on the GPU. Fused: each ray tightens its interval on the coarse levels and
 /// walks the finest level's bricks while integrating (one kernel). BreadthFirst (TR §4.2): one
 /// kernel per pyramid level tightens every ray's [λ_near, λ_far], then the integration kernel
-/// samples the tightened intervals without further skipping. Both take the samples that skipping
-/// off takes, up to the skip budget (skip.h); the benchmark measures which is faster.
-enum class GpuSkipScheme { Fused, BreadthFirst };
+/// samples the tightened intervals without further skipping. Runs: the TR's kernels on the coarse
+/// levels, then one that walks the finest level as the fused walk does, without sampling, and keeps
+/// up to 4 runs of samples a ray (the gaps of transparent bricks between them left out); the
+/// integration kernel samples the runs — the fused walk's samples (breadth_first.h). All take
+/// the samples that skipping off takes, up to the skip budget (skip.h); the benchmark measures
+/// which is faster.
+enum class GpuSkipScheme { Fused, BreadthFirst, Runs };
 
 /// Where shading's gradient comes from with the hardware sampler: six texture taps per sample
 /// (central differences on the fly), or one fetch from a precomputed gradient volume (the per-voxel
@@ -113,12 +117,12 @@ public:
     void setTileOrder(GpuTileOrder order);
     /// Chooses how rays evaluate their composite samples for later frames (default Single).
     void setSampleBatching(GpuSampleBatching batching);
-    /// Cuts each ray of the breadth-first integration pass into this many pieces (1, 2 or 4),
+    /// Cuts each ray of the breadth-first (and runs) integration pass into this many pieces (1, 2 or 4),
     /// integrated by neighbouring threads and composited front to back at the end, so that a lone
     /// frame's longest rays take a fraction of the time; 0: by the launch's frame count (4 for one
     /// frame, 2 for two or three, 1 for more, which fill the GPU without). Default 1. With early
     /// ray termination on, pieces behind an opaque front still integrate: the image moves by at
-    /// most 1 − ert per channel (breadth_first.h, integrateSegment). The fused walk ignores it.
+    /// most 1 − ert per channel (breadth_first.h, integrateRuns). The fused walk ignores it.
     void setRaySegments(int segments);
 
     /// Sets the label volume for later composite frames, as CpuRenderer::setLabels: its segment
