@@ -26,7 +26,7 @@ using vx::latencySummary;
 
 int main(int argc, char** argv) {
     CLI::App app{"End-to-end latency of interactive frames from a voxcast server on loopback, as JSON."};
-    std::string data, series, devices = "cpu", server, codec = "jpeg", sampler = "hardware", gpuSkip = "breadth-first", out;
+    std::string data, series, devices = "cpu", server, codec = "jpeg", sampler = "hardware", gpuSkip = "runs", out;
     int raySegments = 0;
     int size = 512, frames = 200, warmup = 10, quality = 85, jpegStrips = 4;
     bool shade = true, preintegrate = true;
@@ -49,7 +49,7 @@ int main(int argc, char** argv) {
     app.add_option("--gpu-skip", gpuSkip, "In-process server's CUDA skipping: fused, breadth-first or runs")
         ->check(CLI::IsMember({"fused", "breadth-first", "runs"}))
         ->capture_default_str();
-    app.add_option("--ray-segments", raySegments, "In-process server's pieces per ray (breadth-first): 0, 1, 2, 4")
+    app.add_option("--ray-segments", raySegments, "In-process server's pieces per ray (breadth-first, runs): 0, 1, 2, 4")
         ->capture_default_str();
     app.add_flag("--shade,!--no-shade", shade, "Gradient shading [default: on]");
     app.add_flag("--preintegrate,!--no-preintegrate", preintegrate, "Pre-integration [default: on]");

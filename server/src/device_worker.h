@@ -23,7 +23,7 @@ struct DeviceWorkerConfig {
     std::string eventEndpoint;                 ///< PUSH: Events to the frontend
     std::vector<std::string> encoderEndpoints; ///< PUSH: EncodeJobs, round-robin over the pool
     int testRenderDelayMs = 0;
-    GpuSkip gpuSkip = GpuSkip::BreadthFirst;  ///< ServerConfig::gpuSkip
+    GpuSkip gpuSkip = GpuSkip::Runs;  ///< ServerConfig::gpuSkip
     int gpuRaySegments = 0;       ///< ServerConfig::gpuRaySegments
     std::function<void(const std::string&)> log;
 };
