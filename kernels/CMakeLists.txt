@@ -2,7 +2,8 @@
 add_library(vx_kernels STATIC
   cpu/cpu_renderer.cpp
   cpu/skip_pyramid.cpp
-  cpu/segments.cpp)
+  cpu/segments.cpp
+  cpu/gradient_volume.cpp)
 target_include_directories(vx_kernels PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(vx_kernels
   PUBLIC vx_common Threads::Threads

@@ -8,6 +8,7 @@
 #include <string>
 #include <variant>
 
+#include "gradient_volume.h"
 #include "skip_pyramid.h"
 #include "vx/core/thread_pool.h"
 #include "vx/kernels/dispatch.h"
@@ -118,6 +119,11 @@ struct CpuRenderer::Impl {
     ThreadPool pool;
     std::optional<SkipPyramid> pyramid;
     Mat4d gradientToPatient;
+    // Central differences for shaded frames (int16 volumes whose values fit, built on the first
+    // shaded float32 frame that asks for it).
+    std::optional<GradientVolume> gradient;
+    bool gradientUnfit = false;
+    const GradientVolume* gradientFor(const RenderOptions& o);
 
     // Tables of the last transfer function, rebuilt only when it or their settings change.
     std::optional<TransferFunction> tablesTf;
@@ -269,6 +275,22 @@ void CpuRenderer::Impl::prepareSegments(const RenderOptions& o, const TransferFu
     }
 }
 
+const GradientVolume* CpuRenderer::Impl::gradientFor(const RenderOptions& o) {
+    if (!o.gradientVolume || o.float64 || !o.shade || o.mode != IntegrationMode::Composite ||
+        gradientUnfit)
+        return nullptr;
+    if (!gradient) {
+        const auto* v = std::get_if<std::vector<std::int16_t>>(&volume->storage());
+        const auto vr = volume->valueRange();
+        if (!v || !GradientVolume::fits(vr[0], vr[1])) {
+            gradientUnfit = true;
+            return nullptr;
+        }
+        gradient.emplace(volume->view<std::int16_t>(), &pool);
+    }
+    return &*gradient;
+}
+
 FrameParams CpuRenderer::prepareFrame(const RenderOptions& o, const TransferFunction& tf) {
     Impl& s = *mImpl;
     const Volume& vol = *s.volume;
@@ -329,6 +351,7 @@ void CpuRenderer::render(const RenderOptions& o, const TransferFunction& tf,
     const FrameParams fp = prepareFrame(o, tf);
     Impl& s = *mImpl;
     const Volume& vol = *s.volume;
+    const GradientVolume* gradient = fp.shade ? s.gradientFor(o) : nullptr;
 
     rgba.resize(std::size_t(o.width) * std::size_t(o.height) * 4);
     const int tilesX = (o.width + kTileSize - 1) / kTileSize;
@@ -343,27 +366,38 @@ void CpuRenderer::render(const RenderOptions& o, const TransferFunction& tf,
             dispatchKernel(fp, o.float64, [&](auto config) {
                 using C = decltype(config);
                 using Real = typename C::Real;
-                const TrilinearSampler<T, Real> sampler{view};
-                s.pool.parallelFor(tilesX * tilesY, [&](int tile) {
-                    const int tx = tile % tilesX, ty = tile / tilesX;
-                    const int x1 = std::min(o.width, (tx + 1) * kTileSize);
-                    const int y1 = std::min(o.height, (ty + 1) * kTileSize);
-                    RenderStats
-                        ts;  // summed here, stored once: neighbouring tiles share cache lines
-                    for (int y = ty * kTileSize; y < y1; ++y) {
-                        for (int x = tx * kTileSize; x < x1; ++x) {
-                            const int i = y * o.width + x;
-                            const PixelStats ps =
-                                renderPixel<TrilinearSampler<T, Real>, typename C::Tf,
-                                            typename C::Mode, typename C::Shade, Real>(
-                                    i, fp, sampler, out + std::size_t(i) * 4);
-                            ts.samplesTaken += ps.taken;
-                            ts.samplesSkipped += ps.skipped;
-                            ts.samplesVisible += ps.visible;
+                const TrilinearSampler<T, Real> plain{view};
+                auto run = [&](const auto& sampler) {
+                    using S = std::decay_t<decltype(sampler)>;
+                    s.pool.parallelFor(tilesX * tilesY, [&](int tile) {
+                        const int tx = tile % tilesX, ty = tile / tilesX;
+                        const int x1 = std::min(o.width, (tx + 1) * kTileSize);
+                        const int y1 = std::min(o.height, (ty + 1) * kTileSize);
+                        RenderStats
+                            ts;  // summed here, stored once: neighbouring tiles share cache lines
+                        for (int y = ty * kTileSize; y < y1; ++y) {
+                            for (int x = tx * kTileSize; x < x1; ++x) {
+                                const int i = y * o.width + x;
+                                const PixelStats ps =
+                                    renderPixel<S, typename C::Tf, typename C::Mode,
+                                                typename C::Shade, Real>(i, fp, sampler,
+                                                                         out + std::size_t(i) * 4);
+                                ts.samplesTaken += ps.taken;
+                                ts.samplesSkipped += ps.skipped;
+                                ts.samplesVisible += ps.visible;
+                            }
                         }
+                        tileStats[std::size_t(tile)] = ts;
+                    });
+                };
+                if constexpr (std::is_same_v<T, std::int16_t> && std::is_same_v<Real, float> &&
+                              C::Shade::kShaded) {
+                    if (gradient) {
+                        run(GradientSampler<Real>{{view}, gradient->data()});
+                        return;
                     }
-                    tileStats[std::size_t(tile)] = ts;
-                });
+                }
+                run(plain);
             });
         },
         vol.storage());

@@ -13,8 +13,10 @@ add_executable(vx_kernels_test
   skip_test.cpp
   cpu_renderer_test.cpp
   convergence_test.cpp
-  breadth_first_test.cpp)
-target_include_directories(vx_kernels_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  breadth_first_test.cpp
+  gradient_volume_test.cpp)
+# gradient_volume.h is the CPU backend's own header (kernels/cpu).
+target_include_directories(vx_kernels_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/kernels/cpu)
 target_compile_definitions(vx_kernels_test PRIVATE VOXCAST_SHARED_DIR="${VOXCAST_SHARED_DIR}")
 target_link_libraries(vx_kernels_test PRIVATE vx_kernels GTest::gtest_main vx_warnings)
 set_target_properties(vx_kernels_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)

@@ -30,6 +30,10 @@ struct RenderOptions {
     bool jitter = false;            ///< jitter ray starts from the 64 × 64 jitter table
     std::vector<Vec4d> clipPlanes;  ///< volume space, visible iff π·(p, 1) > 0; ≤ kMaxClipPlanes
     bool float64 = false;           ///< double arithmetic throughout (the reference path)
+    /// CPU, shaded float32 frames of int16 volumes: central differences from a gradient volume
+    /// (8 bytes a voxel, built on the first such frame and kept; kernels/cpu/gradient_volume.h)
+    /// instead of from the voxels at each sample. The same gradient up to float rounding.
+    bool gradientVolume = true;
     /// Brick edge lengths of the skip pyramid, voxels, fine to coarse (TR §4.2: 8 and 64).
     std::vector<int> brickSizes = {8, 64};
     /// A brick is transparent when the TF's maximum α over its value range is below theta.
