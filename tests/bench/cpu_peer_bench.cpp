@@ -5,6 +5,9 @@
 // does).
 //
 // Usage: vx_cpu_peer_bench VOLUME OUT.json [--size N] [--views N] [--error-views N] [--cache DIR]
+//
+// Timing is interleaved per view (every setting of ours, then every VTK step, view after view), so
+// the machine's load moves both renderers' medians alike.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -219,36 +222,51 @@ int main(int argc, char** argv) {
                 js["oursReferenceMeanRgb"] = meanA / double(a.rgb.size());
                 js["vtkReferenceMeanRgb"] = meanB / double(b.rgb.size());
             }
-            for (const Setting& setting : ourSettings) {
-                    const float step = setting.step;
-                    const bool pre = setting.pre;
-                    std::vector<double> ms, err;
-                    std::vector<float> rgba;
-                    ours.render(oursOptions(cameraFor(0, views), step, pre), sc.tf, rgba);  // warm-up
-                    for (int v = 0; v < views; ++v) {
-                        const auto t0 = std::chrono::steady_clock::now();
-                        ours.render(oursOptions(cameraFor(v, views), step, pre), sc.tf, rgba);
-                        ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
-                    }
-                    for (int v = 0; v < errorViews; ++v) {
-                        ours.render(oursOptions(cameraFor(v, errorViews), step, pre), sc.tf, rgba);
-                        err.push_back(rmse8(toRgb(rgba, size, size), oursRef[v]));
-                    }
-                    js["ours"].push_back({{"step", step}, {"preintegrate", pre}, {"medianMs", median(ms)}, {"rmse", median(err)}});
-                    std::fprintf(stderr, "ours %s step %.2f%s: %.1f ms, rmse %.5f\n", sc.name.c_str(), step, pre ? " pre" : "",
-                                 median(ms), median(err));
-                }
-            for (double step : vtkSteps) {
-                std::vector<double> ms, err;
-                double t = 0;
-                vtk.render(vtkScene(cameraFor(0, views), step));  // warm-up (gradients, tables)
+            // Timing, interleaved: each view renders every one of our settings and then every VTK
+            // step, view after view, so a change in the machine's load between the first view and
+            // the last moves both renderers' medians alike (timed one renderer after the other, a
+            // scene's two halves ran minutes apart). One warm-up frame of each setting first.
+            std::vector<std::vector<double>> oursMs(ourSettings.size()), vtkMs(vtkSteps.size());
+            {
+                std::vector<float> rgba;
+                for (const Setting& setting : ourSettings)
+                    ours.render(oursOptions(cameraFor(0, views), setting.step, setting.pre), sc.tf, rgba);
+                for (double step : vtkSteps) vtk.render(vtkScene(cameraFor(0, views), step));  // gradients, tables
                 for (int v = 0; v < views; ++v) {
-                    vtk.render(vtkScene(cameraFor(v, views), step), &t);
-                    ms.push_back(t);
+                    for (std::size_t i = 0; i < ourSettings.size(); ++i) {
+                        const RenderOptions o = oursOptions(cameraFor(v, views), ourSettings[i].step, ourSettings[i].pre);
+                        const auto t0 = std::chrono::steady_clock::now();
+                        ours.render(o, sc.tf, rgba);
+                        oursMs[i].push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+                    }
+                    for (std::size_t k = 0; k < vtkSteps.size(); ++k) {
+                        double t = 0;
+                        vtk.render(vtkScene(cameraFor(v, views), vtkSteps[k]), &t);
+                        vtkMs[k].push_back(t);
+                    }
                 }
+            }
+            for (std::size_t i = 0; i < ourSettings.size(); ++i) {
+                const float step = ourSettings[i].step;
+                const bool pre = ourSettings[i].pre;
+                std::vector<double> err;
+                std::vector<float> rgba;
+                for (int v = 0; v < errorViews; ++v) {
+                    ours.render(oursOptions(cameraFor(v, errorViews), step, pre), sc.tf, rgba);
+                    err.push_back(rmse8(toRgb(rgba, size, size), oursRef[v]));
+                }
+                js["ours"].push_back({{"step", step}, {"preintegrate", pre}, {"medianMs", median(oursMs[i])},
+                                      {"minMs", *std::min_element(oursMs[i].begin(), oursMs[i].end())}, {"rmse", median(err)}});
+                std::fprintf(stderr, "ours %s step %.2f%s: %.1f ms, rmse %.5f\n", sc.name.c_str(), step, pre ? " pre" : "",
+                             median(oursMs[i]), median(err));
+            }
+            for (std::size_t k = 0; k < vtkSteps.size(); ++k) {
+                const double step = vtkSteps[k];
+                std::vector<double> err;
                 for (int v = 0; v < errorViews; ++v) err.push_back(rmse8(vtk.render(vtkScene(cameraFor(v, errorViews), step)), vtkRef[v]));
-                js["vtk"].push_back({{"stepVoxels", step}, {"sampleDistanceMm", step * voxelMm}, {"medianMs", median(ms)}, {"rmse", median(err)}});
-                std::fprintf(stderr, "vtk  %s step %.2f: %.1f ms, rmse %.5f\n", sc.name.c_str(), step, median(ms), median(err));
+                js["vtk"].push_back({{"stepVoxels", step}, {"sampleDistanceMm", step * voxelMm}, {"medianMs", median(vtkMs[k])},
+                                     {"minMs", *std::min_element(vtkMs[k].begin(), vtkMs[k].end())}, {"rmse", median(err)}});
+                std::fprintf(stderr, "vtk  %s step %.2f: %.1f ms, rmse %.5f\n", sc.name.c_str(), step, median(vtkMs[k]), median(err));
             }
             // Speed-up at equal or lower error: for each VTK setting, our fastest setting whose error
             // is no larger.
