@@ -226,7 +226,12 @@ int main(int argc, char** argv) {
             // step, view after view, so a change in the machine's load between the first view and
             // the last moves both renderers' medians alike (timed one renderer after the other, a
             // scene's two halves ran minutes apart). One warm-up frame of each setting first.
+            // Besides the wall clock, each frame's process CPU time (all threads): on a loaded machine
+            // (this one is shared), wall time depends on what else runs at that moment, CPU time far
+            // less; a renderer's CPU time over its thread count is its wall time on an idle machine
+            // at perfect parallel efficiency.
             std::vector<std::vector<double>> oursMs(ourSettings.size()), vtkMs(vtkSteps.size());
+            std::vector<std::vector<double>> oursCpuMs(ourSettings.size()), vtkCpuMs(vtkSteps.size());
             {
                 std::vector<float> rgba;
                 for (const Setting& setting : ourSettings)
@@ -235,14 +240,17 @@ int main(int argc, char** argv) {
                 for (int v = 0; v < views; ++v) {
                     for (std::size_t i = 0; i < ourSettings.size(); ++i) {
                         const RenderOptions o = oursOptions(cameraFor(v, views), ourSettings[i].step, ourSettings[i].pre);
+                        const double c0 = test::processCpuMs();
                         const auto t0 = std::chrono::steady_clock::now();
                         ours.render(o, sc.tf, rgba);
                         oursMs[i].push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+                        oursCpuMs[i].push_back(test::processCpuMs() - c0);
                     }
                     for (std::size_t k = 0; k < vtkSteps.size(); ++k) {
-                        double t = 0;
-                        vtk.render(vtkScene(cameraFor(v, views), vtkSteps[k]), &t);
+                        double t = 0, c = 0;
+                        vtk.render(vtkScene(cameraFor(v, views), vtkSteps[k]), &t, &c);
                         vtkMs[k].push_back(t);
+                        vtkCpuMs[k].push_back(c);
                     }
                 }
             }
@@ -256,17 +264,20 @@ int main(int argc, char** argv) {
                     err.push_back(rmse8(toRgb(rgba, size, size), oursRef[v]));
                 }
                 js["ours"].push_back({{"step", step}, {"preintegrate", pre}, {"medianMs", median(oursMs[i])},
-                                      {"minMs", *std::min_element(oursMs[i].begin(), oursMs[i].end())}, {"rmse", median(err)}});
-                std::fprintf(stderr, "ours %s step %.2f%s: %.1f ms, rmse %.5f\n", sc.name.c_str(), step, pre ? " pre" : "",
-                             median(oursMs[i]), median(err));
+                                      {"minMs", *std::min_element(oursMs[i].begin(), oursMs[i].end())}, {"medianCpuMs", median(oursCpuMs[i])},
+                                      {"rmse", median(err)}});
+                std::fprintf(stderr, "ours %s step %.2f%s: %.1f ms (CPU %.1f ms), rmse %.5f\n", sc.name.c_str(), step,
+                             pre ? " pre" : "", median(oursMs[i]), median(oursCpuMs[i]), median(err));
             }
             for (std::size_t k = 0; k < vtkSteps.size(); ++k) {
                 const double step = vtkSteps[k];
                 std::vector<double> err;
                 for (int v = 0; v < errorViews; ++v) err.push_back(rmse8(vtk.render(vtkScene(cameraFor(v, errorViews), step)), vtkRef[v]));
                 js["vtk"].push_back({{"stepVoxels", step}, {"sampleDistanceMm", step * voxelMm}, {"medianMs", median(vtkMs[k])},
-                                     {"minMs", *std::min_element(vtkMs[k].begin(), vtkMs[k].end())}, {"rmse", median(err)}});
-                std::fprintf(stderr, "vtk  %s step %.2f: %.1f ms, rmse %.5f\n", sc.name.c_str(), step, median(vtkMs[k]), median(err));
+                                     {"minMs", *std::min_element(vtkMs[k].begin(), vtkMs[k].end())}, {"medianCpuMs", median(vtkCpuMs[k])},
+                                     {"rmse", median(err)}});
+                std::fprintf(stderr, "vtk  %s step %.2f: %.1f ms (CPU %.1f ms), rmse %.5f\n", sc.name.c_str(), step, median(vtkMs[k]),
+                             median(vtkCpuMs[k]), median(err));
             }
             // Speed-up at equal or lower error: for each VTK setting, our fastest setting whose error
             // is no larger.
@@ -284,6 +295,21 @@ int main(int argc, char** argv) {
                                {"speedup", best > 0 ? v["medianMs"].get<double>() / best : 0.0}});
             }
             js["equalError"] = cmp;
+            // The same comparison by CPU time per frame (see above).
+            json cmpCpu = json::array();
+            for (const auto& v : js["vtk"]) {
+                double best = -1;
+                json bestCfg;
+                for (const auto& o : js["ours"])
+                    if (o["rmse"].get<double>() <= v["rmse"].get<double>() && (best < 0 || o["medianCpuMs"].get<double>() < best)) {
+                        best = o["medianCpuMs"].get<double>();
+                        bestCfg = o;
+                    }
+                cmpCpu.push_back({{"vtkStepVoxels", v["stepVoxels"]}, {"vtkCpuMs", v["medianCpuMs"]}, {"vtkRmse", v["rmse"]},
+                                  {"oursAtEqualOrLowerError", bestCfg},
+                                  {"speedup", best > 0 ? v["medianCpuMs"].get<double>() / best : 0.0}});
+            }
+            js["equalErrorCpuTime"] = cmpCpu;
             js["loadAverageAtEnd"] = loadAverage();
             out["scenes"].push_back(js);
         }

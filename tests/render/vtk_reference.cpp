@@ -90,7 +90,7 @@ VtkVolumeRenderer::VtkVolumeRenderer(const Volume& volume) : mImpl(std::make_uni
 
 VtkVolumeRenderer::~VtkVolumeRenderer() = default;
 
-RgbImage VtkVolumeRenderer::render(const VtkScene& s, double* renderMs) {
+RgbImage VtkVolumeRenderer::render(const VtkScene& s, double* renderMs, double* renderCpuMs) {
     Impl& m = *mImpl;
     if (!m.mapper || m.mapperKind != s.mapper) {
         if (s.mapper == VtkMapper::Gpu) {
@@ -140,11 +140,13 @@ RgbImage VtkVolumeRenderer::render(const VtkScene& s, double* renderMs) {
     applyCamera(m.renderer->GetActiveCamera(), s.camera);
     m.window->SetSize(s.width, s.height);
 
+    const double c0 = processCpuMs();
     const auto t0 = std::chrono::steady_clock::now();
     m.window->Render();
     vtkNew<vtkUnsignedCharArray> px;
     m.window->GetPixelData(0, 0, s.width - 1, s.height - 1, 0, px);  // back buffer, RGB
     if (renderMs) *renderMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    if (renderCpuMs) *renderCpuMs = processCpuMs() - c0;
     if (px->GetNumberOfValues() != vtkIdType(s.width) * s.height * 3)
         throw std::runtime_error("VTK reference: unexpected framebuffer size");
     RgbImage img{s.width, s.height, std::vector<float>(static_cast<std::size_t>(s.width) * s.height * 3)};

@@ -2,6 +2,7 @@
 // VTK's ray casters as the reference renderer (DESIGN.md §8, STYLE.md G9c): the same volume, camera,
 // transfer function and sample distance, jitter off, rendered offscreen (needs an X display: run
 // under scripts/with-xvfb.sh).
+#include <ctime>
 #include <memory>
 #include <vector>
 
@@ -12,6 +13,14 @@
 #include "vx/volume/volume.h"
 
 namespace vx::test {
+
+/// CPU time of this process so far, all its threads, ms (CLOCK_PROCESS_CPUTIME_ID): what a frame
+/// costs whatever else the machine runs.
+inline double processCpuMs() {
+    timespec ts{};
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return double(ts.tv_sec) * 1e3 + double(ts.tv_nsec) * 1e-6;
+}
 
 enum class VtkMapper { FixedPoint, Gpu };
 
@@ -38,7 +47,10 @@ public:
 
     /// Renders one frame and reads it back. `renderMs`, if given, receives the wall time of the
     /// whole frame (render and read-back), as a client would see it.
-    RgbImage render(const VtkScene& scene, double* renderMs = nullptr);
+    /// `renderMs`: wall time of the frame (Render and read-back); `renderCpuMs`: the process's CPU
+    /// time over the same span (all threads: the ray cast's and Mesa's), which machine load does not
+    /// stretch.
+    RgbImage render(const VtkScene& scene, double* renderMs = nullptr, double* renderCpuMs = nullptr);
 
 private:
     struct Impl;
