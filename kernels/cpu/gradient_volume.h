@@ -8,14 +8,15 @@
 /// S(p − e_a)) of the trilinear field S with its taps clamped to the box, for every p in the box
 /// (per axis: in the interior both are the interpolated voxel differences; in the first and last
 /// cell the clamped tap is the face voxel on both sides, e.g. ½·(lerp(v1, v2, f) − v0) =
-/// lerp(½(v1 − v0), ½(v2 − v0), f)). So GradientSampler::centralDifference gives the value
-/// TrilinearSampler::centralDifference gives, up to the rounding of the float lerps' order, and
-/// one 8-byte tap per corner replaces the 32 voxel fetches (48 near faces) of the fused path.
+/// lerp(½(v1 − v0), ½(v2 − v0), f)). GradientSampler::centralDifference uses it in the interior,
+/// where it reproduces TrilinearSampler::centralDifference bit for bit (the same differences and
+/// lerps), one 8-byte tap per corner replacing the 32 voxel fetches of the fused path; near faces
+/// it takes the base's six taps (so the clamp-extended faces are for completeness: tests hold the
+/// whole volume to the on-the-fly differences).
 ///
 /// @warning Only for int16 volumes whose value span max − min is at most 32767 (every D then fits
 /// in int16 exactly: CT in HU does); GradientVolume::fits says. 8 bytes a voxel.
 
-#include <array>
 #include <cstdint>
 #include <cstring>
 #include <vector>
@@ -58,77 +59,65 @@ private:
 /// the lines its value fetch loaded) was measured 4–7 % slower (PERF_NOTES.md, third session).
 template <class Real>
 struct GradientSampler : TrilinearSampler<std::int16_t, Real> {
+    using Base = TrilinearSampler<std::int16_t, Real>;
     const std::int16_t* grad = nullptr;  ///< GradientVolume::data() of the same volume
 
-#if defined(VX_GRADIENT_SSE2)
-    /// The four lanes {Dx, Dy, Dz, v} interpolated trilinearly at p (clamped as the base sampler
-    /// clamps), float, x-lerps first, then y, then z. Needs sx == 1 (the corner pair (x, x + 1)
-    /// of a row is then 16 contiguous bytes).
-    VX_ALWAYS_INLINE std::array<float, 4> lanes(const Vec3<float>& p) const {
-        int i0[3];
-        float f[3];
-        for (int a = 0; a < 3; ++a) {
-            const float c = vxClamp(p[a], 0.0f, this->hi[a]);
-            int i = int(c);
-            if (i > this->last[a]) i = this->last[a];
-            i0[a] = i;
-            f[a] = c - float(i);
-        }
-        const std::int16_t* b =
-            grad + 4 * ((std::int64_t(i0[2]) * this->vol.ny + i0[1]) * this->vol.nx + i0[0]);
-        const std::int64_t ty = 4 * this->sy, tz = 4 * this->sz;
-        auto row = [&](std::int64_t o) {
-            const __m128i q = _mm_loadu_si128(reinterpret_cast<const __m128i*>(b + o));
-            const __m128 lo = _mm_cvtepi32_ps(_mm_srai_epi32(_mm_unpacklo_epi16(q, q), 16));
-            const __m128 up = _mm_cvtepi32_ps(_mm_srai_epi32(_mm_unpackhi_epi16(q, q), 16));
-            return _mm_add_ps(lo, _mm_mul_ps(_mm_sub_ps(up, lo), _mm_set1_ps(f[0])));
-        };
-        const __m128 c00 = row(0), c10 = row(ty), c01 = row(tz), c11 = row(tz + ty);
-        const __m128 fy = _mm_set1_ps(f[1]);
-        const __m128 c0 = _mm_add_ps(c00, _mm_mul_ps(_mm_sub_ps(c10, c00), fy));
-        const __m128 c1 = _mm_add_ps(c01, _mm_mul_ps(_mm_sub_ps(c11, c01), fy));
-        const __m128 g = _mm_add_ps(c0, _mm_mul_ps(_mm_sub_ps(c1, c0), _mm_set1_ps(f[2])));
-        alignas(16) std::array<float, 4> out;
-        _mm_store_ps(out.data(), g);
-        return out;
-    }
-#endif
-
-    /// ½·trilinear(D) at p clamped to the box: the central difference (see the file's note).
+    /// TrilinearSampler::centralDifference, bit for bit: where it interpolates voxel differences
+    /// (the interior) the same differences (exact in int16 and in float) go through the same
+    /// lerps in the same order per component — x, y, z for the x component; y, x, z for y;
+    /// z, x, y for z — four lanes at a time, from 4 × 16-byte loads instead of 32 voxel fetches
+    /// and 24 subtractions; near faces, and for double or without SSE2, it is the base's.
     VX_ALWAYS_INLINE Vec3<Real> centralDifference(const Vec3<Real>& p) const {
-        int i0[3];
-        Real f[3];
-        for (int a = 0; a < 3; ++a) {
-            const Real c = vxClamp(p[a], Real(0), this->hi[a]);
-            int i = int(c);
-            if (i > this->last[a]) i = this->last[a];
-            i0[a] = i;
-            f[a] = c - Real(i);
-        }
-        const std::int64_t base =
-            (std::int64_t(i0[2]) * this->vol.ny + i0[1]) * this->vol.nx + i0[0];
-        const std::int16_t* b = grad + 4 * base;
-        const std::int64_t tx = 4 * this->sx, ty = 4 * this->sy, tz = 4 * this->sz;  // tap strides
 #if defined(VX_GRADIENT_SSE2)
         if constexpr (std::is_same_v<Real, float>) {
-            if (tx == 4) {
-                const std::array<float, 4> g = lanes(p);
-                return Vec3<Real>{g[0] * 0.5f, g[1] * 0.5f, g[2] * 0.5f};
+            const Real* in = this->inner;
+            if (p.x >= 1.0f && p.y >= 1.0f && p.z >= 1.0f && p.x < in[0] && p.y < in[1] &&
+                p.z < in[2]) {  // the base's interior test; inside, sx == 1
+                const int ix = int(p.x), iy = int(p.y), iz = int(p.z);
+                const __m128 fx = _mm_set1_ps(p.x - float(ix));
+                const __m128 fy = _mm_set1_ps(p.y - float(iy));
+                const __m128 fz = _mm_set1_ps(p.z - float(iz));
+                const std::int16_t* b =
+                    grad + 4 * ((std::int64_t(iz) * this->vol.ny + iy) * this->vol.nx + ix);
+                const std::int64_t ty = 4 * this->sy, tz = 4 * this->sz;
+                // Corner c[x][y][z] of the cell, lanes {Dx, Dy, Dz, v} as float.
+                __m128 c[2][2][2];
+                auto row = [&](std::int64_t o, int y, int z) {
+                    const __m128i q = _mm_loadu_si128(reinterpret_cast<const __m128i*>(b + o));
+                    c[0][y][z] = _mm_cvtepi32_ps(_mm_srai_epi32(_mm_unpacklo_epi16(q, q), 16));
+                    c[1][y][z] = _mm_cvtepi32_ps(_mm_srai_epi32(_mm_unpackhi_epi16(q, q), 16));
+                };
+                row(0, 0, 0);
+                row(ty, 1, 0);
+                row(tz, 0, 1);
+                row(ty + tz, 1, 1);
+                auto lerp = [](__m128 a, __m128 e, __m128 f) {
+                    return _mm_add_ps(a, _mm_mul_ps(_mm_sub_ps(e, a), f));
+                };
+                // x: along x, then y, then z (lane 0).
+                const __m128 gx = lerp(
+                    lerp(lerp(c[0][0][0], c[1][0][0], fx), lerp(c[0][1][0], c[1][1][0], fx), fy),
+                    lerp(lerp(c[0][0][1], c[1][0][1], fx), lerp(c[0][1][1], c[1][1][1], fx), fy),
+                    fz);
+                // y: along y, then x, then z (lane 1).
+                const __m128 gy = lerp(
+                    lerp(lerp(c[0][0][0], c[0][1][0], fy), lerp(c[1][0][0], c[1][1][0], fy), fx),
+                    lerp(lerp(c[0][0][1], c[0][1][1], fy), lerp(c[1][0][1], c[1][1][1], fy), fx),
+                    fz);
+                // z: along z, then x, then y (lane 2).
+                const __m128 gz = lerp(
+                    lerp(lerp(c[0][0][0], c[0][0][1], fz), lerp(c[1][0][0], c[1][0][1], fz), fx),
+                    lerp(lerp(c[0][1][0], c[0][1][1], fz), lerp(c[1][1][0], c[1][1][1], fz), fx),
+                    fy);
+                alignas(16) float ox[4], oy[4], oz[4];
+                _mm_store_ps(ox, gx);
+                _mm_store_ps(oy, gy);
+                _mm_store_ps(oz, gz);
+                return Vec3<Real>{ox[0] * 0.5f, oy[1] * 0.5f, oz[2] * 0.5f};
             }
         }
 #endif
-        Real g[3];
-        for (int a = 0; a < 3; ++a) {
-            auto at = [&](std::int64_t o) { return Real(b[o + a]); };
-            const Real c00 = at(0) + (at(tx) - at(0)) * f[0];
-            const Real c10 = at(ty) + (at(ty + tx) - at(ty)) * f[0];
-            const Real c01 = at(tz) + (at(tz + tx) - at(tz)) * f[0];
-            const Real c11 = at(tz + ty) + (at(tz + ty + tx) - at(tz + ty)) * f[0];
-            const Real c0 = c00 + (c10 - c00) * f[1];
-            const Real c1 = c01 + (c11 - c01) * f[1];
-            g[a] = (c0 + (c1 - c0) * f[2]) * Real(0.5);
-        }
-        return Vec3<Real>{g[0], g[1], g[2]};
+        return Base::centralDifference(p);
     }
 };
 

@@ -1,12 +1,12 @@
-// The CPU gradient volume (kernels/cpu/gradient_volume.h): its central differences against the
-// on-the-fly ones of TrilinearSampler, and shaded frames with it against frames without it.
+// The CPU gradient volume (kernels/cpu/gradient_volume.h): its sampler's central differences
+// against the on-the-fly ones of TrilinearSampler (bit for bit), its data against the exact central
+// differences (faces included), and shaded frames with it against frames without it.
 
 #include "gradient_volume.h"
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <cfloat>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -17,12 +17,38 @@
 namespace vx {
 namespace {
 
-// The float paths differ from each other and from exact arithmetic only by rounding: every D is
-// an integer (exact in float), each path is 7 lerps per component (fused: the same lerps in another
-// order; near faces: two 7-lerp samples subtracted), each lerp rounding once at magnitudes ≤ the
-// volume's value span. So |error| ≤ ~16 float ulps of the span; we name the bound
-// 16 · FLT_EPSILON · span (span 4095 HU: 7.8e-3 HU against gradients of 1–4000 HU/voxel).
-double gradientBound(double span) { return 16.0 * double(FLT_EPSILON) * span; }
+// The gradient volume's lanes, interpolated trilinearly in double, against the double on-the-fly
+// central differences (clamped taps): equal in exact arithmetic everywhere in the box (the file
+// note of gradient_volume.h), so only double rounding remains: 1e-9 of the value span.
+double lanesBound(double span) { return 1e-9 * std::max(span, 1.0); }
+
+/// ½·trilinear(D_a) of the gradient volume at p (in the box), double.
+Vec3<double> lanesAt(const GradientVolume& gv, const Vec3<double>& p) {
+    const int n[3] = {gv.nx, gv.ny, gv.nz};
+    int i0[3], i1[3];
+    double f[3];
+    for (int a = 0; a < 3; ++a) {
+        i0[a] = std::min(int(p[a]), std::max(n[a] - 2, 0));
+        i1[a] = std::min(i0[a] + 1, n[a] - 1);
+        f[a] = p[a] - i0[a];
+    }
+    auto at = [&](int x, int y, int z, int lane) {
+        return double(gv.data()[4 * ((std::size_t(z) * gv.ny + y) * gv.nx + x) + lane]);
+    };
+    Vec3<double> g;
+    for (int lane = 0; lane < 3; ++lane) {
+        double s = 0;
+        for (int k = 0; k < 8; ++k) {
+            const int x = k & 1 ? i1[0] : i0[0], y = k & 2 ? i1[1] : i0[1],
+                      z = k & 4 ? i1[2] : i0[2];
+            const double w =
+                (k & 1 ? f[0] : 1 - f[0]) * (k & 2 ? f[1] : 1 - f[1]) * (k & 4 ? f[2] : 1 - f[2]);
+            s += w * at(x, y, z, lane);
+        }
+        g[lane] = 0.5 * s;
+    }
+    return g;
+}
 
 /// A CT-like int16 volume of the given dims: noise over a range of 4095 HU (so every voxel
 /// difference is large and random).
@@ -39,7 +65,7 @@ void expectSameDifferences(const Volume& v, int points, std::uint32_t seed) {
     const TrilinearSampler<std::int16_t, float> onTheFly{view};
     const TrilinearSampler<std::int16_t, double> exact{view};
     const auto range = v.valueRange();
-    const double bound = gradientBound(range[1] - range[0]);
+    const double bound = lanesBound(range[1] - range[0]);
     std::mt19937 rng(seed);
     // Inside the box, on its faces and edges (where the six-tap path clamps), and in the first and
     // last cells.
@@ -65,11 +91,13 @@ void expectSameDifferences(const Volume& v, int points, std::uint32_t seed) {
         const Vec3<float> a = fast.centralDifference(p);
         const Vec3<float> b = onTheFly.centralDifference(p);
         const Vec3<double> e = exact.centralDifference(Vec3<double>(p));
+        const Vec3<double> l = lanesAt(gv, Vec3<double>(p));
         for (int c = 0; c < 3; ++c) {
-            worst = std::max(worst, std::abs(double(a[c]) - e[c]));
-            ASSERT_LE(std::abs(double(a[c]) - e[c]), bound)
-                << "axis " << c << " at " << p.x << ", " << p.y << ", " << p.z;
-            ASSERT_LE(std::abs(double(a[c]) - double(b[c])), 2 * bound)
+            // The sampler: the on-the-fly float differences bit for bit.
+            ASSERT_EQ(a[c], b[c]) << "axis " << c << " at " << p.x << ", " << p.y << ", " << p.z;
+            // The data: its interpolated lanes are the central differences, faces included.
+            worst = std::max(worst, std::abs(l[c] - e[c]));
+            ASSERT_LE(std::abs(l[c] - e[c]), bound)
                 << "axis " << c << " at " << p.x << ", " << p.y << ", " << p.z;
         }
         ASSERT_EQ(fast(p), onTheFly(p));  // values are the base sampler's (the same code)
@@ -78,7 +106,7 @@ void expectSameDifferences(const Volume& v, int points, std::uint32_t seed) {
     for (std::size_t i = 0; i < v.voxelCount(); ++i)
         ASSERT_EQ(gv.data()[4 * i + 3], view.voxels[i]);
     ::testing::Test::RecordProperty("worstAbsError", std::to_string(worst));
-    std::printf("[ gradient volume: worst |error| %.3g, bound %.3g ]\n", worst, bound);
+    std::printf("[ gradient volume lanes: worst |error| %.3g, bound %.3g ]\n", worst, bound);
 }
 
 TEST(GradientVolume, EqualsTheOnTheFlyCentralDifferences) {
@@ -106,9 +134,7 @@ TEST(GradientVolume, ExtremeValuesWithinTheSpanLimit) {
 }
 
 // Shaded frames with the gradient volume against frames without it, on the CT-like volume: the
-// samples are the same, the gradient differs by rounding (above), which moves a normalised normal
-// by ~1e-6 where |∇| ≥ 1 HU/voxel and the shading by less. 1e-5 on the worst channel (the
-// float32-vs-float64 tolerance of render_precision_test.cpp is 1e-4), 1e-7 on the mean.
+// same samples and, by the sampler's bit-equality above, the same image bit for bit.
 TEST(GradientVolume, ShadedFramesMatchTheOnTheFlyGradient) {
     const Volume v = test::makeCtLikeVolume();
     const TransferFunction tf({{-1024, 0, 0, 0, 0},
@@ -136,8 +162,7 @@ TEST(GradientVolume, ShadedFramesMatchTheOnTheFlyGradient) {
             std::printf("[ shaded frame, pre %d: max |with - without| %.3g, mean %.3g ]\n",
                         int(pre), double(test::maxAbsDiff(with, without)),
                         test::meanAbsDiff(with, without));
-            EXPECT_LE(test::maxAbsDiff(with, without), 1e-5f) << "pre " << pre;
-            EXPECT_LE(test::meanAbsDiff(with, without), 1e-7) << "pre " << pre;
+            EXPECT_EQ(test::maxAbsDiff(with, without), 0.0f) << "pre " << pre;
             EXPECT_EQ(sw.samplesTaken, so.samplesTaken);
             EXPECT_GT(test::meanAlpha(with), 0.05);  // the frame shows something
         }
