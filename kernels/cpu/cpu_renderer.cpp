@@ -121,9 +121,9 @@ struct CpuRenderer::Impl {
     Mat4d gradientToPatient;
     // Central differences for shaded frames (int16 volumes whose values fit, built on the first
     // shaded float32 frame that asks for it).
-    std::optional<GradientVolume> gradient;
+    std::optional<CpuGradientVolume> gradient;
     bool gradientUnfit = false;
-    const GradientVolume* gradientFor(const RenderOptions& o);
+    const CpuGradientVolume* gradientFor(const RenderOptions& o);
 
     // Tables of the last transfer function, rebuilt only when it or their settings change.
     std::optional<TransferFunction> tablesTf;
@@ -275,14 +275,14 @@ void CpuRenderer::Impl::prepareSegments(const RenderOptions& o, const TransferFu
     }
 }
 
-const GradientVolume* CpuRenderer::Impl::gradientFor(const RenderOptions& o) {
+const CpuGradientVolume* CpuRenderer::Impl::gradientFor(const RenderOptions& o) {
     if (!o.gradientVolume || o.float64 || !o.shade || o.mode != IntegrationMode::Composite ||
         gradientUnfit)
         return nullptr;
     if (!gradient) {
         const auto* v = std::get_if<std::vector<std::int16_t>>(&volume->storage());
         const auto vr = volume->valueRange();
-        if (!v || !GradientVolume::fits(vr[0], vr[1])) {
+        if (!v || !CpuGradientVolume::fits(vr[0], vr[1])) {
             gradientUnfit = true;
             return nullptr;
         }
@@ -351,7 +351,7 @@ void CpuRenderer::render(const RenderOptions& o, const TransferFunction& tf,
     const FrameParams fp = prepareFrame(o, tf);
     Impl& s = *mImpl;
     const Volume& vol = *s.volume;
-    const GradientVolume* gradient = fp.shade ? s.gradientFor(o) : nullptr;
+    const CpuGradientVolume* gradient = fp.shade ? s.gradientFor(o) : nullptr;
 
     rgba.resize(std::size_t(o.width) * std::size_t(o.height) * 4);
     const int tilesX = (o.width + kTileSize - 1) / kTileSize;
@@ -393,7 +393,7 @@ void CpuRenderer::render(const RenderOptions& o, const TransferFunction& tf,
                 if constexpr (std::is_same_v<T, std::int16_t> && std::is_same_v<Real, float> &&
                               C::Shade::kShaded) {
                     if (gradient) {
-                        run(GradientSampler<Real>{{view}, gradient->data()});
+                        run(CpuGradientSampler<Real>{{view}, gradient->data()});
                         return;
                     }
                 }

@@ -6,7 +6,7 @@
 
 namespace vx {
 
-GradientVolume::GradientVolume(const VolumeView<std::int16_t>& v, ThreadPool* pool)
+CpuGradientVolume::CpuGradientVolume(const VolumeView<std::int16_t>& v, ThreadPool* pool)
     : nx(v.nx), ny(v.ny), nz(v.nz) {
     mData.resize(std::size_t(nx) * std::size_t(ny) * std::size_t(nz) * 4);
     const std::int64_t sy = nx, sz = std::int64_t(nx) * ny;

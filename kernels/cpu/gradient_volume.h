@@ -8,14 +8,14 @@
 /// S(p − e_a)) of the trilinear field S with its taps clamped to the box, for every p in the box
 /// (per axis: in the interior both are the interpolated voxel differences; in the first and last
 /// cell the clamped tap is the face voxel on both sides, e.g. ½·(lerp(v1, v2, f) − v0) =
-/// lerp(½(v1 − v0), ½(v2 − v0), f)). GradientSampler::centralDifference uses it in the interior,
-/// where it reproduces TrilinearSampler::centralDifference bit for bit (the same differences and
-/// lerps), one 8-byte tap per corner replacing the 32 voxel fetches of the fused path; near faces
-/// it takes the base's six taps (so the clamp-extended faces are for completeness: tests hold the
-/// whole volume to the on-the-fly differences).
+/// lerp(½(v1 − v0), ½(v2 − v0), f)). CpuGradientSampler::centralDifference uses it in the
+/// interior, where it reproduces TrilinearSampler::centralDifference bit for bit (the same
+/// differences and lerps), one 8-byte tap per corner replacing the 32 voxel fetches of the fused
+/// path; near faces it takes the base's six taps (so the clamp-extended faces are for
+/// completeness: tests hold the whole volume to the on-the-fly differences).
 ///
 /// @warning Only for int16 volumes whose value span max − min is at most 32767 (every D then fits
-/// in int16 exactly: CT in HU does); GradientVolume::fits says. 8 bytes a voxel.
+/// in int16 exactly: CT in HU does); CpuGradientVolume::fits says. 8 bytes a voxel.
 
 #include <cstdint>
 #include <cstring>
@@ -34,15 +34,16 @@ namespace vx {
 
 class ThreadPool;
 
-/// The interleaved {Dx, Dy, Dz, v} volume of one int16 volume.
-class GradientVolume {
+/// The interleaved {Dx, Dy, Dz, v} volume of one int16 volume. (Cpu: the CUDA backend has its own
+/// GradientVolume, kernels/cuda/device_textures.h, and both link into one program.)
+class CpuGradientVolume {
 public:
     /// Whether a volume of values in [lo, hi] fits (every difference representable in int16).
     static bool fits(double lo, double hi) { return hi - lo <= 32767.0; }
 
-    GradientVolume() = default;
+    CpuGradientVolume() = default;
     /// Builds it from `v` (int16, fits()), slices in parallel on `pool` (nullptr: this thread).
-    GradientVolume(const VolumeView<std::int16_t>& v, ThreadPool* pool);
+    CpuGradientVolume(const VolumeView<std::int16_t>& v, ThreadPool* pool);
 
     const std::int16_t* data() const { return mData.data(); }
     bool empty() const { return mData.empty(); }
@@ -53,14 +54,14 @@ private:
     std::vector<std::int16_t> mData;  ///< 4 lanes a voxel, x fastest, then y, then z
 };
 
-/// TrilinearSampler for int16 volumes whose central differences come from a GradientVolume
+/// TrilinearSampler for int16 volumes whose central differences come from a CpuGradientVolume
 /// (shading.h takes centralDifference when a sampler has it). Values are the base sampler's, from
 /// the int16 volume: taking them from the fourth lane instead (so that a sample's gradient taps hit
 /// the lines its value fetch loaded) was measured 4–7 % slower (PERF_NOTES.md, third session).
 template <class Real>
-struct GradientSampler : TrilinearSampler<std::int16_t, Real> {
+struct CpuGradientSampler : TrilinearSampler<std::int16_t, Real> {
     using Base = TrilinearSampler<std::int16_t, Real>;
-    const std::int16_t* grad = nullptr;  ///< GradientVolume::data() of the same volume
+    const std::int16_t* grad = nullptr;  ///< CpuGradientVolume::data() of the same volume
 
     /// TrilinearSampler::centralDifference, bit for bit: where it interpolates voxel differences
     /// (the interior) the same differences (exact in int16 and in float) go through the same

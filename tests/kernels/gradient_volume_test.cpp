@@ -23,7 +23,7 @@ namespace {
 double lanesBound(double span) { return 1e-9 * std::max(span, 1.0); }
 
 /// ½·trilinear(D_a) of the gradient volume at p (in the box), double.
-Vec3<double> lanesAt(const GradientVolume& gv, const Vec3<double>& p) {
+Vec3<double> lanesAt(const CpuGradientVolume& gv, const Vec3<double>& p) {
     const int n[3] = {gv.nx, gv.ny, gv.nz};
     int i0[3], i1[3];
     double f[3];
@@ -60,8 +60,8 @@ Volume noiseVolume(std::array<int, 3> dims, std::uint32_t seed) {
 
 void expectSameDifferences(const Volume& v, int points, std::uint32_t seed) {
     const VolumeView<std::int16_t> view = v.view<std::int16_t>();
-    const GradientVolume gv(view, nullptr);
-    const GradientSampler<float> fast{{view}, gv.data()};
+    const CpuGradientVolume gv(view, nullptr);
+    const CpuGradientSampler<float> fast{{view}, gv.data()};
     const TrilinearSampler<std::int16_t, float> onTheFly{view};
     const TrilinearSampler<std::int16_t, double> exact{view};
     const auto range = v.valueRange();
@@ -109,11 +109,11 @@ void expectSameDifferences(const Volume& v, int points, std::uint32_t seed) {
     std::printf("[ gradient volume lanes: worst |error| %.3g, bound %.3g ]\n", worst, bound);
 }
 
-TEST(GradientVolume, EqualsTheOnTheFlyCentralDifferences) {
+TEST(CpuGradientVolume, EqualsTheOnTheFlyCentralDifferences) {
     expectSameDifferences(noiseVolume({23, 17, 19}, 3), 20000, 1);
 }
 
-TEST(GradientVolume, EqualsTheOnTheFlyCentralDifferencesOnThinVolumes) {
+TEST(CpuGradientVolume, EqualsTheOnTheFlyCentralDifferencesOnThinVolumes) {
     // Axes of 1, 2 and 3 voxels: no interior at all, so every point takes the clamped taps.
     for (const std::array<int, 3> dims :
          {std::array<int, 3>{1, 9, 7}, std::array<int, 3>{2, 3, 5}, std::array<int, 3>{6, 1, 2},
@@ -123,10 +123,10 @@ TEST(GradientVolume, EqualsTheOnTheFlyCentralDifferencesOnThinVolumes) {
     }
 }
 
-TEST(GradientVolume, ExtremeValuesWithinTheSpanLimit) {
+TEST(CpuGradientVolume, ExtremeValuesWithinTheSpanLimit) {
     // A span of exactly 32767 (the limit of fits()): differences reach ±32767 without wrapping.
-    EXPECT_TRUE(GradientVolume::fits(-1024, 31743));
-    EXPECT_FALSE(GradientVolume::fits(-1024, 31744));
+    EXPECT_TRUE(CpuGradientVolume::fits(-1024, 31743));
+    EXPECT_FALSE(CpuGradientVolume::fits(-1024, 31744));
     const Volume v = test::makeInt16Volume({9, 8, 7}, {1, 1, 1}, [](int x, int y, int z) {
         return ((x + y + z) % 2) ? 31743 : -1024;
     });
@@ -135,7 +135,7 @@ TEST(GradientVolume, ExtremeValuesWithinTheSpanLimit) {
 
 // Shaded frames with the gradient volume against frames without it, on the CT-like volume: the
 // same samples and, by the sampler's bit-equality above, the same image bit for bit.
-TEST(GradientVolume, ShadedFramesMatchTheOnTheFlyGradient) {
+TEST(CpuGradientVolume, ShadedFramesMatchTheOnTheFlyGradient) {
     const Volume v = test::makeCtLikeVolume();
     const TransferFunction tf({{-1024, 0, 0, 0, 0},
                                {-200, 0, 0, 0, 0},
@@ -169,7 +169,7 @@ TEST(GradientVolume, ShadedFramesMatchTheOnTheFlyGradient) {
     }
 }
 
-TEST(GradientVolume, VolumesBeyondTheSpanRenderWithoutIt) {
+TEST(CpuGradientVolume, VolumesBeyondTheSpanRenderWithoutIt) {
     // Values spanning more than 32767: the renderer falls back to the on-the-fly differences, so
     // the frames with and without the option are bit-identical.
     const Volume v = test::makeInt16Volume({20, 18, 16}, {1, 1, 1}, [](int x, int y, int z) {
