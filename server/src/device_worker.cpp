@@ -148,8 +148,8 @@ int deviceMaxSeries(const DeviceSpec& spec, int gpuConcurrentSeries) {
     return spec.kind == DeviceKind::Cuda ? gpuConcurrentSeries : 1;
 }
 
-std::uint64_t estimateDeviceBytes(const DeviceSpec& spec, std::uint64_t voxelBytes, std::uint64_t labelVoxels,
-                                  std::uint64_t labelBytes) {
+std::uint64_t estimateDeviceBytes(const DeviceSpec& spec, ScalarType type, std::uint64_t voxelBytes,
+                                  std::uint64_t labelVoxels, std::uint64_t labelBytes) {
     // The skip pyramid's 8³ bricks add 2 values per 512 voxels; tables add ~1 MiB. Labels: a
     // 1-byte segment index per voxel; per 8³ brick a 32-byte segment mask on the CPU, a class
     // byte and a float on the GPU (the GPU's masks stay on the host). The label map itself (kept
@@ -163,7 +163,9 @@ std::uint64_t estimateDeviceBytes(const DeviceSpec& spec, std::uint64_t voxelByt
             2 * CudaRenderer::kMaxTfsPerBatch * ((std::uint64_t(33) << 18) + voxelBytes / 128);
         return voxelBytes * 2 + voxelBytes / 64 + tfTables + labelVoxels + labelVoxels / 64;
     }
-    return voxelBytes + voxelBytes / 64 + tables + labelVoxels + labelVoxels / 16 + labelBytes;
+    // The CPU's gradient volume of an int16 grid: 8 bytes a voxel, built at the first shaded frame.
+    const std::uint64_t gradient = type == ScalarType::Int16 ? voxelBytes * 4 : 0;
+    return voxelBytes + voxelBytes / 64 + tables + gradient + labelVoxels + labelVoxels / 16 + labelBytes;
 }
 
 void runDeviceWorker(zmq::context_t& ctx, DeviceWorkerConfig cfg) {
@@ -268,12 +270,12 @@ void deviceLoop(zmq::context_t& ctx, DeviceWorkerConfig& cfg) {
                         if (loaded.labels) r->cuda->setLabels(*loaded.labels);
                         // What it holds now, or what it will hold once its TF tables are built.
                         r->bytes = std::max(r->cuda->deviceBytes(),
-                                            estimateDeviceBytes(cfg.spec, r->volume.sizeBytes(),
+                                            estimateDeviceBytes(cfg.spec, r->volume.type(), r->volume.sizeBytes(),
                                                                 loaded.labels ? loaded.labels->voxelCount() : 0));
                     } else {
                         r->cpu = std::make_unique<CpuRenderer>(r->volume, cfg.spec.threads);
                         if (loaded.labels) r->cpu->setLabels(*loaded.labels);
-                        r->bytes = estimateDeviceBytes(cfg.spec, r->volume.sizeBytes(),
+                        r->bytes = estimateDeviceBytes(cfg.spec, r->volume.type(), r->volume.sizeBytes(),
                                                        loaded.labels ? loaded.labels->voxelCount() : 0,
                                                        loaded.labels ? loaded.labels->sizeBytes() : 0);
                     }

@@ -12,6 +12,7 @@
 #include <zmq.hpp>
 
 #include "vx/server/server.h"
+#include "vx/volume/volume.h"
 
 namespace vx::server {
 
@@ -23,7 +24,7 @@ struct DeviceWorkerConfig {
     std::string eventEndpoint;                 ///< PUSH: Events to the frontend
     std::vector<std::string> encoderEndpoints; ///< PUSH: EncodeJobs, round-robin over the pool
     int testRenderDelayMs = 0;
-    GpuSkip gpuSkip = GpuSkip::Runs;  ///< ServerConfig::gpuSkip
+    GpuSkip gpuSkip = GpuSkip::BreadthFirst;  ///< ServerConfig::gpuSkip
     int gpuRaySegments = 0;       ///< ServerConfig::gpuRaySegments
     std::function<void(const std::string&)> log;
 };
@@ -72,8 +73,9 @@ int deviceMaxSeries(const DeviceSpec& spec, int gpuConcurrentSeries);
 /// (0: none) occupies on such a device (the placement's estimate before it is loaded; the CPU's
 /// figure after): the CPU keeps the grid plus its skip pyramid, a GPU a linear copy and a texture;
 /// with labels, one segment index per voxel and the segments present per brick, and on the CPU
-/// the label map itself (kept in host memory for navigation).
-std::uint64_t estimateDeviceBytes(const DeviceSpec& spec, std::uint64_t voxelBytes, std::uint64_t labelVoxels = 0,
-                                  std::uint64_t labelBytes = 0);
+/// the label map itself (kept in host memory for navigation); on the CPU, an int16 grid's
+/// gradient volume for shaded frames (kernels/cpu/gradient_volume.h).
+std::uint64_t estimateDeviceBytes(const DeviceSpec& spec, ScalarType type, std::uint64_t voxelBytes,
+                                  std::uint64_t labelVoxels = 0, std::uint64_t labelBytes = 0);
 
 }  // namespace vx::server

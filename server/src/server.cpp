@@ -477,7 +477,7 @@ private:
     std::vector<std::uint64_t> bytesOnDevices(const CatalogEntry& e) const {
         std::vector<std::uint64_t> b;
         for (const auto& d : mDevices)
-            b.push_back(estimateDeviceBytes(d.spec, e.voxelBytes, e.labelVoxels, e.labelBytes));
+            b.push_back(estimateDeviceBytes(d.spec, e.scalarType, e.voxelBytes, e.labelVoxels, e.labelBytes));
         return b;
     }
 

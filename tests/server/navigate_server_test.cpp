@@ -185,7 +185,7 @@ TEST(ServerNavigate, NavigatesAgainAfterItsSeriesWasEvicted) {
     ServedFolder f("srv-nav-evict");
     f.withLabelledBall("ball", kBallDims, 0).withBalls(1, {64, 64, 64});
     // Room for one series only: opening the big ball evicts the labelled one.
-    f.cfg.devices[0].budgetBytes = std::uint64_t(1) << 21;
+    f.cfg.devices[0].budgetBytes = std::uint64_t(4) << 20;
     TestServer& ts = f.serve();
     net::Client c(ts.clientOptions("navigate-evict"));
     std::string labelled, big;

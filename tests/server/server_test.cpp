@@ -264,11 +264,11 @@ TEST(ServerScheduling, ManyClientsAtOnceWithGarbageBetweenThem) {
 
 TEST(ServerPlacement, OpensGoToTheDeviceWithTheMostFreeMemory) {
     ServedFolder f("srv-place");
-    f.withBalls(5, {128, 128, 64});  // 2 MiB of voxels each
+    f.withBalls(5, {128, 128, 64});  // 2 MiB of voxels each, ≈ 11 MiB with the gradient volume and tables
     DeviceSpec small, large;
-    small.budgetBytes = 8u << 20;
+    small.budgetBytes = 36u << 20;
     small.name = "small";
-    large.budgetBytes = 12u << 20;
+    large.budgetBytes = 48u << 20;
     large.name = "large";
     f.cfg.devices = {small, large};
     TestServer& ts = f.serve();
@@ -303,7 +303,8 @@ TEST(ServerCache, EvictsTheLeastRecentlyUsedAndReloadsOnDemand) {
     ServedFolder f("srv-evict");
     f.withBalls(3, {128, 128, 64});
     DeviceSpec cpu;
-    cpu.budgetBytes = 7u << 20;  // two series fit (2 MiB + pyramid + 1 MiB tables each), not three
+    // Two series fit (2 MiB + pyramid + 8 MiB gradient volume + 1 MiB tables each), not three.
+    cpu.budgetBytes = 24u << 20;
     f.cfg.devices = {cpu};
     TestServer& ts = f.serve();
     net::Client c(ts.clientOptions());
