@@ -22,7 +22,7 @@ struct ServeArgs {
     double sessionTimeout = net::kDefaultSessionTimeoutS;
     int encoders = 2;
     int jpegStripThreads = 4;
-    std::string gpuSkip = "runs";
+    std::string gpuSkip = "breadth-first";
     int raySegments = 0;
     int gpuMaxBatch = 8;
     int gpuConcurrentSeries = 4;

@@ -26,7 +26,7 @@ using vx::latencySummary;
 
 int main(int argc, char** argv) {
     CLI::App app{"End-to-end latency of interactive frames from a voxcast server on loopback, as JSON."};
-    std::string data, series, devices = "cpu", server, codec = "jpeg", sampler = "hardware", gpuSkip = "runs", out;
+    std::string data, series, devices = "cpu", server, codec = "jpeg", sampler = "hardware", gpuSkip = "breadth-first", out;
     int raySegments = 0;
     int size = 512, frames = 200, warmup = 10, quality = 85, jpegStrips = 4;
     bool shade = true, preintegrate = true;

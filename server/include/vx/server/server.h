@@ -47,10 +47,10 @@ struct ServerConfig {
     /// strips cut a lone client's encode time, not the pool's throughput. 1: strips one by one.
     int jpegStripThreads = 4;
     /// CUDA devices: the skipping scheme and the pieces per ray of a lone frame
-    /// (CudaRenderer::setSkipScheme / setRaySegments): the runs scheme (the TR's breadth-first
-    /// passes keeping the gaps between visible bricks) with pieces chosen by the batch
-    /// (docs/BENCHMARKS.md, fifth and eighth sessions).
-    GpuSkip gpuSkip = GpuSkip::Runs;
+    /// (CudaRenderer::setSkipScheme / setRaySegments). Breadth-first with pieces chosen by the
+    /// batch: measured fastest for one client and for batches of 8 (docs/BENCHMARKS.md, fifth
+    /// session; against the runs scheme, eighth session).
+    GpuSkip gpuSkip = GpuSkip::BreadthFirst;
     int gpuRaySegments = 0;
     /// CUDA devices: the most queued frames of one series and configuration rendered in one launch
     /// (1 … 64). More frames per launch cost less each (docs/BENCHMARKS.md: 8 against 32 per
