@@ -26,6 +26,23 @@ const Case kCases[] = {
     {"composite64", false, false, true},
 };
 
+/// The case's three 40² views of `v`: head-on, oblique with jitter, far with an oblique clip plane.
+std::vector<RenderOptions> caseViews(const Case& c, const Volume& v) {
+    std::vector<RenderOptions> views;
+    for (const NamedView& nv : {NamedView{0, 0, 1}, NamedView{60, 25, 1.3}, NamedView{170, -35, 2.5}}) {
+        RenderOptions o;
+        o.width = o.height = 40;
+        o.projection = projectionForNamedView(nv, v.dims, v.indexToPatient, 40, 40);
+        o.preintegrate = c.preintegrate;
+        o.shade = c.shade;
+        o.float64 = c.float64;
+        o.jitter = views.size() == 1;
+        if (views.size() == 2) o.clipPlanes = {{0.3, -1, 0.2, 40}};
+        views.push_back(o);
+    }
+    return views;
+}
+
 class BreadthFirstTest : public ::testing::TestWithParam<std::tuple<std::string, int>> {};
 
 TEST_P(BreadthFirstTest, SkipOnEqualsOff) {
@@ -40,15 +57,7 @@ TEST_P(BreadthFirstTest, SkipOnEqualsOff) {
     CpuRenderer r(v, 2);
     std::uint64_t skippedTotal = 0, takenTotal = 0, offTotal = 0;
     int view = 0;
-    for (const NamedView& nv : {NamedView{0, 0, 1}, NamedView{60, 25, 1.3}, NamedView{170, -35, 2.5}}) {
-        RenderOptions o;
-        o.width = o.height = 40;
-        o.projection = projectionForNamedView(nv, v.dims, v.indexToPatient, 40, 40);
-        o.preintegrate = c.preintegrate;
-        o.shade = c.shade;
-        o.float64 = c.float64;
-        o.jitter = view == 1;
-        if (view == 2) o.clipPlanes = {{0.3, -1, 0.2, 40}};
+    for (RenderOptions o : caseViews(c, v)) {
         std::vector<float> off, bf;
         RenderStats sOff;
         o.skip = false;
@@ -142,15 +151,7 @@ TEST_P(BreadthFirstTest, RunsTakeTheFusedWalksSamples) {
     static const Volume v = test::makeCtLikeVolume({72, 76, 60});
     CpuRenderer r(v, 2);
     int view = 0, withGaps = 0, full = 0;
-    for (const NamedView& nv : {NamedView{0, 0, 1}, NamedView{60, 25, 1.3}, NamedView{170, -35, 2.5}}) {
-        RenderOptions o;
-        o.width = o.height = 40;
-        o.projection = projectionForNamedView(nv, v.dims, v.indexToPatient, 40, 40);
-        o.preintegrate = c.preintegrate;
-        o.shade = c.shade;
-        o.float64 = c.float64;
-        o.jitter = view == 1;
-        if (view == 2) o.clipPlanes = {{0.3, -1, 0.2, 40}};
+    for (RenderOptions o : caseViews(c, v)) {
         std::vector<float> off, fused, runs;
         o.skip = false;
         r.render(o, tf, off);
