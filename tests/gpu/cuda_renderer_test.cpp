@@ -51,13 +51,7 @@ void PrintTo(const GpuCase& c, std::ostream* os) { *os << c.name; }
 
 TransferFunction tfFor(IntegrationMode mode) {
     return mode == IntegrationMode::Composite
-               ? TransferFunction({{-1024, 0, 0, 0, 0},
-                                   {-200, 0, 0, 0, 0},
-                                   {-100, 0.01, 0.009, 0.006, 0.004},
-                                   {60, 0.03, 0.03, 0.01, 0.01},
-                                   {300, 0.06, 0.05, 0.03, 0.03},
-                                   {1200, 0.5, 0.48, 0.46, 0.42},
-                                   {3071, 0.9, 0.9, 0.9, 0.9}})
+               ? test::layeredCtTf()
                : TransferFunction({{-1100, 0.05, 0.05, 0.03, 0.02}, {1500, 1, 1, 0.9, 0.8}});
 }
 

@@ -438,13 +438,7 @@ TransferFunction edited(const TransferFunction& tf, double f) {
 TEST(GpuPrepare, ATfEditThenARenderEqualsAFreshRenderersRender) {
     VX_REQUIRE_GPU();
     const Volume v = test::makeCtLikeVolume({96, 100, 80});
-    const TransferFunction first({{-1024, 0, 0, 0, 0},
-                                  {-200, 0, 0, 0, 0},
-                                  {-100, 0.01, 0.009, 0.006, 0.004},
-                                  {60, 0.03, 0.03, 0.01, 0.01},
-                                  {300, 0.06, 0.05, 0.03, 0.03},
-                                  {1200, 0.5, 0.48, 0.46, 0.42},
-                                  {3071, 0.9, 0.9, 0.9, 0.9}});
+    const TransferFunction first = test::layeredCtTf();
     const TransferFunction bones({{-1024, 0, 0, 0, 0},
                                   {150, 0, 0, 0, 0},
                                   {250, 0.03, 0.0255, 0.021, 0.0165},

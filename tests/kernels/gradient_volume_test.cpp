@@ -137,13 +137,7 @@ TEST(CpuGradientVolume, ExtremeValuesWithinTheSpanLimit) {
 // same samples and, by the sampler's bit-equality above, the same image bit for bit.
 TEST(CpuGradientVolume, ShadedFramesMatchTheOnTheFlyGradient) {
     const Volume v = test::makeCtLikeVolume();
-    const TransferFunction tf({{-1024, 0, 0, 0, 0},
-                               {-200, 0, 0, 0, 0},
-                               {-100, 0.01, 0.009, 0.006, 0.004},
-                               {60, 0.03, 0.03, 0.01, 0.01},
-                               {300, 0.06, 0.05, 0.03, 0.03},
-                               {1200, 0.5, 0.48, 0.46, 0.42},
-                               {3071, 0.9, 0.9, 0.9, 0.9}});
+    const TransferFunction tf = test::layeredCtTf();
     CpuRenderer r(v, 2);
     for (const bool pre : {false, true}) {
         for (const NamedView& view :

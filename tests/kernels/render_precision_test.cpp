@@ -37,13 +37,7 @@ class PrecisionTest : public ::testing::TestWithParam<PrecisionCase> {};
 TEST_P(PrecisionTest, Float32MatchesFloat64) {
     const PrecisionCase c = GetParam();
     static const Volume v = test::makeCtLikeVolume();
-    const TransferFunction tf({{-1024, 0, 0, 0, 0},
-                               {-200, 0, 0, 0, 0},
-                               {-100, 0.01, 0.009, 0.006, 0.004},
-                               {60, 0.03, 0.03, 0.01, 0.01},
-                               {300, 0.06, 0.05, 0.03, 0.03},
-                               {1200, 0.5, 0.48, 0.46, 0.42},
-                               {3071, 0.9, 0.9, 0.9, 0.9}});
+    const TransferFunction tf = test::layeredCtTf();
     // Scalar modes need a TF that shows low and middle values too (MinIP sees air, average tissue).
     const TransferFunction ramp({{-1100, 0.05, 0.05, 0.03, 0.02}, {1500, 1, 1, 0.9, 0.8}});
     const TransferFunction& used = c.mode == IntegrationMode::Composite ? tf : ramp;

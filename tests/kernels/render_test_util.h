@@ -126,6 +126,18 @@ inline double meanAlpha(const std::vector<float>& img) {
     return img.empty() ? 0.0 : s / double(img.size() / 4);
 }
 
+/// The tests' layered CT transfer function: transparent below −200 HU, faint fat and soft tissue,
+/// denser towards bone (α per mm, pre-multiplied colours).
+inline TransferFunction layeredCtTf() {
+    return TransferFunction({{-1024, 0, 0, 0, 0},
+                             {-200, 0, 0, 0, 0},
+                             {-100, 0.01, 0.009, 0.006, 0.004},
+                             {60, 0.03, 0.03, 0.01, 0.01},
+                             {300, 0.06, 0.05, 0.03, 0.03},
+                             {1200, 0.5, 0.48, 0.46, 0.42},
+                             {3071, 0.9, 0.9, 0.9, 0.9}});
+}
+
 /// A transfer function with constant opacity a and grey pre-multiplied colour c·a.
 inline TransferFunction constantTf(double a, double grey = 0.5) {
     return TransferFunction(
