@@ -43,17 +43,25 @@ std::vector<RenderOptions> caseViews(const Case& c, const Volume& v) {
     return views;
 }
 
-class BreadthFirstTest : public ::testing::TestWithParam<std::tuple<std::string, int>> {};
+/// A stand-in preset (skipped where shared/ is absent) and a case of kCases, on the CT-like volume.
+class BreadthFirstTest : public ::testing::TestWithParam<std::tuple<std::string, int>> {
+protected:
+    void SetUp() override {
+        if (!std::filesystem::exists(test::presetPath(tfName)))
+            GTEST_SKIP() << "Preset " << tfName << " not found at " << test::presetPath(tfName)
+                         << "; set VOXCAST_SHARED_DIR to the shared/ folder.";
+    }
+    static const Volume& volume() {
+        static const Volume v = test::makeCtLikeVolume({72, 76, 60});
+        return v;
+    }
+    const std::string tfName = std::get<0>(GetParam());
+    const Case& c = kCases[std::get<1>(GetParam())];
+};
 
 TEST_P(BreadthFirstTest, SkipOnEqualsOff) {
-    const auto& [tfName, caseIndex] = GetParam();
-    const Case& c = kCases[caseIndex];
-    if (!std::filesystem::exists(test::presetPath(tfName))) {
-        GTEST_SKIP() << "Preset " << tfName << " not found at " << test::presetPath(tfName)
-                     << "; set VOXCAST_SHARED_DIR to the shared/ folder.";
-    }
     const TransferFunction tf = TransferFunction::load(test::presetPath(tfName));
-    static const Volume v = test::makeCtLikeVolume({72, 76, 60});
+    const Volume& v = volume();
     CpuRenderer r(v, 2);
     std::uint64_t skippedTotal = 0, takenTotal = 0, offTotal = 0;
     int view = 0;
@@ -141,14 +149,8 @@ TEST(BreadthFirst, RayPiecesComposeToTheWholeRay) {
 // filled, which keeps it within skipping's tolerance of skipping off. Over a frame whose rays all
 // kept their gaps the sample counts are the fused walk's too.
 TEST_P(BreadthFirstTest, RunsTakeTheFusedWalksSamples) {
-    const auto& [tfName, caseIndex] = GetParam();
-    const Case& c = kCases[caseIndex];
-    if (!std::filesystem::exists(test::presetPath(tfName))) {
-        GTEST_SKIP() << "Preset " << tfName << " not found at " << test::presetPath(tfName)
-                     << "; set VOXCAST_SHARED_DIR to the shared/ folder.";
-    }
     const TransferFunction tf = TransferFunction::load(test::presetPath(tfName));
-    static const Volume v = test::makeCtLikeVolume({72, 76, 60});
+    const Volume& v = volume();
     CpuRenderer r(v, 2);
     int view = 0, withGaps = 0, full = 0;
     for (RenderOptions o : caseViews(c, v)) {
