@@ -280,36 +280,26 @@ int main(int argc, char** argv) {
                              median(vtkCpuMs[k]), median(err));
             }
             // Speed-up at equal or lower error: for each VTK setting, our fastest setting whose error
-            // is no larger.
-            json cmp = json::array();
-            for (const auto& v : js["vtk"]) {
-                double best = -1;
-                json bestCfg;
-                for (const auto& o : js["ours"])
-                    if (o["rmse"].get<double>() <= v["rmse"].get<double>() && (best < 0 || o["medianMs"].get<double>() < best)) {
-                        best = o["medianMs"].get<double>();
-                        bestCfg = o;
-                    }
-                cmp.push_back({{"vtkStepVoxels", v["stepVoxels"]}, {"vtkMs", v["medianMs"]}, {"vtkRmse", v["rmse"]},
-                               {"oursAtEqualOrLowerError", bestCfg},
-                               {"speedup", best > 0 ? v["medianMs"].get<double>() / best : 0.0}});
-            }
-            js["equalError"] = cmp;
-            // The same comparison by CPU time per frame (see above).
-            json cmpCpu = json::array();
-            for (const auto& v : js["vtk"]) {
-                double best = -1;
-                json bestCfg;
-                for (const auto& o : js["ours"])
-                    if (o["rmse"].get<double>() <= v["rmse"].get<double>() && (best < 0 || o["medianCpuMs"].get<double>() < best)) {
-                        best = o["medianCpuMs"].get<double>();
-                        bestCfg = o;
-                    }
-                cmpCpu.push_back({{"vtkStepVoxels", v["stepVoxels"]}, {"vtkCpuMs", v["medianCpuMs"]}, {"vtkRmse", v["rmse"]},
-                                  {"oursAtEqualOrLowerError", bestCfg},
-                                  {"speedup", best > 0 ? v["medianCpuMs"].get<double>() / best : 0.0}});
-            }
-            js["equalErrorCpuTime"] = cmpCpu;
+            // is no larger, by the median of `key` (wall time; CPU time per frame, see above);
+            // VTK's time goes out as `vtkKey`.
+            auto equalError = [&](const char* key, const char* vtkKey) {
+                json cmp = json::array();
+                for (const auto& v : js["vtk"]) {
+                    double best = -1;
+                    json bestCfg;
+                    for (const auto& o : js["ours"])
+                        if (o["rmse"].get<double>() <= v["rmse"].get<double>() && (best < 0 || o[key].get<double>() < best)) {
+                            best = o[key].get<double>();
+                            bestCfg = o;
+                        }
+                    cmp.push_back({{"vtkStepVoxels", v["stepVoxels"]}, {vtkKey, v[key]}, {"vtkRmse", v["rmse"]},
+                                   {"oursAtEqualOrLowerError", bestCfg},
+                                   {"speedup", best > 0 ? v[key].get<double>() / best : 0.0}});
+                }
+                return cmp;
+            };
+            js["equalError"] = equalError("medianMs", "vtkMs");
+            js["equalErrorCpuTime"] = equalError("medianCpuMs", "vtkCpuMs");
             js["loadAverageAtEnd"] = loadAverage();
             out["scenes"].push_back(js);
         }
