@@ -40,6 +40,8 @@ struct BenchArgs {
     std::vector<std::string> tileOrder{"row-major"};  ///< CUDA tile orders
     std::vector<std::string> sampleBatching{"single"};  ///< CUDA composite sample evaluation
     std::vector<int> raySegments{1};  ///< CUDA breadth-first integration: pieces per ray (0: by frames)
+    /// RenderOptions::cullTransparentValues to measure ("on", "off"; the CPU orbit takes the first)
+    std::vector<std::string> cullTransparent{"on"};
     int device = 0;
     int views = 24, sweepViews = 2, resampleZ = 0, threads = 0, warmup = 1;
     std::string sweepSize = "256x256";
@@ -54,6 +56,7 @@ const std::vector<std::string> kSkipSchemeNames{"fused", "breadth-first", "runs"
 const std::vector<std::string> kGradientNames{"on-the-fly", "volume"};
 const std::vector<std::string> kTileOrderNames{"row-major", "centre-first"};
 const std::vector<std::string> kSampleBatchingNames{"single", "batched"};
+const std::vector<std::string> kOnOffNames{"on", "off"};
 void requireNames(const std::vector<std::string>& given, const std::vector<std::string>& names,
                   const std::string& option) {
     for (const std::string& g : given) {
@@ -146,6 +149,7 @@ RenderOptions orbitOptions(const BenchArgs& a, const Volume& volume, Integration
     o.step = a.step;
     o.ertThreshold = a.ert;
     o.skip = a.skip;
+    o.cullTransparentValues = a.cullTransparent.front() == "on";
     o.shade = shade && mode == IntegrationMode::Composite;
     o.preintegrate = a.preintegrate && mode == IntegrationMode::Composite;
     return o;
@@ -386,6 +390,7 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
     struct Variant {
         std::string skip, gradient, tiles, batching;
         int segments = 1;
+        std::string cull = "on";
     };
     std::vector<Variant> variants;
     for (const std::string& k : a.gpuSkip) {
@@ -397,13 +402,13 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
                     for (const int r : a.raySegments) {
                         // Pieces of rays apply to the breadth-first (and runs) integration pass only.
                         if (k == "fused" && r != a.raySegments.front()) continue;
-                        variants.push_back({k, g, t, b, r});
+                        for (const std::string& c : a.cullTransparent) variants.push_back({k, g, t, b, r, c});
                     }
         }
     }
     if (variants.empty())
         variants.push_back({a.gpuSkip.front(), "on-the-fly", a.tileOrder.front(), a.sampleBatching.front(),
-                            a.raySegments.front()});
+                            a.raySegments.front(), a.cullTransparent.front()});
     for (std::size_t si = 0; si < scenes.size() * variants.size(); ++si) {
         const Scene& s = scenes[si / variants.size()];
         const Variant& variant = variants[si % variants.size()];
@@ -412,8 +417,10 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
         renderer.setTileOrder(tileOrderNamed(variant.tiles));
         renderer.setSampleBatching(sampleBatchingNamed(variant.batching));
         renderer.setRaySegments(variant.segments);
+        BenchArgs va = a;  // the variant's render options
+        va.cullTransparent = {variant.cull};
         auto measure = [&](bool skip) {
-            BenchArgs b = a;
+            BenchArgs b = va;
             b.skip = skip;
             for (int i = 0; i < std::max(1, a.warmup); ++i)
                 renderer.render(orbitOptions(b, volume, mode, s.shade, 0, w, h), s.tf, frame, sampler);
@@ -437,7 +444,8 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
         json entry{{"tf", s.tfName}, {"shade", s.shade}, {"mode", a.mode}, {"size", {w, h}}, {"step", a.step},
                    {"ert", a.ert}, {"preintegrate", a.preintegrate}, {"views", a.views},
                    {"skipScheme", variant.skip}, {"gradient", variant.gradient}, {"tileOrder", variant.tiles},
-                   {"sampleBatching", variant.batching}, {"raySegments", variant.segments}};
+                   {"sampleBatching", variant.batching}, {"raySegments", variant.segments},
+                   {"cullTransparent", variant.cull}};
         entry["skip"] = measure(true);
         entry["noSkip"] = measure(false);
         entry["skipSpeedup"] = entry["noSkip"]["kernelMedianMs"].get<double>() / entry["skip"]["kernelMedianMs"].get<double>();
@@ -449,7 +457,7 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
             for (int rep = 0; rep < std::max(3, a.views / B); ++rep) {
                 std::vector<RenderOptions> frames;
                 for (int k = 0; k < B; ++k)
-                    frames.push_back(orbitOptions(a, volume, mode, s.shade, 360.0 * ((rep * B + k) % a.views) / a.views, w, h));
+                    frames.push_back(orbitOptions(va, volume, mode, s.shade, 360.0 * ((rep * B + k) % a.views) / a.views, w, h));
                 GpuFrameTimes t;
                 renderer.renderBatch(frames, s.tf, rgba8, sampler, &t);
                 if (rep == 0) continue;  // warm-up
@@ -462,7 +470,7 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
         entry["batches"] = batches;
         // A TF edit: the next frame's host preparation and uploads, beyond an unchanged frame's.
         {
-            const RenderOptions o = orbitOptions(a, volume, mode, s.shade, 0, w, h);
+            const RenderOptions o = orbitOptions(va, volume, mode, s.shade, 0, w, h);
             std::vector<double> edit, same, prepare;
             for (int k = 0; k < 9; ++k) {
                 // Scale the most opaque point's opacity and colour together (they stay
@@ -491,7 +499,7 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
         out["orbit"].push_back(entry);
         progressToStderr(double(si + 1) / double(scenes.size() * variants.size()),
                          "CUDA " + s.tfName + (s.shade ? " shaded" : "") + " " + variant.skip + " " + variant.gradient +
-                             " " + variant.tiles);
+                             " " + variant.tiles + " cull " + variant.cull);
     }
     if (a.sweep) out["sweep"] = sweepCuda(a, volume, scenes, mode, renderer);
     return out;
@@ -542,6 +550,10 @@ Command addBenchCommand(CLI::App& app) {
                     "CUDA breadth-first integration: pieces per ray to measure, 1, 2, 4 (0: 4 for one frame per "
                     "launch, 2 for two or three, 1 for more)")
         ->capture_default_str();
+    cmd->add_option("--cull-transparent", a->cullTransparent,
+                    "Classify samples where the TF's alpha is 0 without table reads: on, off (CUDA: each is "
+                    "measured; CPU: the first)")
+        ->capture_default_str();
     cmd->add_option("--camera-json", a->cameraJson,
                     "CUDA peer run: render VTK's cameras (vtk_gpu_bench.py JSON) in VTK's world frame, against "
                     "our converged render, instead of the orbit");
@@ -562,6 +574,7 @@ Command addBenchCommand(CLI::App& app) {
         requireNames(a->gradient, kGradientNames, "--gradient");
         requireNames(a->tileOrder, kTileOrderNames, "--tile-order");
         requireNames(a->sampleBatching, kSampleBatchingNames, "--sample-batching");
+        requireNames(a->cullTransparent, kOnOffNames, "--cull-transparent");
         for (const int r : a->raySegments)
             if (r != 0 && r != 1 && r != 2 && r != 4)
                 throw std::invalid_argument("--ray-segments takes 0, 1, 2 or 4, not " + std::to_string(r));
@@ -643,6 +656,7 @@ Command addBenchCommand(CLI::App& app) {
                                     {"step", a->step},
                                     {"ert", a->ert},
                                     {"skip", a->skip},
+                                    {"cullTransparent", a->cullTransparent.front()},
                                     {"preintegrate", a->preintegrate},
                                     {"views", a->views},
                                     {"medianMs", quantile(ms, 0.5)},

@@ -237,6 +237,16 @@ FrameParams prepareFrameGeometry(const Volume& vol, const RenderOptions& o) {
     return fp;
 }
 
+void setTransparentValues(FrameParams& fp, const TransferFunction& tf, const RenderOptions& o) {
+    if (!o.cullTransparentValues || fp.mode != IntegrationMode::Composite || fp.tf1d.n < 2) return;
+    double spacing = 1.0 / fp.tf1d.scale;
+    if (fp.preintegrate) spacing = std::max(spacing, 1.0 / fp.tf2d.scale);
+    const auto [zeroBelow, zeroAbove] = tf.zeroOpacityBounds();
+    // ±∞ stay ±∞ (no such range; an α of 0 everywhere gives +∞ below: every value culled).
+    fp.transparentBelow = float(zeroBelow - 2.0 * spacing);
+    fp.transparentAbove = float(zeroAbove + 2.0 * spacing);
+}
+
 /// The segments of a frame (composite only): tables, visibility, and with skipping the levels'
 /// classification by the segments present in each brick, recomputed only when one of those
 /// changed (a toggle reclassifies; the pyramid and the masks stay).
@@ -332,6 +342,7 @@ FrameParams CpuRenderer::prepareFrame(const RenderOptions& o, const TransferFunc
 
     fp.tf1d = s.lut1d.view();
     if (fp.preintegrate) fp.tf2d = s.lut2d.view();
+    setTransparentValues(fp, tf, o);
     if (o.skip) {
         const int levels = s.pyramid->levelCount();
         fp.numSkipLevels = levels;

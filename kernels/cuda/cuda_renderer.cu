@@ -367,6 +367,7 @@ struct CudaRenderer::Impl {
         slot->tables.update(tf, o, valueRange, o.skip ? &pyramid : nullptr);
         fp.tf1d = tables.lut1D();
         if (fp.preintegrate) fp.tf2d = tables.lut2D();
+        setTransparentValues(fp, tf, o);
         if (fp.jitter) {  // a constant table: uploaded once
             if (jitter.bytes() == 0)
                 jitter.upload(fp.jitter, std::size_t(fp.jitterSize) * std::size_t(fp.jitterSize));

@@ -5,17 +5,19 @@
 # threads per warp (divergence), the warps' stall reasons, throughput against the card's peak.
 # Writes $OUT/profile.txt (and the raw CSV, $OUT/profile.csv). From the repository root:
 #   run(command="bash scripts/device/profile.sh", carry=[".device"], timeout_s=300)
-# Knobs: PRESETS (default "internal native"), SCHEMES ("fused breadth-first"), SIZE (512x512).
+# Knobs: PRESETS (default "internal native"), SCHEMES ("fused breadth-first"), SIZE (512x512),
+# EXTRA (more bench options, e.g. "--cull-transparent off").
 set -uo pipefail
 OUT=${OUT:-/tmp/out}
 PRESETS=${PRESETS:-internal native}
 SCHEMES=${SCHEMES:-fused breadth-first}
 SIZE=${SIZE:-512x512}
+read -r -a extra <<< "${EXTRA:-}"
 mkdir -p "$OUT"
 exec > >(tee -a "$OUT/profile.txt") 2>&1
 # shellcheck source=unpack_bundle.sh
 source "$(dirname "$0")/unpack_bundle.sh"
-echo "== $(date -u +%FT%TZ) on $(hostname): ncu, presets $PRESETS, schemes $SCHEMES, $SIZE"
+echo "== $(date -u +%FT%TZ) on $(hostname): ncu, presets $PRESETS, schemes $SCHEMES, $SIZE ${EXTRA:-}"
 nvidia-smi --query-gpu=name,driver_version,clocks.sm,clocks.mem --format=csv
 command -v ncu >/dev/null || { echo "ncu not found"; exit 1; }
 t512="$work/torso512.nrrd"
@@ -28,17 +30,18 @@ metrics=(
   smsp__average_warps_issue_stalled_long_scoreboard_per_issue_active.ratio
   smsp__average_warps_issue_stalled_tex_throughput_per_issue_active.ratio
   smsp__average_warps_issue_stalled_no_instruction_per_issue_active.ratio
-  smsp__issue_active.avg.pct_of_peak_sustained_active
+  smsp__issue_active.avg.pct_of_peak_sustained_active smsp__inst_executed.sum
+  smsp__average_warps_issue_stalled_lg_throughput_per_issue_active.ratio
 )
 metric_list=$(IFS=,; echo "${metrics[*]}")
 for p in $PRESETS; do
   for s in $SCHEMES; do
     echo "== $p, $s"
     # Two views, one frame per launch; the second view's kernels are profiled (the first warms up).
-    timeout 120 ncu --csv --metrics "$metric_list" -k 'regex:renderFrames|integrateIntervals|tighten' \
+    timeout 120 ncu --csv --metrics "$metric_list" -k 'regex:renderFrames|integrate|tighten|runsKernel' \
       --launch-skip 4 --launch-count 6 \
       "$vx/bin/voxcast" bench "$t512" --backend cuda --sampler hardware --gradient volume --shade --preintegrate \
-      --step 0.5 --size "$SIZE" --views 2 --warmup 1 --batch 1 --gpu-skip "$s" --tf "$vx/presets/$p.json" \
+      --step 0.5 --size "$SIZE" --views 2 --warmup 1 --batch 1 --gpu-skip "$s" --tf "$vx/presets/$p.json" "${extra[@]}" \
       --json "$work/bench_${p}_${s}.json" >"$work/ncu_${p}_${s}.csv" 2>"$work/ncu_${p}_${s}.err"
     echo "ncu exit status: $?"
     tail -3 "$work/ncu_${p}_${s}.err"

@@ -3,6 +3,8 @@
 // Every case skips, with a message, where no GPU is present (CI, this development machine).
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
+#include <filesystem>
 #include <memory>
 #include <variant>
 
@@ -35,6 +37,8 @@ constexpr double kHardwareMeanTolerance = 2e-3;
         const GpuInventory inv_ = listGpuDevices();                                       \
         if (inv_.devices.empty()) GTEST_SKIP() << "No GPU to test the CUDA backend on: " << inv_.note; \
     } while (0)
+
+std::unique_ptr<Volume> realCt();
 
 bool allFinite(const std::vector<float>& v) {
     for (float x : v)
@@ -226,6 +230,59 @@ TEST(CudaRenderer, SkippingOnEqualsOffOnTheGpu) {
         gpu.render(on, tfFor(mode), a);
         gpu.render(off, tfFor(mode), b);
         EXPECT_LE(test::maxAbsDiff(a, b), 1.0f / 255.0f) << int(mode);
+    }
+}
+
+// Culling transparent values (RenderOptions::cullTransparentValues): the tables a culled sample
+// would read are 0, so the same bits on the GPU too — the hardware sampler's filtered table
+// textures included — for every skipping scheme, single frames and batches, on the CT-like
+// phantom with the tests' TF and the stand-in presets, and on the real CT where it travelled.
+TEST(CudaRenderer, CullingTransparentValuesKeepsEveryBit) {
+    VX_REQUIRE_GPU();
+    const Volume phantom = test::makeCtLikeVolume({96, 100, 80});
+    const std::unique_ptr<Volume> real = realCt();
+    std::vector<TransferFunction> tfs{test::layeredCtTf()};
+    for (const std::string& name : test::presetNames())
+        if (std::filesystem::exists(test::presetPath(name))) tfs.push_back(TransferFunction::load(test::presetPath(name)));
+    for (const Volume* v : std::initializer_list<const Volume*>{&phantom, real.get()}) {
+        if (v == nullptr) {
+            std::printf("[ gpu      ] culling: no real CT (VOXCAST_GPU_TEST_VOLUME), the phantom only\n");
+            continue;
+        }
+        CudaRenderer gpu(*v);
+        gpu.setPoisonOutput(true);
+        for (const TransferFunction& tf : tfs)
+            for (const GpuCase& c : {GpuCase{"", IntegrationMode::Composite, true, true, true, false, false},
+                                     GpuCase{"", IntegrationMode::Composite, false, false, true, true, false},
+                                     GpuCase{"", IntegrationMode::Composite, true, false, false, false, false}})
+                for (GpuSkipScheme scheme : {GpuSkipScheme::Fused, GpuSkipScheme::BreadthFirst, GpuSkipScheme::Runs})
+                    for (GpuSampler sampler : {GpuSampler::Software, GpuSampler::Hardware})
+                        for (GpuGradient gradient : {GpuGradient::OnTheFly, GpuGradient::Volume}) {
+                            if (gradient == GpuGradient::Volume && (sampler != GpuSampler::Hardware || !c.shade)) continue;
+                            gpu.setSkipScheme(scheme);
+                            gpu.setGradient(gradient);
+                            RenderOptions on = optionsFor(c, *v, 100, 70, {35.0, 20, 1.3});
+                            if (v == real.get()) on.clipPlanes.clear();
+                            RenderOptions off = on;
+                            off.cullTransparentValues = false;
+                            std::vector<float> a, b;
+                            gpu.render(on, tf, a, sampler);
+                            gpu.render(off, tf, b, sampler);
+                            ASSERT_TRUE(allFinite(a)) << "unwritten (poisoned) pixels";
+                            EXPECT_EQ(std::memcmp(a.data(), b.data(), a.size() * sizeof(float)), 0)
+                                << tf.name() << " scheme " << int(scheme) << " sampler " << int(sampler) << " gradient "
+                                << int(gradient) << " shade " << c.shade << " pre " << c.preintegrate << ": max diff "
+                                << test::maxAbsDiff(a, b);
+                            std::vector<std::vector<std::uint8_t>> batchOn, batchOff;
+                            RenderOptions on2 = on, off2 = off;
+                            on2.projection = off2.projection =
+                                projectionForNamedView({120.0, -10, 1.1}, v->dims, v->indexToPatient, on.width, on.height);
+                            gpu.renderBatch({on, on2}, tf, batchOn, sampler);
+                            gpu.renderBatch({off, off2}, tf, batchOff, sampler);
+                            EXPECT_EQ(batchOn, batchOff) << tf.name() << " batch, scheme " << int(scheme);
+                        }
+        gpu.setSkipScheme(GpuSkipScheme::Fused);
+        gpu.setGradient(GpuGradient::OnTheFly);
     }
 }
 

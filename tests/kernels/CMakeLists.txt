@@ -14,7 +14,8 @@ add_executable(vx_kernels_test
   cpu_renderer_test.cpp
   convergence_test.cpp
   breadth_first_test.cpp
-  gradient_volume_test.cpp)
+  gradient_volume_test.cpp
+  transparent_values_test.cpp)
 # gradient_volume.h is the CPU backend's own header (kernels/cpu).
 target_include_directories(vx_kernels_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/kernels/cpu)
 target_compile_definitions(vx_kernels_test PRIVATE VOXCAST_SHARED_DIR="${VOXCAST_SHARED_DIR}")

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <stdexcept>
@@ -294,6 +295,19 @@ double TransferFunction::minOpacity(double lo, double hi) const {
         if (p.x > lo && p.x <= hi) m = std::min(m, p.a);
     }
     return m;
+}
+
+std::array<double, 2> TransferFunction::zeroOpacityBounds() const {
+    constexpr double kInf = std::numeric_limits<double>::infinity();
+    const std::size_t n = mPoints.size();
+    std::size_t first = 0;
+    while (first < n && !(mPoints[first].a > 0.0)) ++first;
+    if (first == n) return {kInf, -kInf};
+    std::size_t last = n - 1;
+    while (!(mPoints[last].a > 0.0)) --last;
+    // Below the point before the first visible one every piece joins two points of α = 0 (and
+    // below xMin() α is the first point's); above the point after the last, likewise.
+    return {first == 0 ? -kInf : mPoints[first - 1].x, last + 1 == n ? kInf : mPoints[last + 1].x};
 }
 
 TransferFunction withOpacityScaled(const TransferFunction& tf, double factor) {

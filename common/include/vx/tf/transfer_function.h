@@ -5,6 +5,7 @@
 /// points may share an x (a step; the function takes the later point's value at the step). JSON
 /// format `voxcast.tf/1`. Builds the tables the kernels read (tf_lut.h).
 
+#include <array>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -73,6 +74,9 @@ public:
     /// The exact maximum (or minimum) of α over [lo, hi].
     double maxOpacity(double lo, double hi) const;
     double minOpacity(double lo, double hi) const;
+    /// {lo, hi} with α(x) = 0 for every x < lo and every x > hi (so colour 0 too: colours are
+    /// pre-multiplied): −∞ / +∞ where α > 0 reaches that end; {+∞, −∞} when α is 0 everywhere.
+    std::array<double, 2> zeroOpacityBounds() const;
 
     bool operator==(const TransferFunction& o) const {
         return mPoints == o.mPoints && mUnitDistance == o.mUnitDistance;

@@ -34,6 +34,11 @@ struct RenderOptions {
     /// (8 bytes a voxel, built on the first such frame and kept; kernels/cpu/gradient_volume.h)
     /// instead of from the voxels at each sample. The same gradient up to float rounding.
     bool gradientVolume = true;
+    /// Composite: samples whose values lie where the TF's α is 0 (pre-integrated: segments with
+    /// both values there) are classified transparent without reading the tables, whose entries
+    /// there are exactly 0 (FrameParams::transparentBelow). The same image to the bit; off for
+    /// benchmarks and the tests that show it.
+    bool cullTransparentValues = true;
     /// Brick edge lengths of the skip pyramid, voxels, fine to coarse (TR §4.2: 8 and 64).
     std::vector<int> brickSizes = {8, 64};
     /// A brick is transparent when the TF's maximum α over its value range is below theta.
@@ -115,5 +120,13 @@ void validateRenderOptions(const RenderOptions& options);
 /// host tables; the CUDA backend with tables it builds on the device). Throws
 /// std::invalid_argument as render() does, and for an empty volume or a singular IndexToPatient.
 FrameParams prepareFrameGeometry(const Volume& volume, const RenderOptions& options);
+
+/// Sets fp.transparentBelow / transparentAbove for `tf` once fp's tables are in (tf1d, and tf2d
+/// when pre-integrating; the values of any backend's tables of `tf` over the same ranges): the
+/// TF's zero-opacity bounds moved inwards by twice the widest table spacing, so that every entry
+/// a lookup there interpolates (±1 entry) lies where α is 0, and is therefore exactly 0 in the
+/// 1D table (α at the entry's value) and in the pre-integrated one (prefix integrals that do not
+/// change). Leaves them at "none" with options.cullTransparentValues off or a composite mode not in use.
+void setTransparentValues(FrameParams& fp, const TransferFunction& tf, const RenderOptions& options);
 
 }  // namespace vx

@@ -4,6 +4,7 @@
 /// backend's host code per frame. Everything is in volume index space unless named otherwise.
 
 #include <cstdint>
+#include <limits>
 #include <type_traits>
 
 #include "vx/core/hostdev.h"
@@ -88,6 +89,13 @@ struct FrameParams {
 
     TfLut1DView tf1d;
     TfLut2DView tf2d;  ///< valid when preintegrate
+    /// Composite: a sample whose value (a pre-integrated segment whose two values) lies below
+    /// transparentBelow, or above transparentAbove, reads table entries that are all exactly 0,
+    /// so classification returns transparent without reading them — the same result, one
+    /// dependent table fetch fewer per such sample (setTransparentValues; ∓∞: none). Segment
+    /// tables (TfSegmented) do not use them.
+    float transparentBelow = -std::numeric_limits<float>::infinity();
+    float transparentAbove = std::numeric_limits<float>::infinity();
 
     const float* jitter = nullptr;  ///< jitterSize² values in [0, 1); null = no jitter
     int jitterSize = 0;

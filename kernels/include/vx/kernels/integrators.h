@@ -119,6 +119,7 @@ struct Tf1D {
     static constexpr bool kSegmented = false;
     template <class Real>
     VX_HOSTDEV VX_ALWAYS_INLINE static Vec4<Real> classify(const FrameParams& fp, Real prev, Real cur) {
+        if (cur < Real(fp.transparentBelow) || cur > Real(fp.transparentAbove)) return Vec4<Real>{};
         return classifyWith(fp.tf1d, fp.tf2d, prev, cur);
     }
     /// classify() with the given tables (TfSegmented passes a segment's).
@@ -151,6 +152,9 @@ struct TfPreintegrated {
 
     template <class Real>
     VX_HOSTDEV VX_ALWAYS_INLINE static Vec4<Real> classify(const FrameParams& fp, Real prev, Real cur) {
+        // Both ends in one of the TF's zero-opacity ranges: the whole segment is (the midpoint too).
+        if (vxMax(prev, cur) < Real(fp.transparentBelow) || vxMin(prev, cur) > Real(fp.transparentAbove))
+            return Vec4<Real>{};
         return classifyWith(fp.tf1d, fp.tf2d, prev, cur);
     }
     /// classify() with the given tables (TfSegmented passes a segment's).
