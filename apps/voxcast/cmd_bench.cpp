@@ -39,6 +39,7 @@ struct BenchArgs {
     std::vector<std::string> gradient{"on-the-fly"};  ///< CUDA gradient sources (hardware sampler)
     std::vector<std::string> tileOrder{"row-major"};  ///< CUDA tile orders
     std::vector<std::string> sampleBatching{"single"};  ///< CUDA composite sample evaluation
+    std::vector<std::string> blockShape{"tile"};  ///< CUDA ray kernels' blocks
     std::vector<int> raySegments{1};  ///< CUDA breadth-first integration: pieces per ray (0: by frames)
     /// RenderOptions::cullTransparentValues to measure ("on", "off"; the CPU orbit takes the first)
     std::vector<std::string> cullTransparent{"on"};
@@ -57,6 +58,7 @@ const std::vector<std::string> kGradientNames{"on-the-fly", "volume"};
 const std::vector<std::string> kTileOrderNames{"row-major", "centre-first"};
 const std::vector<std::string> kSampleBatchingNames{"single", "batched"};
 const std::vector<std::string> kOnOffNames{"on", "off"};
+const std::vector<std::string> kBlockShapeNames{"tile", "warp"};
 void requireNames(const std::vector<std::string>& given, const std::vector<std::string>& names,
                   const std::string& option) {
     for (const std::string& g : given) {
@@ -75,6 +77,7 @@ GpuGradient gradientNamed(const std::string& n) { return n == "volume" ? GpuGrad
 GpuTileOrder tileOrderNamed(const std::string& n) {
     return n == "centre-first" ? GpuTileOrder::CentreFirst : GpuTileOrder::RowMajor;
 }
+GpuBlockShape blockShapeNamed(const std::string& n) { return n == "warp" ? GpuBlockShape::Warp : GpuBlockShape::Tile; }
 GpuSampleBatching sampleBatchingNamed(const std::string& n) {
     return n == "batched" ? GpuSampleBatching::Batched : GpuSampleBatching::Single;
 }
@@ -284,6 +287,7 @@ json peerCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene>
     renderer.setTileOrder(tileOrderNamed(a.tileOrder.front()));
     renderer.setSampleBatching(sampleBatchingNamed(a.sampleBatching.front()));
     renderer.setRaySegments(a.raySegments.front());
+    renderer.setBlockShape(blockShapeNamed(a.blockShape.front()));
     json scenesOut = json::array();
     std::vector<float> frame;
     Image8 montage;
@@ -360,6 +364,7 @@ json peerCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene>
     return json{{"cameras", int(cams.size())}, {"size", {w, h}}, {"sampler", a.sampler},
                 {"skipScheme", a.gpuSkip.front()}, {"gradient", a.gradient.front()}, {"tileOrder", a.tileOrder.front()},
                 {"sampleBatching", a.sampleBatching.front()}, {"raySegments", a.raySegments.front()},
+                {"blockShape", a.blockShape.front()}, {"cullTransparent", a.cullTransparent.front()},
                 {"frame", "VTK world: voxel (i, j, k) at (i·sx, j·sy, k·sz)"}, {"scenes", scenesOut},
                 {"montage", {{"cols", cols}, {"rows", rows}, {"tf", scenes.front().tfName}, {"step", 0.5}, {"preintegrate", true}}}};
 }
@@ -391,6 +396,7 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
         std::string skip, gradient, tiles, batching;
         int segments = 1;
         std::string cull = "on";
+        std::string blocks = "tile";
     };
     std::vector<Variant> variants;
     for (const std::string& k : a.gpuSkip) {
@@ -402,13 +408,14 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
                     for (const int r : a.raySegments) {
                         // Pieces of rays apply to the breadth-first (and runs) integration pass only.
                         if (k == "fused" && r != a.raySegments.front()) continue;
-                        for (const std::string& c : a.cullTransparent) variants.push_back({k, g, t, b, r, c});
+                        for (const std::string& c : a.cullTransparent)
+                            for (const std::string& bs : a.blockShape) variants.push_back({k, g, t, b, r, c, bs});
                     }
         }
     }
     if (variants.empty())
         variants.push_back({a.gpuSkip.front(), "on-the-fly", a.tileOrder.front(), a.sampleBatching.front(),
-                            a.raySegments.front(), a.cullTransparent.front()});
+                            a.raySegments.front(), a.cullTransparent.front(), a.blockShape.front()});
     for (std::size_t si = 0; si < scenes.size() * variants.size(); ++si) {
         const Scene& s = scenes[si / variants.size()];
         const Variant& variant = variants[si % variants.size()];
@@ -417,6 +424,7 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
         renderer.setTileOrder(tileOrderNamed(variant.tiles));
         renderer.setSampleBatching(sampleBatchingNamed(variant.batching));
         renderer.setRaySegments(variant.segments);
+        renderer.setBlockShape(blockShapeNamed(variant.blocks));
         BenchArgs va = a;  // the variant's render options
         va.cullTransparent = {variant.cull};
         auto measure = [&](bool skip) {
@@ -445,7 +453,7 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
                    {"ert", a.ert}, {"preintegrate", a.preintegrate}, {"views", a.views},
                    {"skipScheme", variant.skip}, {"gradient", variant.gradient}, {"tileOrder", variant.tiles},
                    {"sampleBatching", variant.batching}, {"raySegments", variant.segments},
-                   {"cullTransparent", variant.cull}};
+                   {"cullTransparent", variant.cull}, {"blockShape", variant.blocks}};
         entry["skip"] = measure(true);
         entry["noSkip"] = measure(false);
         entry["skipSpeedup"] = entry["noSkip"]["kernelMedianMs"].get<double>() / entry["skip"]["kernelMedianMs"].get<double>();
@@ -499,7 +507,7 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
         out["orbit"].push_back(entry);
         progressToStderr(double(si + 1) / double(scenes.size() * variants.size()),
                          "CUDA " + s.tfName + (s.shade ? " shaded" : "") + " " + variant.skip + " " + variant.gradient +
-                             " " + variant.tiles + " cull " + variant.cull);
+                             " " + variant.tiles + " cull " + variant.cull + " blocks " + variant.blocks);
     }
     if (a.sweep) out["sweep"] = sweepCuda(a, volume, scenes, mode, renderer);
     return out;
@@ -550,6 +558,9 @@ Command addBenchCommand(CLI::App& app) {
                     "CUDA breadth-first integration: pieces per ray to measure, 1, 2, 4 (0: 4 for one frame per "
                     "launch, 2 for two or three, 1 for more)")
         ->capture_default_str();
+    cmd->add_option("--block-shape", a->blockShape,
+                    "CUDA ray kernels' blocks to measure: tile (an 8x8 tile a block), warp (one warp a block)")
+        ->capture_default_str();
     cmd->add_option("--cull-transparent", a->cullTransparent,
                     "Classify samples where the TF's alpha is 0 without table reads: on, off (CUDA: each is "
                     "measured; CPU: the first)")
@@ -575,6 +586,7 @@ Command addBenchCommand(CLI::App& app) {
         requireNames(a->tileOrder, kTileOrderNames, "--tile-order");
         requireNames(a->sampleBatching, kSampleBatchingNames, "--sample-batching");
         requireNames(a->cullTransparent, kOnOffNames, "--cull-transparent");
+        requireNames(a->blockShape, kBlockShapeNames, "--block-shape");
         for (const int r : a->raySegments)
             if (r != 0 && r != 1 && r != 2 && r != 4)
                 throw std::invalid_argument("--ray-segments takes 0, 1, 2 or 4, not " + std::to_string(r));

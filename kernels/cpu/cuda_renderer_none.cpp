@@ -25,6 +25,7 @@ void CudaRenderer::setSkipScheme(GpuSkipScheme) {}
 void CudaRenderer::setGradient(GpuGradient) {}
 void CudaRenderer::setTileOrder(GpuTileOrder) {}
 void CudaRenderer::setSampleBatching(GpuSampleBatching) {}
+void CudaRenderer::setBlockShape(GpuBlockShape) {}
 void CudaRenderer::setRaySegments(int) {}
 
 }  // namespace vx

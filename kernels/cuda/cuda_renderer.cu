@@ -36,20 +36,24 @@ constexpr int kTileX = 8, kTileY = 8;
 constexpr int kRayThreadsPerSm = 1024;
 constexpr int kTileThreads = kTileX * kTileY;
 
-/// Which tiles the blocks render: block b of a frame takes tile order[b] (null: tile b), tiles
-/// numbered row by row, `tilesX` to a row. The grid is one-dimensional over tiles; blocks start
-/// roughly in index order, so the order decides which rays start first.
+/// Which tiles the blocks render: the blocks of tile t are blocksPerTile consecutive ones, each
+/// `rows` (= kTileY / blocksPerTile) of its rows, and block b of a frame takes part b mod
+/// blocksPerTile of tile order[b / blocksPerTile] (null: tile b / blocksPerTile), tiles numbered
+/// row by row, `tilesX` to a row. The grid is one-dimensional over tiles; blocks start roughly in
+/// index order, so the order decides which rays start first.
 struct TileMap {
     const int* order = nullptr;
     int tilesX = 1;
+    int blocksPerTile = 1;
     /// The pixel of this thread; with kSegments pieces per ray (a block of kTileX · kSegments ×
-    /// kTileY threads), `segment` is the piece, and a ray's pieces are neighbouring lanes of a warp.
+    /// rows threads), `segment` is the piece, and a ray's pieces are neighbouring lanes of a warp.
     template <int kSegments = 1>
     __device__ void pixel(int& x, int& y, int& segment) const {
-        const int b = int(blockIdx.x);
+        const int b = int(blockIdx.x) / blocksPerTile;
+        const int part = int(blockIdx.x) % blocksPerTile;
         const int tile = order != nullptr ? order[b] : b;
         x = (tile % tilesX) * kTileX + int(threadIdx.x) / kSegments;
-        y = (tile / tilesX) * kTileY + int(threadIdx.y);
+        y = (tile / tilesX) * kTileY + part * (kTileY / blocksPerTile) + int(threadIdx.y);
         segment = int(threadIdx.x) % kSegments;
     }
     __device__ void pixel(int& x, int& y) const {
@@ -252,6 +256,7 @@ struct CudaRenderer::Impl {
     GpuSkipScheme skipScheme = GpuSkipScheme::Fused;
     GpuTileOrder tileOrder = GpuTileOrder::RowMajor;
     GpuSampleBatching sampleBatching = GpuSampleBatching::Single;
+    GpuBlockShape blockShape = GpuBlockShape::Tile;
     int raySegments = 1;  // setRaySegments: 1, 2, 4, or 0 (by the launch's frame count)
 
     /// Pieces per ray of the breadth-first integration pass for a launch of `frameCount` frames.
@@ -478,6 +483,15 @@ struct CudaRenderer::Impl {
         return m;
     }
 
+    /// The blocks of a ray kernel whose rays take `segments` lanes each: a whole tile, or one warp
+    /// (GpuBlockShape), as its block shape and the tiles' blocks in `tiles`; the grid's x size.
+    dim3 blocksFor(int segments, TileMap& tiles, unsigned& gridX, int tileCount) const {
+        const int rows = blockShape == GpuBlockShape::Warp ? vxMax(1, 32 / (kTileX * segments)) : kTileY;
+        tiles.blocksPerTile = kTileY / rows;
+        gridX = unsigned(tileCount * tiles.blocksPerTile);
+        return dim3(unsigned(kTileX * segments), unsigned(rows), 1);
+    }
+
     /// Everything a frame needs on the device besides prepare()'s tables: the texture copies of
     /// its slot's tables and, for shaded frames that use it, the gradient volume (built once).
     void ready(FrameParams& fp, GpuSampler sampler, TableSlot& slot) {
@@ -503,9 +517,11 @@ struct CudaRenderer::Impl {
     template <bool kRgba8, class Sampler, class C>
     void launchConfig(const Sampler& s, const FrameParams& first, int count, unsigned long long* ctr) {
         using Real = typename C::Real;
-        const dim3 block(kTileX, kTileY, 1);
-        const TileMap tiles = tileMap(first.width, first.height);
-        const dim3 grid(unsigned(tiles.tilesX * ((first.height + kTileY - 1) / kTileY)), 1, unsigned(count));
+        TileMap tiles = tileMap(first.width, first.height);
+        const int tileCount = tiles.tilesX * ((first.height + kTileY - 1) / kTileY);
+        unsigned gridX = 0;
+        const dim3 block = blocksFor(1, tiles, gridX, tileCount);
+        const dim3 grid(gridX, 1, unsigned(count));
         const FrameParams* df = frames.get<FrameParams>();
         void* out = output.get<void>();
         usedBreadthFirst = false;
@@ -531,11 +547,14 @@ struct CudaRenderer::Impl {
                 }
                 VX_CUDA_CHECK(cudaEventRecord(skipDone, stream));
                 const int segments = raySegmentsFor(count);
-                const dim3 pieces(unsigned(kTileX * segments), kTileY, 1);
+                TileMap pieceTiles = tiles;
+                unsigned pieceGridX = 0;
+                const dim3 pieces = blocksFor(segments, pieceTiles, pieceGridX, tileCount);
+                const dim3 pieceGrid(pieceGridX, 1, unsigned(count));
                 switch (segments) {
-                    case 1: integrateRunsKernel<Sampler, C, kRgba8, 1><<<grid, block, 0, stream>>>(df, s, tiles, runs, out, ctr); break;
-                    case 2: integrateRunsKernel<Sampler, C, kRgba8, 2><<<grid, pieces, 0, stream>>>(df, s, tiles, runs, out, ctr); break;
-                    default: integrateRunsKernel<Sampler, C, kRgba8, 4><<<grid, pieces, 0, stream>>>(df, s, tiles, runs, out, ctr); break;
+                    case 1: integrateRunsKernel<Sampler, C, kRgba8, 1><<<pieceGrid, pieces, 0, stream>>>(df, s, pieceTiles, runs, out, ctr); break;
+                    case 2: integrateRunsKernel<Sampler, C, kRgba8, 2><<<pieceGrid, pieces, 0, stream>>>(df, s, pieceTiles, runs, out, ctr); break;
+                    default: integrateRunsKernel<Sampler, C, kRgba8, 4><<<pieceGrid, pieces, 0, stream>>>(df, s, pieceTiles, runs, out, ctr); break;
                 }
             }
         }
@@ -708,6 +727,7 @@ void CudaRenderer::setSkipScheme(GpuSkipScheme scheme) { mImpl->skipScheme = sch
 void CudaRenderer::setGradient(GpuGradient gradient) { mImpl->gradientSource = gradient; }
 void CudaRenderer::setTileOrder(GpuTileOrder order) { mImpl->tileOrder = order; }
 void CudaRenderer::setSampleBatching(GpuSampleBatching batching) { mImpl->sampleBatching = batching; }
+void CudaRenderer::setBlockShape(GpuBlockShape shape) { mImpl->blockShape = shape; }
 void CudaRenderer::setRaySegments(int segments) {
     if (segments != 0 && segments != 1 && segments != 2 && segments != 4)
         throw std::invalid_argument("ray segments: 1, 2, 4, or 0 (by the launch's frame count), not " +

@@ -314,6 +314,40 @@ TEST(CudaRenderer, TileOrderDoesNotChangeTheImage) {
     }
 }
 
+// Blocks of one warp (GpuBlockShape::Warp) render the same pixels as blocks of a tile, to the
+// bit: every scheme, both samplers, rays whole and in 2 and 4 pieces, single frames and batches,
+// both tile orders, on an image of partial tiles (100 × 70), every pixel of the float frame written.
+TEST(CudaRenderer, BlockShapeDoesNotChangeTheImage) {
+    VX_REQUIRE_GPU();
+    const Volume v = test::makeCtLikeVolume({96, 100, 80});
+    CudaRenderer gpu(v);
+    gpu.setPoisonOutput(true);
+    const GpuCase c{"", IntegrationMode::Composite, true, true, true, false, false};
+    const TransferFunction tf = tfFor(c.mode);
+    std::vector<RenderOptions> frames;
+    for (int k = 0; k < 3; ++k) frames.push_back(optionsFor(c, v, 100, 70, {50.0 * k + 10, 15, 1.2}));
+    for (GpuSkipScheme scheme : {GpuSkipScheme::Fused, GpuSkipScheme::BreadthFirst, GpuSkipScheme::Runs})
+        for (GpuSampler sampler : {GpuSampler::Software, GpuSampler::Hardware})
+            for (int segments : {1, 2, 4})
+                for (GpuTileOrder order : {GpuTileOrder::RowMajor, GpuTileOrder::CentreFirst}) {
+                    gpu.setSkipScheme(scheme);
+                    gpu.setRaySegments(segments);
+                    gpu.setTileOrder(order);
+                    std::vector<float> tile, warp;
+                    std::vector<std::vector<std::uint8_t>> batchTile, batchWarp;
+                    gpu.setBlockShape(GpuBlockShape::Tile);
+                    gpu.render(frames[0], tf, tile, sampler);
+                    gpu.renderBatch(frames, tf, batchTile, sampler);
+                    gpu.setBlockShape(GpuBlockShape::Warp);
+                    gpu.render(frames[0], tf, warp, sampler);
+                    gpu.renderBatch(frames, tf, batchWarp, sampler);
+                    ASSERT_TRUE(allFinite(warp)) << "unwritten (poisoned) pixels";
+                    EXPECT_EQ(std::memcmp(tile.data(), warp.data(), tile.size() * sizeof(float)), 0)
+                        << "scheme " << int(scheme) << " sampler " << int(sampler) << " pieces " << segments;
+                    EXPECT_EQ(batchTile, batchWarp) << "scheme " << int(scheme) << " pieces " << segments;
+                }
+}
+
 TEST(CudaRenderer, SampleBatchingDoesNotChangeTheImage) {
     VX_REQUIRE_GPU();
     const Volume v = test::makeCtLikeVolume({96, 100, 80});

@@ -132,9 +132,9 @@ VX_HOSTDEV inline void runsPass(int px, int py, const FrameParams& fp, const Ray
         bool pending = false, ended = false;
         Real pendingExit = tn;
         while (dda.next(fine, brick, enter, exit)) {
-            const bool transparent = fine.occupancy[brick] == kBrickTransparent;
-            bool take = !transparent;
-            if (!take && skipsForFree(fine, brick)) {
+            const BrickState br = readBrick(fine, brick);
+            bool take = !br.transparent;
+            if (!take && skipsForFree(br)) {
                 pending = true;
                 pendingExit = exit;
                 continue;
@@ -146,7 +146,7 @@ VX_HOSTDEV inline void runsPass(int px, int py, const FrameParams& fp, const Ray
             int after = j;
             if (!take) {
                 after = vxMin(grid.firstAfter(exit), count);
-                const Real d = skippedDepth(fine, brick, Real(vxMax(after - j, 0)), s.exponent);
+                const Real d = skippedDepth(br, Real(vxMax(after - j, 0)), s.exponent);
                 if (d <= depthLeft) {
                     depthLeft -= d;
                 } else {
@@ -160,8 +160,7 @@ VX_HOSTDEV inline void runsPass(int px, int py, const FrameParams& fp, const Ray
                 add(j, to);
                 j = to;
                 // An opaque brick ends the ray by its exit (skip.h): nothing behind it is taken.
-                if (!transparent && fine.minOpacity != nullptr &&
-                    brickEndsRay(fine.minOpacity[brick], enter, exit, grid.step, s.exponent, fp.ertThreshold)) {
+                if (endsRay(br, enter, exit, grid.step, s.exponent, fp.ertThreshold)) {
                     ended = true;
                     break;
                 }

@@ -63,6 +63,13 @@ enum class GpuGradient { OnTheFly, Volume };
 /// single frame). The image is the same either way.
 enum class GpuTileOrder { RowMajor, CentreFirst };
 
+/// How many threads a block of the ray kernels holds: a whole 8 × 8 tile (with pieces of rays,
+/// 8 × 8 × pieces threads), or one warp (a quarter, half or eighth of the tile). An SM frees a
+/// block's slot only when its last warp ends, so in a lone frame — where most warps end at once
+/// (rays that miss) and a few run long — tile blocks hold idle slots beside their long warps;
+/// warp blocks free each slot as its warp ends. The image is the same either way.
+enum class GpuBlockShape { Tile, Warp };
+
 /// How a ray evaluates its composite samples: one at a time, or in batches of 2 (shaded) or 4
 /// whose fetches are in flight together (march.h, CompositeMarcher::processBatch). The image is
 /// the same either way; batches cost registers and hide latency where a launch has few rays.
@@ -117,6 +124,8 @@ public:
     void setTileOrder(GpuTileOrder order);
     /// Chooses how rays evaluate their composite samples for later frames (default Single).
     void setSampleBatching(GpuSampleBatching batching);
+    /// Chooses the ray kernels' block shape for later frames (default Tile).
+    void setBlockShape(GpuBlockShape shape);
     /// Cuts each ray of the breadth-first (and runs) integration pass into this many pieces (1, 2 or 4),
     /// integrated by neighbouring threads and composited front to back at the end, so that a lone
     /// frame's longest rays take a fraction of the time; 0: by the launch's frame count (4 for one

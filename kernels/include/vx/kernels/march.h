@@ -270,8 +270,9 @@ VX_HOSTDEV inline Vec4<Real> marchRay(const Ray<Real>& r, Interval<Real> t,
             }
         };
         while (!finished && dda.next(fine, brick, enter, exit)) {
-            bool take = fine.occupancy[brick] != kBrickTransparent;
-            if (!take && skipsForFree(fine, brick)) {
+            const BrickState b = readBrick(fine, brick);
+            bool take = !b.transparent;
+            if (!take && skipsForFree(b)) {
                 pending = true;
                 pendingExit = exit;
                 continue;
@@ -280,7 +281,7 @@ VX_HOSTDEV inline Vec4<Real> marchRay(const Ray<Real>& r, Interval<Real> t,
             int after = j;
             if (!take) {
                 after = vxMin(grid.firstAfter(exit), count);
-                const Real d = skippedDepth(fine, brick, Real(vxMax(after - j, 0)), exponent);
+                const Real d = skippedDepth(b, Real(vxMax(after - j, 0)), exponent);
                 if (d <= depthLeft) {
                     depthLeft -= d;
                 } else {

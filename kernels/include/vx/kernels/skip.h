@@ -116,27 +116,47 @@ VX_HOSTDEV inline bool brickEndsRay(float minAlpha, Real enter, Real exit, Real 
 /// (a sample's colour never exceeds its α, shaded or not); half of 1/255 leaves the rest to ERT.
 inline constexpr double kSkipOpticalDepthBudget = 0.5 / 255.0;
 
-/// An upper bound of the optical depth of `samples` samples in `brick` of `lv` when it is
-/// transparent: each has α' ≤ 1 − (1 − maxα)^exponent, i.e. depth ≤ −exponent·ln(1 − maxα), maxα
-/// being what lv.minOpacity holds for a transparent brick (see SkipLevelView). Zero where the level
-/// carries no bounds (minOpacity null): the budget is then not enforced.
 /// A transparent brick's α bound at or below this (the smallest float, std::nextafter(0, 1)) is
 /// the classification's rounding-up of a TF that is exactly 0 over the brick: its samples hold
 /// less optical depth than any budget left could register (the budget is ~2e-3; this times any
 /// sample count is far below its ulp), so such bricks cost nothing and need no sample count.
 inline constexpr float kZeroAlphaBound = 1.40129846e-45f;
 
-/// Whether skipping `brick` of `lv` (transparent) costs nothing from the skip budget.
-VX_HOSTDEV inline bool skipsForFree(const SkipLevelView& lv, int brick) {
-    return lv.minOpacity == nullptr || !(lv.minOpacity[brick] > kZeroAlphaBound);
+/// What a walk reads of one brick: its class and its α bound (SkipLevelView::minOpacity), read
+/// together — every brick needs both (a visible one for brickEndsRay, a transparent one for the
+/// skip budget), and on the GPU reading the bound only after the class is known puts two dependent
+/// global loads in each step of the walk.
+struct BrickState {
+    bool transparent = false;
+    bool hasBound = false;  ///< the level carries α bounds
+    float bound = 0.0f;     ///< lv.minOpacity[brick] where it does
+};
+
+VX_HOSTDEV VX_ALWAYS_INLINE inline BrickState readBrick(const SkipLevelView& lv, int brick) {
+    BrickState b;
+    b.hasBound = lv.minOpacity != nullptr;
+    b.bound = b.hasBound ? lv.minOpacity[brick] : 0.0f;
+    b.transparent = lv.occupancy[brick] == kBrickTransparent;
+    return b;
 }
 
+/// Whether skipping a transparent brick costs nothing from the skip budget.
+VX_HOSTDEV inline bool skipsForFree(const BrickState& b) { return !b.hasBound || !(b.bound > kZeroAlphaBound); }
+
+/// An upper bound of the optical depth of `samples` samples in a transparent brick: each has
+/// α' ≤ 1 − (1 − maxα)^exponent, i.e. depth ≤ −exponent·ln(1 − maxα), maxα being the brick's bound
+/// (what minOpacity holds for a transparent brick, see SkipLevelView). Zero where the level
+/// carries no bounds (minOpacity null): the budget is then not enforced.
 template <class Real>
-VX_HOSTDEV inline Real skippedDepth(const SkipLevelView& lv, int brick, Real samples,
-                                    Real exponent) {
-    if (skipsForFree(lv, brick)) return Real(0);
-    const float maxAlpha = lv.minOpacity[brick];
-    return -samples * exponent * detail::log1pNonPositive(-Real(vxMin(maxAlpha, 0.999999f)));
+VX_HOSTDEV inline Real skippedDepth(const BrickState& b, Real samples, Real exponent) {
+    if (skipsForFree(b)) return Real(0);
+    return -samples * exponent * detail::log1pNonPositive(-Real(vxMin(b.bound, 0.999999f)));
+}
+
+/// Whether a visible brick is sure to end the ray by its exit (brickEndsRay with its bound).
+template <class Real>
+VX_HOSTDEV inline bool endsRay(const BrickState& b, Real enter, Real exit, Real step, Real exponent, float ert) {
+    return !b.transparent && b.hasBound && brickEndsRay(b.bound, enter, exit, step, exponent, ert);
 }
 
 /// Tightens [t0, t1] to the span from the first to the last non-transparent brick of `lv` (TR
@@ -158,13 +178,11 @@ VX_HOSTDEV inline bool tightenInterval(const Ray<Real>& r, const SkipLevelView& 
     const Real left = depthLeft != nullptr ? *depthLeft : Real(0);
     Real lead = 0, trail = 0;  // the depth of the leading and of the trailing transparent run
     while (dda.next(lv, brick, enter, exit)) {
-        const bool transparent = lv.occupancy[brick] == kBrickTransparent;
-        if (transparent) {
+        const BrickState b = readBrick(lv, brick);
+        if (b.transparent) {
             // The chord [enter, exit] holds at most ⌊(exit − enter)/Δ⌋ + 1 samples.
             const Real d =
-                depthLeft != nullptr
-                    ? skippedDepth(lv, brick, vxFloor((exit - enter) / step) + Real(1), exponent)
-                    : Real(0);
+                depthLeft != nullptr ? skippedDepth(b, vxFloor((exit - enter) / step) + Real(1), exponent) : Real(0);
             if (any) {
                 trail += d;
                 continue;
@@ -179,8 +197,7 @@ VX_HOSTDEV inline bool tightenInterval(const Ray<Real>& r, const SkipLevelView& 
         last = exit;
         any = true;
         trail = Real(0);
-        if (!transparent && lv.minOpacity != nullptr &&
-            brickEndsRay(lv.minOpacity[brick], enter, exit, step, exponent, ert)) {
+        if (endsRay(b, enter, exit, step, exponent, ert)) {
             break;  // TR §4.2: "When an opaque brick is encountered, the ray may terminate."
         }
     }
