@@ -6,8 +6,15 @@
 # Usage: [VX_BUNDLE_BUILD=DIR] scripts/device/bundle.sh
 set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
-# VX_BUNDLE_BUILD: another build folder to bundle (e.g. one configured with
-# -DCMAKE_CUDA_ARCHITECTURES=90-real: Hopper machine code only, no PTX, a smaller fatbin).
+# VX_BUNDLE_BUILD: another build folder to bundle. With one of Hopper machine code only (no PTX) the
+# bundle is ≈ 28 MB instead of ≈ 50, and travels with the torso (22 MB) and the checkout in ONE call
+# (under the 64 MiB a call carries), instead of a call to stash the torso and one to run:
+#   cmake -S . -B build-bundle -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_CUDA_ARCHITECTURES=90-real \
+#     -DVOXCAST_WITH_VIEWER=OFF
+#   ninja -C build-bundle voxcast vx_gpu_test vx_stress_gpu_test vx_stress_random vx_gpu_texture_rate
+#   VX_BUNDLE_BUILD=$PWD/build-bundle scripts/device/bundle.sh
+#   run(command="PHASES='tests cull' bash scripts/device/run.sh", carry=[".device/bundle.tar.xz", ".device/torso.nrrd.xz"])
+# (add vx_server_tests and vx_server_latency to the ninja line for the server phases: ≈ 2 MB more).
 build="${VX_BUNDLE_BUILD:-$root/build}"
 stage=$(mktemp -d)
 trap 'rm -rf "$stage"' EXIT
