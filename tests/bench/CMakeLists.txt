@@ -7,6 +7,12 @@ if(VOXCAST_WITH_CUDA)
   set_target_properties(vx_gpu_texture_rate PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 endif()
 
+# How a lone frame's work falls on the CUDA kernels' warps, computed on the host (issue 5;
+# BENCHMARKS.md, ninth session): `bin/vx_lane_work TORSO presets/bones.json ...`.
+add_executable(vx_lane_work lane_work.cpp)
+target_link_libraries(vx_lane_work PRIVATE vx_kernels vx_warnings)
+set_target_properties(vx_lane_work PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
 # Benchmark programs that need a peer renderer (VTK): built with the tests, run by scripts/bench-cpu.sh.
 if(NOT TARGET vx_vtk_reference_test)
   return()  # no VTK

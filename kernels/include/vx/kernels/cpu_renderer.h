@@ -123,10 +123,11 @@ FrameParams prepareFrameGeometry(const Volume& volume, const RenderOptions& opti
 
 /// Sets fp.transparentBelow / transparentAbove for `tf` once fp's tables are in (tf1d, and tf2d
 /// when pre-integrating; the values of any backend's tables of `tf` over the same ranges): the
-/// TF's zero-opacity bounds moved inwards by twice the widest table spacing, so that every entry
-/// a lookup there interpolates (±1 entry) lies where α is 0, and is therefore exactly 0 in the
-/// 1D table (α at the entry's value) and in the pre-integrated one (prefix integrals that do not
-/// change). Leaves them at "none" with options.cullTransparentValues off or a composite mode not in use.
+/// TF's zero-opacity bounds (TransferFunction::zeroOpacityBounds), each moved two entries of the
+/// coarser table further into its zero range, so that every entry a lookup there interpolates
+/// (±1 entry) lies where α is 0, and is therefore exactly 0 in the 1D table (α at the entry's
+/// value) and in the pre-integrated one (prefix integrals that do not change there). Leaves them
+/// at "none" with options.cullTransparentValues off, and for the scalar modes.
 void setTransparentValues(FrameParams& fp, const TransferFunction& tf, const RenderOptions& options);
 
 }  // namespace vx

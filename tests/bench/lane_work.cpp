@@ -1,0 +1,131 @@
+// vx_lane_work: how a lone frame's work falls on the CUDA backend's warps (issue 5). Runs the
+// breadth-first passes and the integration pass on the host (breadth_first.h, the code the kernels
+// run) and counts, per thread of the integration kernel's lane layout, the samples it takes: a
+// warp is one row of 8 pixels × 4 pieces with 4 pieces a ray, and 8 × 4 pixels with whole rays.
+// Prints per preset and view: the samples, the lane-steps the warps execute (32 × their longest
+// lane), their ratio (SIMT efficiency) and the distribution of a warp's longest lane.
+// Usage: vx_lane_work VOLUME PRESET.json... [--resample-z N] [--size N] [--views AZ,AZ,...]
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "vx/geometry/camera.h"
+#include "vx/io/volume_io.h"
+#include "vx/kernels/breadth_first.h"
+#include "vx/kernels/cpu_renderer.h"
+#include "vx/kernels/samplers.h"
+#include "vx/tf/transfer_function.h"
+#include "vx/volume/resample.h"
+
+using namespace vx;
+
+namespace {
+
+constexpr int kTile = 8;
+
+struct Summary {
+    double samples = 0, laneSteps = 0;
+    std::vector<int> warpMax;
+};
+
+/// One frame's per-thread sample counts in `segments` pieces a ray (shaded, pre-integrated, as the
+/// benchmarks' frames), folded into the kernel's warps.
+Summary laneWork(const Volume& v, CpuRenderer& cpu, const TransferFunction& tf, double az, int size, int segments) {
+    RenderOptions o;
+    o.width = o.height = size;
+    o.shade = o.preintegrate = true;
+    o.projection = projectionForNamedView({az, 0, 1}, v.dims, v.indexToPatient, size, size);
+    const FrameParams fp = cpu.prepareFrame(o, tf);
+    if (fp.numSkipLevels < 1) throw std::runtime_error("skipping is off: no breadth-first passes");
+    const VolumeView<std::int16_t> view{v.voxels<std::int16_t>().data(), v.dims[0], v.dims[1], v.dims[2]};
+    const TrilinearSampler<std::int16_t, float> sampler{view};
+    std::vector<int> cost(std::size_t(size) * size * segments, 0);
+    for (int i = 0; i < size * size; ++i) {
+        const int px = i % size, py = i / size;
+        RayInterval<float> iv;
+        SampleRuns runs;
+        const int last = fp.numSkipLevels - 1;
+        for (int l = 0; l < last; ++l) tightenPass(px, py, fp, l, iv);
+        tightenPass(px, py, fp, last, iv, &runs);
+        for (int k = 0; k < segments; ++k) {
+            Vec4<float> c;
+            const PixelStats ps = integrateRuns<TrilinearSampler<std::int16_t, float>, TfPreintegrated,
+                                                BlinnPhongHeadlight, float>(px, py, fp, sampler, &runs, k, segments, c);
+            cost[std::size_t(i) * segments + k] = int(ps.taken);
+        }
+    }
+    Summary s;
+    const int rowsPerWarp = 32 / (kTile * segments);  // 4 rows of whole rays, 1 row of 4 pieces
+    for (int ty = 0; ty < size / kTile; ++ty)
+        for (int tx = 0; tx < size / kTile; ++tx)
+            for (int row = 0; row < kTile; row += rowsPerWarp) {
+                int longest = 0;
+                for (int y = row; y < row + rowsPerWarp; ++y)
+                    for (int x = 0; x < kTile; ++x)
+                        for (int k = 0; k < segments; ++k) {
+                            const int c = cost[(std::size_t(ty * kTile + y) * size + tx * kTile + x) * segments + k];
+                            s.samples += c;
+                            longest = std::max(longest, c);
+                        }
+                s.laneSteps += 32.0 * longest;
+                s.warpMax.push_back(longest);
+            }
+    std::sort(s.warpMax.begin(), s.warpMax.end());
+    return s;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    if (argc < 3) {
+        std::fprintf(stderr, "usage: %s VOLUME PRESET.json... [--resample-z N] [--size N] [--views AZ,AZ,...]\n", argv[0]);
+        return 2;
+    }
+    std::vector<std::string> presets;
+    int resampleZ = 512, size = 512;
+    std::vector<double> views{0.0, 45.0};
+    for (int i = 2; i < argc; ++i) {
+        if (!std::strcmp(argv[i], "--resample-z") && i + 1 < argc) {
+            resampleZ = std::atoi(argv[++i]);
+        } else if (!std::strcmp(argv[i], "--size") && i + 1 < argc) {
+            size = std::atoi(argv[++i]);
+        } else if (!std::strcmp(argv[i], "--views") && i + 1 < argc) {
+            views.clear();
+            std::stringstream list(argv[++i]);
+            for (std::string az; std::getline(list, az, ',');) views.push_back(std::atof(az.c_str()));
+        } else {
+            presets.push_back(argv[i]);
+        }
+    }
+    if (size < kTile || size % kTile != 0) {
+        std::fprintf(stderr, "--size must be a positive multiple of %d\n", kTile);
+        return 2;
+    }
+    try {
+        Volume v = loadVolume(argv[1]);
+        if (v.type() != ScalarType::Int16) throw std::runtime_error("an int16 volume (CT) is expected");
+        if (resampleZ > 0) v = resampleTrilinear(v, {v.dims[0], v.dims[1], resampleZ});
+        CpuRenderer cpu(v, 0);
+        for (const std::string& p : presets) {
+            const TransferFunction tf = TransferFunction::load(p);
+            for (const double az : views)
+                for (const int segments : {1, 4}) {
+                    const Summary s = laneWork(v, cpu, tf, az, size, segments);
+                    const std::vector<int>& m = s.warpMax;
+                    std::printf("%s az %.0f, %d piece%s a ray: samples %.2f M, lane-steps %.2f M, SIMT efficiency %.2f; "
+                                "a warp's longest lane: mean %.0f, p50 %d, p99 %d, max %d\n",
+                                tf.name().c_str(), az, segments, segments > 1 ? "s" : "", s.samples / 1e6,
+                                s.laneSteps / 1e6, s.laneSteps > 0 ? s.samples / s.laneSteps : 0.0,
+                                s.laneSteps / 32.0 / double(m.size()), m[m.size() / 2], m[m.size() * 99 / 100], m.back());
+                }
+        }
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "vx_lane_work: %s\n", e.what());
+        return 1;
+    }
+    return 0;
+}
