@@ -241,9 +241,8 @@ TEST(CudaRenderer, CullingTransparentValuesKeepsEveryBit) {
     VX_REQUIRE_GPU();
     const Volume phantom = test::makeCtLikeVolume({96, 100, 80});
     const std::unique_ptr<Volume> real = realCt();
-    std::vector<TransferFunction> tfs{test::layeredCtTf()};
-    for (const std::string& name : test::presetNames())
-        if (std::filesystem::exists(test::presetPath(name))) tfs.push_back(TransferFunction::load(test::presetPath(name)));
+    std::vector<TransferFunction> tfs = test::presentPresets();
+    tfs.insert(tfs.begin(), test::layeredCtTf());
     for (const Volume* v : std::initializer_list<const Volume*>{&phantom, real.get()}) {
         if (v == nullptr) {
             std::printf("[ gpu      ] culling: no real CT (VOXCAST_GPU_TEST_VOLUME), the phantom only\n");
@@ -286,38 +285,12 @@ TEST(CudaRenderer, CullingTransparentValuesKeepsEveryBit) {
     }
 }
 
-TEST(CudaRenderer, TileOrderDoesNotChangeTheImage) {
-    VX_REQUIRE_GPU();
-    const Volume v = test::makeCtLikeVolume({96, 100, 80});
-    CudaRenderer gpu(v);
-    gpu.setPoisonOutput(true);
-    const GpuCase c{"", IntegrationMode::Composite, true, true, true, false, false};
-    const TransferFunction tf = tfFor(c.mode);
-    // 100 × 70: partial tiles on both axes.
-    std::vector<RenderOptions> frames;
-    for (int k = 0; k < 3; ++k) frames.push_back(optionsFor(c, v, 100, 70, {60.0 * k, 10, 1.2}));
-    for (GpuSkipScheme scheme : {GpuSkipScheme::Fused, GpuSkipScheme::BreadthFirst, GpuSkipScheme::Runs}) {
-        gpu.setSkipScheme(scheme);
-        for (GpuSampler sampler : {GpuSampler::Software, GpuSampler::Hardware}) {
-            std::vector<float> rowMajor, centreFirst;
-            std::vector<std::vector<std::uint8_t>> batchRow, batchCentre;
-            gpu.setTileOrder(GpuTileOrder::RowMajor);
-            gpu.render(frames[0], tf, rowMajor, sampler);
-            gpu.renderBatch(frames, tf, batchRow, sampler);
-            gpu.setTileOrder(GpuTileOrder::CentreFirst);
-            gpu.render(frames[0], tf, centreFirst, sampler);
-            gpu.renderBatch(frames, tf, batchCentre, sampler);
-            ASSERT_TRUE(allFinite(centreFirst)) << "unwritten (poisoned) pixels";
-            EXPECT_EQ(test::maxAbsDiff(rowMajor, centreFirst), 0.0f);
-            EXPECT_EQ(batchRow, batchCentre);
-        }
-    }
-}
-
-// Blocks of one warp (GpuBlockShape::Warp) render the same pixels as blocks of a tile, to the
-// bit: every scheme, both samplers, rays whole and in 2 and 4 pieces, single frames and batches,
-// both tile orders, on an image of partial tiles (100 × 70), every pixel of the float frame written.
-TEST(CudaRenderer, BlockShapeDoesNotChangeTheImage) {
+// The tile order and the blocks' shape (GpuTileOrder, GpuBlockShape) decide only which thread takes
+// which pixel, not what it computes: every combination renders the row-major tile blocks' image to
+// the bit — every scheme, both samplers, rays whole and in 2 and 4 pieces, single frames and
+// batches, on an image of partial tiles on both axes (100 × 70), every pixel of the float frame
+// written.
+TEST(CudaRenderer, TileOrderAndBlockShapeDoNotChangeTheImage) {
     VX_REQUIRE_GPU();
     const Volume v = test::makeCtLikeVolume({96, 100, 80});
     CudaRenderer gpu(v);
@@ -328,24 +301,32 @@ TEST(CudaRenderer, BlockShapeDoesNotChangeTheImage) {
     for (int k = 0; k < 3; ++k) frames.push_back(optionsFor(c, v, 100, 70, {50.0 * k + 10, 15, 1.2}));
     for (GpuSkipScheme scheme : {GpuSkipScheme::Fused, GpuSkipScheme::BreadthFirst, GpuSkipScheme::Runs})
         for (GpuSampler sampler : {GpuSampler::Software, GpuSampler::Hardware})
-            for (int segments : {1, 2, 4})
-                for (GpuTileOrder order : {GpuTileOrder::RowMajor, GpuTileOrder::CentreFirst}) {
-                    gpu.setSkipScheme(scheme);
-                    gpu.setRaySegments(segments);
+            for (int segments : {1, 2, 4}) {
+                gpu.setSkipScheme(scheme);
+                gpu.setRaySegments(segments);
+                std::vector<float> base, other;
+                std::vector<std::vector<std::uint8_t>> batchBase, batchOther;
+                gpu.setTileOrder(GpuTileOrder::RowMajor);
+                gpu.setBlockShape(GpuBlockShape::Tile);
+                gpu.render(frames[0], tf, base, sampler);
+                gpu.renderBatch(frames, tf, batchBase, sampler);
+                for (const auto& [order, shape] : {std::pair{GpuTileOrder::CentreFirst, GpuBlockShape::Tile},
+                                                   std::pair{GpuTileOrder::RowMajor, GpuBlockShape::Warp},
+                                                   std::pair{GpuTileOrder::CentreFirst, GpuBlockShape::Warp}}) {
                     gpu.setTileOrder(order);
-                    std::vector<float> tile, warp;
-                    std::vector<std::vector<std::uint8_t>> batchTile, batchWarp;
-                    gpu.setBlockShape(GpuBlockShape::Tile);
-                    gpu.render(frames[0], tf, tile, sampler);
-                    gpu.renderBatch(frames, tf, batchTile, sampler);
-                    gpu.setBlockShape(GpuBlockShape::Warp);
-                    gpu.render(frames[0], tf, warp, sampler);
-                    gpu.renderBatch(frames, tf, batchWarp, sampler);
-                    ASSERT_TRUE(allFinite(warp)) << "unwritten (poisoned) pixels";
-                    EXPECT_EQ(std::memcmp(tile.data(), warp.data(), tile.size() * sizeof(float)), 0)
-                        << "scheme " << int(scheme) << " sampler " << int(sampler) << " pieces " << segments;
-                    EXPECT_EQ(batchTile, batchWarp) << "scheme " << int(scheme) << " pieces " << segments;
+                    gpu.setBlockShape(shape);
+                    gpu.render(frames[0], tf, other, sampler);
+                    gpu.renderBatch(frames, tf, batchOther, sampler);
+                    ASSERT_TRUE(allFinite(other)) << "unwritten (poisoned) pixels";
+                    EXPECT_EQ(std::memcmp(base.data(), other.data(), base.size() * sizeof(float)), 0)
+                        << "scheme " << int(scheme) << " sampler " << int(sampler) << " pieces " << segments
+                        << " order " << int(order) << " shape " << int(shape);
+                    EXPECT_EQ(batchBase, batchOther) << "scheme " << int(scheme) << " pieces " << segments
+                                                     << " order " << int(order) << " shape " << int(shape);
                 }
+            }
+    gpu.setTileOrder(GpuTileOrder::RowMajor);
+    gpu.setBlockShape(GpuBlockShape::Tile);
 }
 
 TEST(CudaRenderer, SampleBatchingDoesNotChangeTheImage) {

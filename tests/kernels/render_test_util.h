@@ -150,6 +150,14 @@ inline const std::array<std::string, 4>& presetNames() {
     return n;
 }
 
+/// The stand-in presets that are present (none where shared/ is absent: a user's clone), loaded.
+inline std::vector<TransferFunction> presentPresets() {
+    std::vector<TransferFunction> tfs;
+    for (const std::string& name : presetNames())
+        if (std::filesystem::exists(presetPath(name))) tfs.push_back(TransferFunction::load(presetPath(name)));
+    return tfs;
+}
+
 /// The breadth-first passes of breadth_first.h run back to back per pixel on the host, for every
 /// pixel of `fp` (the reference of the CUDA backend's breadth-first kernels). `rgba` starts at −1,
 /// so an unwritten pixel shows; returns the samples taken and skipped. With `segments` > 1 each

@@ -62,8 +62,7 @@ std::vector<TransferFunction> sweptTfs() {
         test::constantTf(0.05),
         TransferFunction(),
     };
-    for (const std::string& name : test::presetNames())
-        if (std::filesystem::exists(test::presetPath(name))) tfs.push_back(TransferFunction::load(test::presetPath(name)));
+    for (TransferFunction& tf : test::presentPresets()) tfs.push_back(std::move(tf));
     return tfs;
 }
 
@@ -155,9 +154,8 @@ TEST(TransparentValues, ClassificationKeepsItsBitsWhereTheTablesAreZero) {
 TEST(TransparentValues, CpuFramesAreBitIdentical) {
     const Volume v = test::makeCtLikeVolume({64, 60, 48});
     CpuRenderer cpu(v, 0);
-    std::vector<TransferFunction> tfs{test::layeredCtTf()};
-    for (const std::string& name : test::presetNames())
-        if (std::filesystem::exists(test::presetPath(name))) tfs.push_back(TransferFunction::load(test::presetPath(name)));
+    std::vector<TransferFunction> tfs = test::presentPresets();
+    tfs.insert(tfs.begin(), test::layeredCtTf());
     for (const TransferFunction& tf : tfs) {
         for (const bool pre : {false, true})
             for (const bool shade : {false, true})
