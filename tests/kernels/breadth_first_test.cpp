@@ -94,14 +94,15 @@ INSTANTIATE_TEST_SUITE_P(
                        ::testing::Range(0, int(std::size(kCases)))),
     [](const auto& p) { return std::get<0>(p.param) + "_" + kCases[std::get<1>(p.param)].name; });
 
-// Rays cut into pieces (integrateSegment, the CUDA backend's setRaySegments): with early ray
-// termination off, the pieces composited front to back are the whole ray up to rounding (the same
-// samples, another order of sums); with it on, a piece behind an opaque front still integrates,
-// which moves a channel by at most 1 − ert.
-TEST(BreadthFirst, RayPiecesComposeToTheWholeRay) {
+// Rays cut into pieces (integrateRuns, the CUDA backend's setRaySegments), over the TR's one
+// interval a ray or over the runs scheme's runs (`runs`), for the stand-in presets `names`: with
+// early ray termination off, the pieces composited front to back are the whole ray up to rounding
+// (the same samples, another order of sums); with it on, a piece behind an opaque front still
+// integrates, which moves a channel by at most 1 − ert.
+void expectPiecesComposeToTheWholeRay(const std::vector<std::string>& names, bool runs) {
     static const Volume v = test::makeCtLikeVolume({72, 76, 60});
     CpuRenderer r(v, 2);
-    for (const std::string name : {"internal", "bones"}) {
+    for (const std::string& name : names) {
         if (!std::filesystem::exists(test::presetPath(name)))
             GTEST_SKIP() << "Preset " << name << " not found at " << test::presetPath(name)
                          << "; set VOXCAST_SHARED_DIR to the shared/ folder.";
@@ -118,17 +119,16 @@ TEST(BreadthFirst, RayPiecesComposeToTheWholeRay) {
                 const FrameParams fp = r.prepareFrame(o, tf);
                 ASSERT_EQ(fp.numSkipLevels, 2);
                 std::vector<float> whole;
-                const RenderStats sWhole = test::renderBreadthFirst(v, fp, float64, whole);
+                const RenderStats sWhole = test::renderBreadthFirst(v, fp, float64, whole, 1, runs);
                 for (const int segments : {2, 4}) {
                     std::vector<float> pieces;
-                    const RenderStats sPieces = test::renderBreadthFirst(v, fp, float64, pieces, segments);
+                    const RenderStats sPieces = test::renderBreadthFirst(v, fp, float64, pieces, segments, runs);
                     for (float f : pieces) ASSERT_GE(f, 0.0f) << "a pixel was not written";
                     const float rounding = float64 ? 1e-12f : 1e-5f;
                     const float bound = (ert < 1.0f ? 1.0f - ert : 0.0f) + rounding;
-                    SCOPED_TRACE(name + (float64 ? " float64" : " float32") + " ert " + std::to_string(ert) +
-                                 " segments " + std::to_string(segments));
-                    const float diff = test::maxAbsDiff(pieces, whole);
-                    EXPECT_LE(diff, bound);
+                    SCOPED_TRACE(name + (runs ? " runs" : "") + (float64 ? " float64" : " float32") + " ert " +
+                                 std::to_string(ert) + " segments " + std::to_string(segments));
+                    EXPECT_LE(test::maxAbsDiff(pieces, whole), bound);
                     // A piece stops no earlier than the whole ray within its run (its own α is the
                     // smaller); each piece after the first fetches pre-integration's previous
                     // sample anew.
@@ -142,6 +142,8 @@ TEST(BreadthFirst, RayPiecesComposeToTheWholeRay) {
         }
     }
 }
+
+TEST(BreadthFirst, RayPiecesComposeToTheWholeRay) { expectPiecesComposeToTheWholeRay({"internal", "bones"}, false); }
 
 // The runs scheme (breadth_first.h: coarse passes, runsPass, integrateRuns) takes the fused walk's
 // samples: every ray with fewer than kMaxSampleRuns runs renders the fused walk's pixel to the bit
@@ -240,42 +242,7 @@ TEST(BreadthFirst, RaysWithMoreGapsThanRunsFillTheirLastGaps) {
     }
 }
 
-// Rays in pieces over runs: as over one interval (RayPiecesComposeToTheWholeRay), the pieces are the
-// whole ray up to rounding with termination off, within 1 − ert with it on.
-TEST(BreadthFirst, RunsInPiecesComposeToTheWholeRay) {
-    static const Volume v = test::makeCtLikeVolume({72, 76, 60});
-    CpuRenderer r(v, 2);
-    for (const std::string name : {"internal", "native"}) {
-        if (!std::filesystem::exists(test::presetPath(name)))
-            GTEST_SKIP() << "Preset " << name << " not found at " << test::presetPath(name)
-                         << "; set VOXCAST_SHARED_DIR to the shared/ folder.";
-        const TransferFunction tf = TransferFunction::load(test::presetPath(name));
-        for (const float ert : {1.0f, 0.99f}) {
-            RenderOptions o;
-            o.width = o.height = 40;
-            o.projection = projectionForNamedView({60, 25, 1.3}, v.dims, v.indexToPatient, 40, 40);
-            o.preintegrate = true;
-            o.shade = true;
-            o.ertThreshold = ert;
-            const FrameParams fp = r.prepareFrame(o, tf);
-            std::vector<float> whole;
-            const RenderStats sWhole = test::renderBreadthFirst(v, fp, false, whole, 1, true);
-            for (const int segments : {2, 4}) {
-                std::vector<float> pieces;
-                const RenderStats sPieces = test::renderBreadthFirst(v, fp, false, pieces, segments, true);
-                for (float f : pieces) ASSERT_GE(f, 0.0f) << "a pixel was not written";
-                SCOPED_TRACE(name + " ert " + std::to_string(ert) + " segments " + std::to_string(segments));
-                EXPECT_LE(test::maxAbsDiff(pieces, whole), (ert < 1.0f ? 1.0f - ert : 0.0f) + 1e-5f);
-                EXPECT_GE(sPieces.samplesTaken, sWhole.samplesTaken);
-                if (ert >= 1.0f) {
-                    // Each piece after the first may fetch pre-integration's previous sample anew.
-                    EXPECT_LE(sPieces.samplesTaken,
-                              sWhole.samplesTaken + std::uint64_t(segments - 1) * std::uint64_t(o.width * o.height));
-                }
-            }
-        }
-    }
-}
+TEST(BreadthFirst, RunsInPiecesComposeToTheWholeRay) { expectPiecesComposeToTheWholeRay({"internal", "native"}, true); }
 
 TEST(BreadthFirst, ScalarModesFallBackToTheFusedWalk) {
     static const Volume v = test::makeCtLikeVolume({40, 44, 36});
