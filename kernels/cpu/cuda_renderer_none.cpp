@@ -24,7 +24,7 @@ void CudaRenderer::setPoisonOutput(bool) {}
 void CudaRenderer::setSkipScheme(GpuSkipScheme) {}
 void CudaRenderer::setGradient(GpuGradient) {}
 void CudaRenderer::setTileOrder(GpuTileOrder) {}
-void CudaRenderer::setSampleBatching(GpuSampleBatching) {}
+void CudaRenderer::setSampleBatching(SampleBatching) {}
 void CudaRenderer::setBlockShape(GpuBlockShape) {}
 void CudaRenderer::setRaySegments(int) {}
 

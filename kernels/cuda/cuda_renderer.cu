@@ -255,7 +255,7 @@ struct CudaRenderer::Impl {
     std::optional<InFlight> inFlight;
     GpuSkipScheme skipScheme = GpuSkipScheme::Fused;
     GpuTileOrder tileOrder = GpuTileOrder::RowMajor;
-    GpuSampleBatching sampleBatching = GpuSampleBatching::Single;
+    SampleBatching sampleBatching = SampleBatching::Single;
     GpuBlockShape blockShape = GpuBlockShape::Tile;
     int raySegments = 1;  // setRaySegments: 1, 2, 4, or 0 (by the launch's frame count)
 
@@ -364,7 +364,7 @@ struct CudaRenderer::Impl {
     FrameParams prepare(const RenderOptions& o, const TransferFunction& tf, TableSlot*& slot) {
         const auto t0 = std::chrono::steady_clock::now();
         FrameParams fp = prepareFrameGeometry(*volume, o);
-        fp.batchSamples = sampleBatching == GpuSampleBatching::Batched;
+        fp.sampleBatching = sampleBatching;
         if (o.skip && pyramid.brickSizes() != o.brickSizes)
             pyramid.build(voxels.get<void>(), volume->type(), volume->dims, o.brickSizes);
         slot = &slotFor(tf);
@@ -726,7 +726,7 @@ void CudaRenderer::setPoisonOutput(bool on) { mImpl->poison = on; }
 void CudaRenderer::setSkipScheme(GpuSkipScheme scheme) { mImpl->skipScheme = scheme; }
 void CudaRenderer::setGradient(GpuGradient gradient) { mImpl->gradientSource = gradient; }
 void CudaRenderer::setTileOrder(GpuTileOrder order) { mImpl->tileOrder = order; }
-void CudaRenderer::setSampleBatching(GpuSampleBatching batching) { mImpl->sampleBatching = batching; }
+void CudaRenderer::setSampleBatching(SampleBatching batching) { mImpl->sampleBatching = batching; }
 void CudaRenderer::setBlockShape(GpuBlockShape shape) { mImpl->blockShape = shape; }
 void CudaRenderer::setRaySegments(int segments) {
     if (segments != 0 && segments != 1 && segments != 2 && segments != 4)

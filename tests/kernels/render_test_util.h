@@ -158,6 +158,42 @@ inline std::vector<TransferFunction> presentPresets() {
     return tfs;
 }
 
+/// Every pixel of `fp` on the host, one at a time: `pixel(sampler, config, i, rgba)` (the trilinear
+/// sampler of v's voxel type, dispatchKernel's configuration of fp, the pixel index and its four
+/// floats) returns the pixel's PixelStats, summed. `rgba` starts at −1, so an unwritten pixel shows.
+template <class PixelFn>
+inline RenderStats renderEachPixel(const Volume& v, const FrameParams& fp, bool float64, std::vector<float>& rgba,
+                                   PixelFn&& pixel) {
+    rgba.assign(std::size_t(fp.width) * fp.height * 4, -1.0f);
+    RenderStats st;
+    std::visit(
+        [&](const auto& voxels) {
+            using T = typename std::decay_t<decltype(voxels)>::value_type;
+            const VolumeView<T> view{voxels.data(), v.dims[0], v.dims[1], v.dims[2]};
+            dispatchKernel(fp, float64, [&](auto config) {
+                using C = decltype(config);
+                const TrilinearSampler<T, typename C::Real> s{view};
+                for (int i = 0; i < fp.width * fp.height; ++i) {
+                    const PixelStats ps = pixel(s, config, i, &rgba[std::size_t(i) * 4]);
+                    st.samplesTaken += ps.taken;
+                    st.samplesSkipped += ps.skipped;
+                }
+            });
+        },
+        v.storage());
+    return st;
+}
+
+/// The fused walk (renderPixel, march.h) for every pixel of `fp`, as CpuRenderer::render runs it
+/// but with `fp` as given (e.g. another FrameParams::sampleBatching than the CPU's).
+inline RenderStats renderFused(const Volume& v, const FrameParams& fp, bool float64, std::vector<float>& rgba) {
+    return renderEachPixel(v, fp, float64, rgba, [&](const auto& s, auto config, int i, float* out) {
+        using C = decltype(config);
+        using S = std::decay_t<decltype(s)>;
+        return renderPixel<S, typename C::Tf, typename C::Mode, typename C::Shade, typename C::Real>(i, fp, s, out);
+    });
+}
+
 /// The breadth-first passes of breadth_first.h run back to back per pixel on the host, for every
 /// pixel of `fp` (the reference of the CUDA backend's breadth-first kernels). `rgba` starts at −1,
 /// so an unwritten pixel shows; returns the samples taken and skipped. With `segments` > 1 each
@@ -168,29 +204,14 @@ inline std::vector<TransferFunction> presentPresets() {
 inline RenderStats renderBreadthFirst(const Volume& v, const FrameParams& fp, bool float64,
                                       std::vector<float>& rgba, int segments = 1, bool runs = false,
                                       std::vector<int>* runCounts = nullptr) {
-    rgba.assign(std::size_t(fp.width) * fp.height * 4, -1.0f);
     if (runCounts) runCounts->assign(std::size_t(fp.width) * fp.height, -1);
-    RenderStats st;
-    std::visit(
-        [&](const auto& voxels) {
-            using T = typename std::decay_t<decltype(voxels)>::value_type;
-            const VolumeView<T> view{voxels.data(), v.dims[0], v.dims[1], v.dims[2]};
-            dispatchKernel(fp, float64, [&](auto config) {
-                using C = decltype(config);
-                using S = TrilinearSampler<T, typename C::Real>;
-                const S s{view};
-                for (int i = 0; i < fp.width * fp.height; ++i) {
-                    int* count = runCounts ? &(*runCounts)[std::size_t(i)] : nullptr;
-                    const PixelStats ps =
-                        renderPixelBreadthFirst<S, typename C::Tf, typename C::Mode, typename C::Shade, typename C::Real>(
-                            i, fp, s, &rgba[std::size_t(i) * 4], runs, segments, count);
-                    st.samplesTaken += ps.taken;
-                    st.samplesSkipped += ps.skipped;
-                }
-            });
-        },
-        v.storage());
-    return st;
+    return renderEachPixel(v, fp, float64, rgba, [&](const auto& s, auto config, int i, float* out) {
+        using C = decltype(config);
+        using S = std::decay_t<decltype(s)>;
+        int* count = runCounts ? &(*runCounts)[std::size_t(i)] : nullptr;
+        return renderPixelBreadthFirst<S, typename C::Tf, typename C::Mode, typename C::Shade, typename C::Real>(
+            i, fp, s, out, runs, segments, count);
+    });
 }
 
 }  // namespace vx::test

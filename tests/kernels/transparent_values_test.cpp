@@ -185,5 +185,64 @@ TEST(TransparentValues, CpuFramesAreBitIdentical) {
     }
 }
 
+/// The three ways of evaluating composite samples (FrameParams::sampleBatching: one at a time,
+/// in batches, culled stretches looked ahead) take the same samples and give the same bits, in
+/// every walk (the fused walk with skipping on and off, the TR's breadth-first passes whole and in
+/// 4 pieces, the runs scheme), for plain, pre-integrated and shaded composite, with early ray
+/// termination, float32 and float64. The host runs the kernels' code for each, so a look-ahead
+/// that took a visible sample for culled, or lost pre-integration's previous value, shows here.
+TEST(TransparentValues, SampleBatchingKeepsEveryBit) {
+    const Volume v = test::makeCtLikeVolume({64, 60, 48});
+    CpuRenderer cpu(v, 0);
+    std::vector<TransferFunction> tfs = test::presentPresets();
+    tfs.insert(tfs.begin(), test::layeredCtTf());
+    enum class Walk { FusedNoSkip, Fused, BreadthFirst, BreadthFirstPieces, Runs };
+    for (const TransferFunction& tf : tfs)
+        for (const bool pre : {false, true})
+            for (const bool shade : {false, true})
+                for (const bool float64 : {false, true})
+                    for (const Walk walk : {Walk::FusedNoSkip, Walk::Fused, Walk::BreadthFirst,
+                                            Walk::BreadthFirstPieces, Walk::Runs}) {
+                        RenderOptions o;
+                        o.width = 60;
+                        o.height = 52;
+                        o.projection = projectionForNamedView({35, 20, 1.2}, v.dims, v.indexToPatient, o.width, o.height);
+                        o.preintegrate = pre;
+                        o.shade = shade;
+                        o.float64 = float64;
+                        o.jitter = pre;
+                        o.ertThreshold = shade ? 0.95f : 1.0f;
+                        o.skip = walk != Walk::FusedNoSkip;
+                        FrameParams fp = cpu.prepareFrame(o, tf);
+                        ASSERT_TRUE(cullsAnything(fp)) << tf.name() << ": nothing culled proves nothing";
+                        auto render = [&](SampleBatching b, std::vector<float>& rgba) {
+                            fp.sampleBatching = b;
+                            switch (walk) {
+                                case Walk::FusedNoSkip:
+                                case Walk::Fused: return test::renderFused(v, fp, float64, rgba);
+                                case Walk::BreadthFirst: return test::renderBreadthFirst(v, fp, float64, rgba);
+                                case Walk::BreadthFirstPieces: return test::renderBreadthFirst(v, fp, float64, rgba, 4);
+                                case Walk::Runs: return test::renderBreadthFirst(v, fp, float64, rgba, 1, true);
+                            }
+                            return RenderStats{};
+                        };
+                        std::vector<float> single;
+                        const RenderStats ss = render(SampleBatching::Single, single);
+                        EXPECT_GT(test::meanAlpha(single), 0.0) << tf.name() << ": an empty image proves nothing";
+                        for (const SampleBatching b : {SampleBatching::Batched, SampleBatching::Lookahead}) {
+                            std::vector<float> other;
+                            const RenderStats so = render(b, other);
+                            ASSERT_EQ(single.size(), other.size());
+                            EXPECT_EQ(std::memcmp(single.data(), other.data(), single.size() * sizeof(float)), 0)
+                                << tf.name() << " batching " << int(b) << " walk " << int(walk) << " pre " << pre
+                                << " shade " << shade << " float64 " << float64 << ": max diff "
+                                << test::maxAbsDiff(single, other);
+                            EXPECT_EQ(ss.samplesTaken, so.samplesTaken)
+                                << tf.name() << " batching " << int(b) << " walk " << int(walk) << " pre " << pre;
+                            EXPECT_EQ(ss.samplesSkipped, so.samplesSkipped) << tf.name() << " walk " << int(walk);
+                        }
+                    }
+}
+
 }  // namespace
 }  // namespace vx

@@ -64,10 +64,12 @@ inline GpuSkipScheme stressSkipScheme() {
     if (e && !std::strcmp(e, "runs")) return GpuSkipScheme::Runs;
     return GpuSkipScheme::Fused;
 }
-/// VOXCAST_STRESS_SAMPLE_BATCHING=batched: composite samples in batches (GpuSampleBatching).
-inline GpuSampleBatching stressSampleBatching() {
+/// VOXCAST_STRESS_SAMPLE_BATCHING=batched: composite samples in batches; =lookahead: culled
+/// stretches looked ahead (SampleBatching).
+inline SampleBatching stressSampleBatching() {
     const char* e = std::getenv("VOXCAST_STRESS_SAMPLE_BATCHING");
-    return e && !std::strcmp(e, "batched") ? GpuSampleBatching::Batched : GpuSampleBatching::Single;
+    if (e && !std::strcmp(e, "batched")) return SampleBatching::Batched;
+    return e && !std::strcmp(e, "lookahead") ? SampleBatching::Lookahead : SampleBatching::Single;
 }
 #endif
 
@@ -79,7 +81,9 @@ inline std::string backendDescription(Backend b) {
            (stressSkipScheme() == GpuSkipScheme::BreadthFirst ? "breadth-first"
             : stressSkipScheme() == GpuSkipScheme::Runs       ? "runs"
                                                                : "fused") +
-           (stressSampleBatching() == GpuSampleBatching::Batched ? "; batched samples)" : ")");
+           (stressSampleBatching() == SampleBatching::Batched     ? "; batched samples)"
+            : stressSampleBatching() == SampleBatching::Lookahead ? "; culled stretches looked ahead)"
+                                                                  : ")");
 #else
     return "cuda (not built)";
 #endif

@@ -70,11 +70,6 @@ enum class GpuTileOrder { RowMajor, CentreFirst };
 /// warp blocks free each slot as its warp ends. The image is the same either way.
 enum class GpuBlockShape { Tile, Warp };
 
-/// How a ray evaluates its composite samples: one at a time, or in batches of 2 (shaded) or 4
-/// whose fetches are in flight together (march.h, CompositeMarcher::processBatch). The image is
-/// the same either way; batches cost registers and hide latency where a launch has few rays.
-enum class GpuSampleBatching { Single, Batched };
-
 class CudaRenderer {
 public:
     /// Uploads `volume` to GPU `device`. The volume must outlive the renderer. Throws
@@ -122,8 +117,9 @@ public:
     void setGradient(GpuGradient gradient);
     /// Chooses the tile order for later frames (default RowMajor).
     void setTileOrder(GpuTileOrder order);
-    /// Chooses how rays evaluate their composite samples for later frames (default Single).
-    void setSampleBatching(GpuSampleBatching batching);
+    /// Chooses how rays evaluate their composite samples for later frames (frame_params.h,
+    /// SampleBatching; default Single).
+    void setSampleBatching(SampleBatching batching);
     /// Chooses the ray kernels' block shape for later frames (default Tile).
     void setBlockShape(GpuBlockShape shape);
     /// Cuts each ray of the breadth-first (and runs) integration pass into this many pieces (1, 2 or 4),

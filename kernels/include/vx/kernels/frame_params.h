@@ -22,6 +22,14 @@ enum class IntegrationMode : int {
     AverageIntensity = 3,  ///< TF(mean sample), α as it is
 };
 
+/// How a ray evaluates its composite samples (CompositeMarcher::processRun): one at a time; in
+/// batches of 2 (shaded) or 4 whose fetches and table reads are in flight together; or one at a
+/// time with stretches of culled samples (FrameParams::transparentBelow/Above) taken 4 at once,
+/// their value fetches in flight together and nothing else read. The samples, their order and
+/// every bit of the image are the same each way; they trade registers and wasted fetches against
+/// latency hidden per ray, which pays where a launch has too few rays to hide it (one 512² frame).
+enum class SampleBatching : std::uint8_t { Single, Batched, Lookahead };
+
 /// The most pyramid levels a frame can carry.
 inline constexpr int kMaxSkipLevels = 4;
 
@@ -100,9 +108,9 @@ struct FrameParams {
     const float* jitter = nullptr;  ///< jitterSize² values in [0, 1); null = no jitter
     int jitterSize = 0;
 
-    /// GPU only (the CPU always batches): composite samples evaluated in batches, several fetches
-    /// in flight per ray (CompositeMarcher::batched). The same samples and arithmetic either way.
-    bool batchSamples = false;
+    /// How composite samples are evaluated: Batched is the CPU's (out-of-order cores overlap the
+    /// batch's chains); the CUDA backend sets its renderer's choice. The same image either way.
+    SampleBatching sampleBatching = SampleBatching::Batched;
 
     int numSkipLevels = 0;                     ///< 0 = skipping off
     SkipLevelView skipLevels[kMaxSkipLevels];  ///< coarse to fine

@@ -3,6 +3,7 @@
 /// Integration modes and transfer-function kinds as small functors (STYLE.md G4, G5), plus the
 /// opacity correction of DESIGN.md §3. All host/device, no state beyond what a ray carries.
 
+#include <cfloat>
 #include <cstdint>
 #include <cstring>
 #include <type_traits>
@@ -117,9 +118,15 @@ VX_HOSTDEV VX_ALWAYS_INLINE inline Vec4<Real> correctOpacity(const Vec4<Real>& c
 struct Tf1D {
     static constexpr bool kPreintegrated = false;
     static constexpr bool kSegmented = false;
+    /// The sample lies where the TF's α is 0 (FrameParams::transparentBelow/Above): transparent
+    /// without a table read.
+    template <class Real>
+    VX_HOSTDEV VX_ALWAYS_INLINE static bool culls(const FrameParams& fp, Real /*prev*/, Real cur) {
+        return cur < Real(fp.transparentBelow) || cur > Real(fp.transparentAbove);
+    }
     template <class Real>
     VX_HOSTDEV VX_ALWAYS_INLINE static Vec4<Real> classify(const FrameParams& fp, Real prev, Real cur) {
-        if (cur < Real(fp.transparentBelow) || cur > Real(fp.transparentAbove)) return Vec4<Real>{};
+        if (culls(fp, prev, cur)) return Vec4<Real>{};
         return classifyWith(fp.tf1d, fp.tf2d, prev, cur);
     }
     /// classify() with the given tables (TfSegmented passes a segment's).
@@ -150,11 +157,15 @@ struct TfPreintegrated {
     /// σ of α = 1, per unitDistance: −ln(TransferFunction::kOpaqueGap), as the 2D table caps it.
     static constexpr double kMaxExtinction = 27.631021115928547;
 
+    /// Both ends in one of the TF's zero-opacity ranges: the whole segment is (the midpoint too),
+    /// so it is transparent without a table read.
+    template <class Real>
+    VX_HOSTDEV VX_ALWAYS_INLINE static bool culls(const FrameParams& fp, Real prev, Real cur) {
+        return vxMax(prev, cur) < Real(fp.transparentBelow) || vxMin(prev, cur) > Real(fp.transparentAbove);
+    }
     template <class Real>
     VX_HOSTDEV VX_ALWAYS_INLINE static Vec4<Real> classify(const FrameParams& fp, Real prev, Real cur) {
-        // Both ends in one of the TF's zero-opacity ranges: the whole segment is (the midpoint too).
-        if (vxMax(prev, cur) < Real(fp.transparentBelow) || vxMin(prev, cur) > Real(fp.transparentAbove))
-            return Vec4<Real>{};
+        if (culls(fp, prev, cur)) return Vec4<Real>{};
         return classifyWith(fp.tf1d, fp.tf2d, prev, cur);
     }
     /// classify() with the given tables (TfSegmented passes a segment's).
@@ -264,6 +275,23 @@ VX_HOSTDEV VX_ALWAYS_INLINE inline Vec4<Real> classifySample(const FrameParams& 
         (void)p;
         return Tf::classify(fp, prev, cur);
     }
+}
+
+/// Whether classifySample returns transparent for these values without reading a table (culling
+/// transparent values); segment tables are not culled.
+template <class Tf, class Real>
+VX_HOSTDEV VX_ALWAYS_INLINE inline bool cullsSample(const FrameParams& fp, Real prev, Real cur) {
+    if constexpr (Tf::kSegmented) {
+        (void)fp, (void)prev, (void)cur;
+        return false;
+    } else {
+        return Tf::culls(fp, prev, cur);
+    }
+}
+
+/// Whether any value is culled (FrameParams::transparentBelow/Above not both infinite).
+VX_HOSTDEV VX_ALWAYS_INLINE inline bool cullsAnything(const FrameParams& fp) {
+    return fp.transparentBelow > -FLT_MAX || fp.transparentAbove < FLT_MAX;
 }
 
 // ---- integration modes -----------------------------------------------------------------------
