@@ -557,7 +557,7 @@ Command addBenchCommand(CLI::App& app) {
                     "lookahead (one at a time, culled stretches 4 at once)")
         ->capture_default_str();
     cmd->add_option("--ray-segments", a->raySegments,
-                    "CUDA breadth-first integration: pieces per ray to measure, 1, 2, 4 (0: 4 for one frame per "
+                    "CUDA breadth-first integration: pieces per ray to measure, 1, 2, 4, 8 (0: 4 for one frame per "
                     "launch, 2 for two or three, 1 for more)")
         ->capture_default_str();
     cmd->add_option("--block-shape", a->blockShape,
@@ -590,8 +590,8 @@ Command addBenchCommand(CLI::App& app) {
         requireNames(a->cullTransparent, kOnOffNames, "--cull-transparent");
         requireNames(a->blockShape, kBlockShapeNames, "--block-shape");
         for (const int r : a->raySegments)
-            if (r != 0 && r != 1 && r != 2 && r != 4)
-                throw std::invalid_argument("--ray-segments takes 0, 1, 2 or 4, not " + std::to_string(r));
+            if (!validRaySegments(r))
+                throw std::invalid_argument("--ray-segments takes 0, 1, 2, 4 or 8, not " + std::to_string(r));
         if (!a->cameraJson.empty() && a->backend != "cuda")
             throw std::invalid_argument("--camera-json needs --backend cuda");
         const IntegrationMode mode = parseMode(a->mode);

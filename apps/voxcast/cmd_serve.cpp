@@ -62,7 +62,7 @@ Command addServeCommand(CLI::App& app) {
                     "(the TR's passes, the finest keeping the gaps between visible bricks)")
         ->capture_default_str();
     cmd->add_option("--ray-segments", a->raySegments,
-                    "CUDA devices with --gpu-skip breadth-first or runs: pieces per ray, 1, 2, 4, or 0 (4 for a lone "
+                    "CUDA devices with --gpu-skip breadth-first or runs: pieces per ray, 1, 2, 4, 8, or 0 (4 for a lone "
                     "frame, fewer for batches)")
         ->capture_default_str();
     cmd->add_option("--gpu-max-batch", a->gpuMaxBatch,

@@ -257,7 +257,7 @@ struct CudaRenderer::Impl {
     GpuTileOrder tileOrder = GpuTileOrder::RowMajor;
     SampleBatching sampleBatching = SampleBatching::Single;
     GpuBlockShape blockShape = GpuBlockShape::Tile;
-    int raySegments = 1;  // setRaySegments: 1, 2, 4, or 0 (by the launch's frame count)
+    int raySegments = 1;  // setRaySegments: 1, 2, 4, 8, or 0 (by the launch's frame count)
 
     /// Pieces per ray of the breadth-first integration pass for a launch of `frameCount` frames.
     int raySegmentsFor(int frameCount) const {
@@ -484,7 +484,8 @@ struct CudaRenderer::Impl {
     }
 
     /// The blocks of a ray kernel whose rays take `segments` lanes each: a whole tile, or one warp
-    /// (GpuBlockShape), as its block shape and the tiles' blocks in `tiles`; the grid's x size.
+    /// (GpuBlockShape; with 8 pieces a row of the tile, two warps), as its block shape and the
+    /// tiles' blocks in `tiles`; the grid's x size.
     dim3 blocksFor(int segments, TileMap& tiles, unsigned& gridX, int tileCount) const {
         const int rows = blockShape == GpuBlockShape::Warp ? vxMax(1, 32 / (kTileX * segments)) : kTileY;
         tiles.blocksPerTile = kTileY / rows;
@@ -554,7 +555,8 @@ struct CudaRenderer::Impl {
                 switch (segments) {
                     case 1: integrateRunsKernel<Sampler, C, kRgba8, 1><<<pieceGrid, pieces, 0, stream>>>(df, s, pieceTiles, runs, out, ctr); break;
                     case 2: integrateRunsKernel<Sampler, C, kRgba8, 2><<<pieceGrid, pieces, 0, stream>>>(df, s, pieceTiles, runs, out, ctr); break;
-                    default: integrateRunsKernel<Sampler, C, kRgba8, 4><<<pieceGrid, pieces, 0, stream>>>(df, s, pieceTiles, runs, out, ctr); break;
+                    case 4: integrateRunsKernel<Sampler, C, kRgba8, 4><<<pieceGrid, pieces, 0, stream>>>(df, s, pieceTiles, runs, out, ctr); break;
+                    default: integrateRunsKernel<Sampler, C, kRgba8, 8><<<pieceGrid, pieces, 0, stream>>>(df, s, pieceTiles, runs, out, ctr); break;
                 }
             }
         }
@@ -729,8 +731,8 @@ void CudaRenderer::setTileOrder(GpuTileOrder order) { mImpl->tileOrder = order; 
 void CudaRenderer::setSampleBatching(SampleBatching batching) { mImpl->sampleBatching = batching; }
 void CudaRenderer::setBlockShape(GpuBlockShape shape) { mImpl->blockShape = shape; }
 void CudaRenderer::setRaySegments(int segments) {
-    if (segments != 0 && segments != 1 && segments != 2 && segments != 4)
-        throw std::invalid_argument("ray segments: 1, 2, 4, or 0 (by the launch's frame count), not " +
+    if (!validRaySegments(segments))
+        throw std::invalid_argument("ray segments: 1, 2, 4, 8, or 0 (by the launch's frame count), not " +
                                     std::to_string(segments));
     mImpl->raySegments = segments;
 }

@@ -5,7 +5,7 @@
 //
 //   vx_server_latency --data DIR [--series ID] [--devices cpu|cuda:0] [--size 512] [--frames 200]
 //                     [--codec jpeg|png|raw] [--quality 85] [--jpeg-strips 4] [--sampler hardware|software]
-//                     [--gpu-skip fused|breadth-first|runs] [--ray-segments 0|1|2|4] [--no-shade] [--no-preintegrate]
+//                     [--gpu-skip fused|breadth-first|runs] [--ray-segments 0|1|2|4|8] [--no-shade] [--no-preintegrate]
 //                     [--server ADDR (an external server instead of an in-process one)] [--out F.json]
 #include <algorithm>
 #include <chrono>
@@ -49,7 +49,7 @@ int main(int argc, char** argv) {
     app.add_option("--gpu-skip", gpuSkip, "In-process server's CUDA skipping: fused, breadth-first or runs")
         ->check(CLI::IsMember({"fused", "breadth-first", "runs"}))
         ->capture_default_str();
-    app.add_option("--ray-segments", raySegments, "In-process server's pieces per ray (breadth-first, runs): 0, 1, 2, 4")
+    app.add_option("--ray-segments", raySegments, "In-process server's pieces per ray (breadth-first, runs): 0, 1, 2, 4, 8")
         ->capture_default_str();
     app.add_flag("--shade,!--no-shade", shade, "Gradient shading [default: on]");
     app.add_flag("--preintegrate,!--no-preintegrate", preintegrate, "Pre-integration [default: on]");

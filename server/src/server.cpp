@@ -1064,8 +1064,8 @@ Server::Server(ServerConfig config) : mImpl(std::make_unique<Impl>()) {
     if (!(cfg.sessionTimeoutS > 0)) throw std::invalid_argument("--session-timeout must be positive");
     if (cfg.encoderThreads < 1 || cfg.encoderThreads > 64)
         throw std::invalid_argument("the encoder pool takes 1 … 64 threads");
-    if (cfg.gpuRaySegments != 0 && cfg.gpuRaySegments != 1 && cfg.gpuRaySegments != 2 && cfg.gpuRaySegments != 4)
-        throw std::invalid_argument("--ray-segments takes 0, 1, 2 or 4");
+    if (!validRaySegments(cfg.gpuRaySegments))
+        throw std::invalid_argument("--ray-segments takes 0, 1, 2, 4 or 8");
     if (cfg.gpuMaxBatch < 1 || cfg.gpuMaxBatch > 64)
         throw std::invalid_argument("--gpu-max-batch must lie in 1 … 64");
     if (cfg.gpuConcurrentSeries < 1 || cfg.gpuConcurrentSeries > 16)

@@ -59,18 +59,21 @@ Summary laneWork(const Volume& v, CpuRenderer& cpu, const TransferFunction& tf, 
         }
     }
     Summary s;
-    const int rowsPerWarp = 32 / (kTile * segments);  // 4 rows of whole rays, 1 row of 4 pieces
+    // A warp holds 32 / segments pixels of a tile, row by row: 4 rows of whole rays, 1 row of 4
+    // pieces, half a row of 8.
+    const int pixelsPerWarp = 32 / segments;
     for (int ty = 0; ty < size / kTile; ++ty)
         for (int tx = 0; tx < size / kTile; ++tx)
-            for (int row = 0; row < kTile; row += rowsPerWarp) {
+            for (int first = 0; first < kTile * kTile; first += pixelsPerWarp) {
                 int longest = 0;
-                for (int y = row; y < row + rowsPerWarp; ++y)
-                    for (int x = 0; x < kTile; ++x)
-                        for (int k = 0; k < segments; ++k) {
-                            const int c = cost[(std::size_t(ty * kTile + y) * size + tx * kTile + x) * segments + k];
-                            s.samples += c;
-                            longest = std::max(longest, c);
-                        }
+                for (int p = first; p < first + pixelsPerWarp; ++p) {
+                    const int x = p % kTile, y = p / kTile;
+                    for (int k = 0; k < segments; ++k) {
+                        const int c = cost[(std::size_t(ty * kTile + y) * size + tx * kTile + x) * segments + k];
+                        s.samples += c;
+                        longest = std::max(longest, c);
+                    }
+                }
                 s.laneSteps += 32.0 * longest;
                 s.warpMax.push_back(longest);
             }
@@ -113,7 +116,7 @@ int main(int argc, char** argv) {
         for (const std::string& p : presets) {
             const TransferFunction tf = TransferFunction::load(p);
             for (const double az : views)
-                for (const int segments : {1, 4}) {
+                for (const int segments : {1, 4, 8}) {
                     const Summary s = laneWork(v, cpu, tf, az, size, segments);
                     const std::vector<int>& m = s.warpMax;
                     std::printf("%s az %.0f, %d piece%s a ray: samples %.2f M, lane-steps %.2f M, SIMT efficiency %.2f; "

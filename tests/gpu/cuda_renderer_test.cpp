@@ -287,7 +287,7 @@ TEST(CudaRenderer, CullingTransparentValuesKeepsEveryBit) {
 
 // The tile order and the blocks' shape (GpuTileOrder, GpuBlockShape) decide only which thread takes
 // which pixel, not what it computes: every combination renders the row-major tile blocks' image to
-// the bit — every scheme, both samplers, rays whole and in 2 and 4 pieces, single frames and
+// the bit — every scheme, both samplers, rays whole and in 2, 4 and 8 pieces, single frames and
 // batches, on an image of partial tiles on both axes (100 × 70), every pixel of the float frame
 // written.
 TEST(CudaRenderer, TileOrderAndBlockShapeDoNotChangeTheImage) {
@@ -301,7 +301,7 @@ TEST(CudaRenderer, TileOrderAndBlockShapeDoNotChangeTheImage) {
     for (int k = 0; k < 3; ++k) frames.push_back(optionsFor(c, v, 100, 70, {50.0 * k + 10, 15, 1.2}));
     for (GpuSkipScheme scheme : {GpuSkipScheme::Fused, GpuSkipScheme::BreadthFirst, GpuSkipScheme::Runs})
         for (GpuSampler sampler : {GpuSampler::Software, GpuSampler::Hardware})
-            for (int segments : {1, 2, 4}) {
+            for (int segments : {1, 2, 4, 8}) {
                 gpu.setSkipScheme(scheme);
                 gpu.setRaySegments(segments);
                 std::vector<float> base, other;
@@ -389,7 +389,7 @@ TEST(CudaRenderer, RaySegmentsKeepTheImageWithinTheirBound) {
                 std::vector<float> whole;
                 gpu.setRaySegments(1);
                 gpu.render(o, tf, whole, sampler);
-                for (const int segments : {2, 4, 0}) {
+                for (const int segments : {2, 4, 8, 0}) {
                     std::vector<float> pieces;
                     gpu.setRaySegments(segments);
                     gpu.render(o, tf, pieces, sampler);

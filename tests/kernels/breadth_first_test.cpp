@@ -120,7 +120,7 @@ void expectPiecesComposeToTheWholeRay(const std::vector<std::string>& names, boo
                 ASSERT_EQ(fp.numSkipLevels, 2);
                 std::vector<float> whole;
                 const RenderStats sWhole = test::renderBreadthFirst(v, fp, float64, whole, 1, runs);
-                for (const int segments : {2, 4}) {
+                for (const int segments : {2, 4, 8}) {
                     std::vector<float> pieces;
                     const RenderStats sPieces = test::renderBreadthFirst(v, fp, float64, pieces, segments, runs);
                     for (float f : pieces) ASSERT_GE(f, 0.0f) << "a pixel was not written";

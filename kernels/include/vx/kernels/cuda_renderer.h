@@ -70,6 +70,11 @@ enum class GpuTileOrder { RowMajor, CentreFirst };
 /// warp blocks free each slot as its warp ends. The image is the same either way.
 enum class GpuBlockShape { Tile, Warp };
 
+/// The pieces per ray CudaRenderer::setRaySegments takes: 1, 2, 4, 8, or 0 (by the launch's frames).
+inline bool validRaySegments(int segments) {
+    return segments == 0 || segments == 1 || segments == 2 || segments == 4 || segments == 8;
+}
+
 class CudaRenderer {
 public:
     /// Uploads `volume` to GPU `device`. The volume must outlive the renderer. Throws
@@ -122,7 +127,7 @@ public:
     void setSampleBatching(SampleBatching batching);
     /// Chooses the ray kernels' block shape for later frames (default Tile).
     void setBlockShape(GpuBlockShape shape);
-    /// Cuts each ray of the breadth-first (and runs) integration pass into this many pieces (1, 2 or 4),
+    /// Cuts each ray of the breadth-first (and runs) integration pass into this many pieces (1, 2, 4 or 8),
     /// integrated by neighbouring threads and composited front to back at the end, so that a lone
     /// frame's longest rays take a fraction of the time; 0: by the launch's frame count (4 for one
     /// frame, 2 for two or three, 1 for more, which fill the GPU without). Default 1. With early
