@@ -148,28 +148,40 @@ TEST(TransparentValues, ClassificationKeepsItsBitsWhereTheTablesAreZero) {
     }
 }
 
+/// The frame tests' TFs: the tests' layered CT TF and every stand-in preset present.
+std::vector<TransferFunction> frameTestTfs() {
+    std::vector<TransferFunction> tfs = test::presentPresets();
+    tfs.insert(tfs.begin(), test::layeredCtTf());
+    return tfs;
+}
+
+/// The frame tests' options: w × h pixels of the phantom `v` seen from 35°, 20°, jittered where
+/// pre-integrated (so that pre-integration's previous sample comes from a jittered grid too).
+RenderOptions frameOptions(const Volume& v, int w, int h, bool pre, bool shade, bool float64) {
+    RenderOptions o;
+    o.width = w;
+    o.height = h;
+    o.projection = projectionForNamedView({35, 20, 1.2}, v.dims, v.indexToPatient, w, h);
+    o.preintegrate = pre;
+    o.shade = shade;
+    o.float64 = float64;
+    o.jitter = pre;
+    return o;
+}
+
 /// Whole frames on the CPU backend: culling on and off give the same bytes and take the same
 /// samples, for plain, pre-integrated and shaded composite, with skipping on and off, float32
 /// and float64, on the CT-like phantom (every stand-in preset where present, and the tests' TF).
 TEST(TransparentValues, CpuFramesAreBitIdentical) {
     const Volume v = test::makeCtLikeVolume({64, 60, 48});
     CpuRenderer cpu(v, 0);
-    std::vector<TransferFunction> tfs = test::presentPresets();
-    tfs.insert(tfs.begin(), test::layeredCtTf());
-    for (const TransferFunction& tf : tfs) {
+    for (const TransferFunction& tf : frameTestTfs()) {
         for (const bool pre : {false, true})
             for (const bool shade : {false, true})
                 for (const bool skip : {true, false})
                     for (const bool float64 : {false, true}) {
-                        RenderOptions o;
-                        o.width = 72;
-                        o.height = 64;
-                        o.projection = projectionForNamedView({35, 20, 1.2}, v.dims, v.indexToPatient, o.width, o.height);
-                        o.preintegrate = pre;
-                        o.shade = shade;
+                        RenderOptions o = frameOptions(v, 72, 64, pre, shade, float64);
                         o.skip = skip;
-                        o.float64 = float64;
-                        o.jitter = pre;
                         std::vector<float> with, without;
                         RenderStats sw, so;
                         cpu.render(o, tf, with, &sw);
@@ -194,23 +206,14 @@ TEST(TransparentValues, CpuFramesAreBitIdentical) {
 TEST(TransparentValues, SampleBatchingKeepsEveryBit) {
     const Volume v = test::makeCtLikeVolume({64, 60, 48});
     CpuRenderer cpu(v, 0);
-    std::vector<TransferFunction> tfs = test::presentPresets();
-    tfs.insert(tfs.begin(), test::layeredCtTf());
     enum class Walk { FusedNoSkip, Fused, BreadthFirst, BreadthFirstPieces, Runs };
-    for (const TransferFunction& tf : tfs)
+    for (const TransferFunction& tf : frameTestTfs())
         for (const bool pre : {false, true})
             for (const bool shade : {false, true})
                 for (const bool float64 : {false, true})
                     for (const Walk walk : {Walk::FusedNoSkip, Walk::Fused, Walk::BreadthFirst,
                                             Walk::BreadthFirstPieces, Walk::Runs}) {
-                        RenderOptions o;
-                        o.width = 60;
-                        o.height = 52;
-                        o.projection = projectionForNamedView({35, 20, 1.2}, v.dims, v.indexToPatient, o.width, o.height);
-                        o.preintegrate = pre;
-                        o.shade = shade;
-                        o.float64 = float64;
-                        o.jitter = pre;
+                        RenderOptions o = frameOptions(v, 60, 52, pre, shade, float64);
                         o.ertThreshold = shade ? 0.95f : 1.0f;
                         o.skip = walk != Walk::FusedNoSkip;
                         FrameParams fp = cpu.prepareFrame(o, tf);
