@@ -7,14 +7,16 @@
 set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
 # VX_BUNDLE_BUILD: another build folder to bundle. With one of Hopper machine code only (no PTX) the
-# bundle is ≈ 28 MB instead of ≈ 50, and travels with the torso (22 MB) and the checkout in ONE call
-# (under the 64 MiB a call carries), instead of a call to stash the torso and one to run:
+# bundle is ≈ 28 MB instead of ≈ 50 (≈ 34 MB with vx_server_tests), and travels with the torso
+# (22 MB) and the checkout (6 MB) in ONE call (under the 64 MiB a call carries), instead of a call
+# to stash the torso and one to run (the test data: scripts/unpack-test-data.sh into build-bundle/testdata first):
 #   cmake -S . -B build-bundle -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_CUDA_ARCHITECTURES=90-real \
 #     -DVOXCAST_WITH_VIEWER=OFF
-#   ninja -C build-bundle voxcast vx_gpu_test vx_stress_gpu_test vx_stress_random vx_gpu_texture_rate
+#   ninja -C build-bundle voxcast vx_gpu_test vx_stress_gpu_test vx_stress_random vx_gpu_texture_rate vx_server_tests
 #   VX_BUNDLE_BUILD=$PWD/build-bundle scripts/device/bundle.sh
-#   run(command="PHASES='tests cull' bash scripts/device/run.sh", carry=[".device/bundle.tar.xz", ".device/torso.nrrd.xz"])
-# (add vx_server_tests and vx_server_latency to the ninja line for the server phases: ≈ 2 MB more).
+#   run(command="QUICK=1 PHASES='tests lookahead pieces' bash scripts/device/run.sh",
+#       carry=[".device/bundle.tar.xz", ".device/torso.nrrd.xz"])
+# (vx_server_latency too for the latency phase: ≈ 1 MB more).
 build="${VX_BUNDLE_BUILD:-$root/build}"
 stage=$(mktemp -d)
 trap 'rm -rf "$stage"' EXIT
