@@ -23,6 +23,10 @@ export VOXCAST_GPU_TEST_VOLUME="$torso"
 echo "== $(date -u +%FT%TZ) on $(hostname): phases $PHASES"
 nvidia-smi --query-gpu=name,driver_version,memory.total,clocks.sm,clocks.mem --format=csv
 has() { [[ " $PHASES " == *" $1 "* ]]; }
+# The benchmarks' volume, made once a call by the first phase that needs it: the torso resampled
+# along z to 512 slices (trilinear); and the four stand-in presets.
+torso512() { [ -f "$work/torso512.nrrd" ] || "$vx/bin/voxcast" convert "$torso" "$work/torso512.nrrd" --resample 512 512 512 2>&1 | tail -1; }
+tfs=(--tf "$vx/presets/internal.json" --tf "$vx/presets/muscle.json" --tf "$vx/presets/bones.json" --tf "$vx/presets/native.json")
 
 if has tests; then
   echo "== GPU tests"
@@ -87,8 +91,7 @@ if has bench; then
   echo "== the card's texture rate"
   [ -x "$vx/bin/vx_gpu_texture_rate" ] && "$vx/bin/vx_gpu_texture_rate" --image 512 --json "$OUT/texture_rate.json" 2>&1 | tail -20
   echo "== CUDA benchmarks: torso resampled along z to 512 slices (trilinear), stand-in presets"
-  "$vx/bin/voxcast" convert "$torso" "$work/torso512.nrrd" --resample 512 512 512 2>&1 | tail -1
-  tfs=(--tf "$vx/presets/internal.json" --tf "$vx/presets/muscle.json" --tf "$vx/presets/bones.json" --tf "$vx/presets/native.json")
+  torso512
   common=(--backend cuda --views 24 --shade --preintegrate --step 0.5)
   "$vx/bin/voxcast" bench "$work/torso512.nrrd" "${common[@]}" --sampler software --size 512x512 "${tfs[@]}" \
     --gpu-skip fused breadth-first --sample-batching single batched --batch 1 8 32 --json "$OUT/cuda_512_software.json" 2>&1 | tail -1
@@ -105,10 +108,9 @@ fi
 # call with little device time left: no sweep, no 1024², no MIP, no texture rate.
 if has ab; then
   echo "== CUDA A/B: torso resampled along z to 512 slices (trilinear), stand-in presets"
-  [ -f "$work/torso512.nrrd" ] || "$vx/bin/voxcast" convert "$torso" "$work/torso512.nrrd" --resample 512 512 512 2>&1 | tail -1
+  torso512
   timeout 240 "$vx/bin/voxcast" bench "$work/torso512.nrrd" --backend cuda --views 24 --shade --preintegrate --step 0.5 \
-    --sampler hardware --size 512x512 --tf "$vx/presets/internal.json" --tf "$vx/presets/muscle.json" \
-    --tf "$vx/presets/bones.json" --tf "$vx/presets/native.json" --gpu-skip fused breadth-first --gradient volume \
+    --sampler hardware --size 512x512 "${tfs[@]}" --gpu-skip fused breadth-first --gradient volume \
     --ray-segments 0 --batch 1 8 --json "$OUT/cuda_ab_512_hardware.json" 2>&1 | tail -1
 fi
 
@@ -117,11 +119,10 @@ fi
 # pieces by batch; then the stability suite and a memcheck pass with the runs scheme.
 if has runs; then
   echo "== skipping schemes: torso resampled along z to 512 slices (trilinear), stand-in presets"
-  [ -f "$work/torso512.nrrd" ] || "$vx/bin/voxcast" convert "$torso" "$work/torso512.nrrd" --resample 512 512 512 2>&1 | tail -1
+  torso512
   common=(--backend cuda --views 24 --shade --preintegrate --step 0.5 --sampler hardware --gradient volume --ray-segments 0)
   timeout 300 "$vx/bin/voxcast" bench "$work/torso512.nrrd" "${common[@]}" --size 512x512 \
-    --tf "$vx/presets/internal.json" --tf "$vx/presets/muscle.json" --tf "$vx/presets/bones.json" \
-    --tf "$vx/presets/native.json" --gpu-skip fused breadth-first runs --batch 1 8 32 \
+    "${tfs[@]}" --gpu-skip fused breadth-first runs --batch 1 8 32 \
     --json "$OUT/cuda_runs_512.json" 2>&1 | tail -1
   timeout 150 "$vx/bin/voxcast" bench "$work/torso512.nrrd" "${common[@]}" --size 1024x1024 \
     --tf "$vx/presets/internal.json" --tf "$vx/presets/bones.json" --gpu-skip breadth-first runs --batch 1 8 \
@@ -147,11 +148,10 @@ fi
 # and 8; the hardware sampler and gradient volume, pieces by batch.
 if has cull; then
   echo "== culling transparent values: torso resampled along z to 512 slices (trilinear), stand-in presets"
-  [ -f "$work/torso512.nrrd" ] || "$vx/bin/voxcast" convert "$torso" "$work/torso512.nrrd" --resample 512 512 512 2>&1 | tail -1
+  torso512
   common=(--backend cuda --views 24 --shade --preintegrate --step 0.5 --sampler hardware --gradient volume --ray-segments 0)
   timeout 300 "$vx/bin/voxcast" bench "$work/torso512.nrrd" "${common[@]}" --size 512x512 \
-    --tf "$vx/presets/internal.json" --tf "$vx/presets/muscle.json" --tf "$vx/presets/bones.json" \
-    --tf "$vx/presets/native.json" --gpu-skip breadth-first fused --cull-transparent on off --block-shape tile warp \
+    "${tfs[@]}" --gpu-skip breadth-first fused --cull-transparent on off --block-shape tile warp \
     --batch 1 8 32 --json "$OUT/cuda_cull_512.json" 2>&1 | tail -1
   timeout 150 "$vx/bin/voxcast" bench "$work/torso512.nrrd" "${common[@]}" --size 1024x1024 \
     --tf "$vx/presets/internal.json" --tf "$vx/presets/bones.json" --gpu-skip breadth-first --cull-transparent on off \
@@ -164,11 +164,10 @@ fi
 # a memcheck pass with the look-ahead.
 if has lookahead; then
   echo "== culled stretches looked ahead: torso resampled along z to 512 slices (trilinear), stand-in presets"
-  [ -f "$work/torso512.nrrd" ] || "$vx/bin/voxcast" convert "$torso" "$work/torso512.nrrd" --resample 512 512 512 2>&1 | tail -1
+  torso512
   common=(--backend cuda --views 24 --shade --preintegrate --step 0.5 --sampler hardware --gradient volume --ray-segments 0)
   timeout 240 "$vx/bin/voxcast" bench "$work/torso512.nrrd" "${common[@]}" --size 512x512 \
-    --tf "$vx/presets/internal.json" --tf "$vx/presets/muscle.json" --tf "$vx/presets/bones.json" \
-    --tf "$vx/presets/native.json" --gpu-skip breadth-first --sample-batching single lookahead \
+    "${tfs[@]}" --gpu-skip breadth-first --sample-batching single lookahead \
     --block-shape ${LOOKAHEAD_BLOCKS:-tile warp} --batch 1 8 32 --json "$OUT/cuda_lookahead_512.json" 2>&1 | tail -1
   timeout 120 "$vx/bin/voxcast" bench "$work/torso512.nrrd" "${common[@]}" --size 1024x1024 \
     --tf "$vx/presets/internal.json" --tf "$vx/presets/bones.json" --gpu-skip breadth-first \
@@ -193,12 +192,11 @@ fi
 # culled stretches looked ahead: 512² and 1024², one frame per launch, the server's frames.
 if has pieces; then
   echo "== a lone frame's rays in 4 and 8 pieces: torso resampled along z to 512 slices (trilinear), stand-in presets"
-  [ -f "$work/torso512.nrrd" ] || "$vx/bin/voxcast" convert "$torso" "$work/torso512.nrrd" --resample 512 512 512 2>&1 | tail -1
+  torso512
   common=(--backend cuda --views 24 --shade --preintegrate --step 0.5 --sampler hardware --gradient volume --gpu-skip breadth-first
           --sample-batching single lookahead --ray-segments 4 8 --batch 1)
   timeout 200 "$vx/bin/voxcast" bench "$work/torso512.nrrd" "${common[@]}" --size 512x512 \
-    --tf "$vx/presets/internal.json" --tf "$vx/presets/muscle.json" --tf "$vx/presets/bones.json" \
-    --tf "$vx/presets/native.json" --json "$OUT/cuda_pieces_512.json" 2>&1 | tail -1
+    "${tfs[@]}" --json "$OUT/cuda_pieces_512.json" 2>&1 | tail -1
   timeout 120 "$vx/bin/voxcast" bench "$work/torso512.nrrd" "${common[@]}" --size 1024x1024 \
     --tf "$vx/presets/internal.json" --tf "$vx/presets/bones.json" --json "$OUT/cuda_pieces_1024.json" 2>&1 | tail -1
 fi
