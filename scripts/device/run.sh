@@ -3,7 +3,8 @@
 # "tests bench latency"; also "ab", a short A/B of kernel variants, "runs", the skipping schemes'
 # A/B with the runs scheme's own stability and memcheck runs, "cull", culling transparent values
 # on against off and the block shapes, "lookahead", culled stretches looked ahead against one
-# sample at a time, "pieces", a lone frame's rays in 4 against 8 pieces, and "segments"): the GPU tests (the CUDA backend's, the stability suite on the GPU, a memcheck
+# sample at a time, "pieces", a lone frame's rays in 4 against 8 pieces, "gradient", the gradient's source for the server's
+# frames, and "segments"): the GPU tests (the CUDA backend's, the stability suite on the GPU, a memcheck
 # pass), and the CUDA benchmarks (orbit, batches, skipping schemes, gradient sources, the sweep,
 # the card's texture rate), and the server's end-to-end latency on the CUDA device. Everything goes to $OUT (log.txt and JSON). From the repository root:
 #   run(command="bash scripts/device/run.sh", carry=[".device"])
@@ -201,6 +202,18 @@ if has pieces; then
     --tf "$vx/presets/internal.json" --tf "$vx/presets/bones.json" --json "$OUT/cuda_pieces_1024.json" 2>&1 | tail -1
 fi
 
+# The gradient's source for the server's frames (issue 5, eleventh session): six taps of the volume
+# on the fly (the server's, no memory beyond the volume) against the gradient volume (8 B a voxel
+# more on the card), with the server's other settings: breadth-first, hardware sampler, culling on,
+# pieces by batch; 512² batches of 1, 8 and 32.
+if has gradient; then
+  echo "== the gradient's source: torso resampled along z to 512 slices (trilinear), stand-in presets"
+  torso512
+  timeout 200 "$vx/bin/voxcast" bench "$work/torso512.nrrd" --backend cuda --views 24 --shade --preintegrate --step 0.5 \
+    --sampler hardware --gpu-skip breadth-first --ray-segments 0 --size 512x512 "${tfs[@]}" \
+    --gradient on-the-fly volume --batch 1 8 32 --json "$OUT/cuda_gradient_512.json" 2>&1 | tail -1
+fi
+
 # Segments (issue 8): the abdomen CT at 512², all 31 segments shown against one organ and three,
 # as the CPU figures of BENCHMARKS.md (the same view and preset), the CUDA device's kernel time.
 if has segments; then
@@ -220,7 +233,7 @@ if has segments; then
   fi
 fi
 
-if has bench || has ab || has runs || has cull || has lookahead || has pieces; then
+if has bench || has ab || has runs || has cull || has lookahead || has pieces || has gradient; then
   /usr/bin/env python3 - "$OUT" <<'PY'
 import json, glob, os, sys
 for f in sorted(glob.glob(os.path.join(sys.argv[1], "cuda_*.json"))):
