@@ -157,6 +157,8 @@ std::uint64_t estimateDeviceBytes(const DeviceSpec& spec, ScalarType type, std::
     // host copy count there). A GPU renderer keeps the tables of 2 · kMaxTfsPerBatch TFs, each
     // ≈ 8.2 MiB (the 512² pre-integrated table and its texture, the 1D table and its texture)
     // plus its classification, a byte and a float per 8³ brick (≤ voxelBytes / 128 with both levels).
+    // Its per-launch buffers (52 B a ray of a breadth-first launch, the frames' output) depend on
+    // the frames asked for, not the series: the device reports them as they grow (Ready::grown).
     const std::uint64_t tables = std::uint64_t(1) << 20;
     if (spec.kind == DeviceKind::Cuda) {
         const std::uint64_t tfTables =
@@ -229,12 +231,13 @@ void deviceLoop(zmq::context_t& ctx, DeviceWorkerConfig& cfg) {
     };
 
     try {
-        sendEvent(Ready{cfg.index, {}});
+        sendEvent(Ready{cfg.index, {}, {}});
         while (true) {
             zmq::message_t m;
             if (!work.recv(m, zmq::recv_flags::none)) continue;
             DeviceWork w = unpackObject<DeviceWork>(m);
             RenderTimes times;  // of the renders of this work
+            std::vector<std::pair<std::string, std::uint64_t>> grown;  // Ready::grown
             if (auto* load = std::get_if<LoadJob>(&w.work)) {
                 LoadDone done;
                 done.device = cfg.index;
@@ -337,8 +340,16 @@ void deviceLoop(zmq::context_t& ctx, DeviceWorkerConfig& cfg) {
                     }
                 }
                 renderGpuBatches(gpuBatches, cfg, encode, sendError, times);
+                // Every resident (a sum of its buffer sizes; the jobs themselves moved on to the encoders).
+                for (auto& [id, r] : cache) {
+                    if (!r->cuda) continue;
+                    const std::uint64_t now = r->cuda->deviceBytes();
+                    if (now <= r->bytes) continue;
+                    r->bytes = now;
+                    grown.emplace_back(id, now);
+                }
             }
-            sendEvent(Ready{cfg.index, times});
+            sendEvent(Ready{cfg.index, times, std::move(grown)});
         }
     } catch (const zmq::error_t&) {
         // ETERM: the server is stopping.

@@ -106,6 +106,10 @@ struct RenderTimes {
 struct Ready {  ///< a device is idle and takes the next work
     int device = 0;
     RenderTimes done;  ///< the render work just finished (none after a load)
+    /// Series whose footprint on the device grew in that work, with their bytes now: a GPU
+    /// renderer's per-launch buffers (the rays' intervals and runs, the frames' output) are sized
+    /// by its largest launch yet, which the estimate at load cannot know.
+    std::vector<std::pair<std::string, std::uint64_t>> grown;
 };
 struct LoadDone {
     int device = 0;

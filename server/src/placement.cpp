@@ -58,9 +58,12 @@ std::optional<Placement::Decision> Placement::place(const std::string& id,
         const bool ua = sessionsOf(a->id) > 0, ub = sessionsOf(b->id) > 0;
         return ua != ub ? !ua : a->lastUse < b->lastUse;
     });
+    // Room for the new series, and for what the device's residents grew past its budget.
+    const std::uint64_t u = used(best);
+    const std::uint64_t need = bytes + (u > mBudgets[std::size_t(best)] ? u - mBudgets[std::size_t(best)] : 0);
     std::uint64_t free = bestFree;
     for (const Resident* v : victims) {
-        if (free >= bytes) break;
+        if (free >= need) break;
         free += v->bytes;
         dec.evict.push_back(v->id);
     }
@@ -94,6 +97,11 @@ void Placement::loaded(const std::string& id, std::uint64_t bytes) {
         return;
     }
     if (Resident* r = findResident(id)) r->bytes = bytes;
+}
+
+void Placement::grew(const std::string& id, int device, std::uint64_t bytes) {
+    Resident* r = findResident(id);
+    if (r != nullptr && r->device == device && bytes > r->bytes) r->bytes = bytes;
 }
 
 void Placement::forget(const std::string& id) {

@@ -33,6 +33,11 @@ public:
     void addSessions(const std::string& id, int delta);
     /// The device reported the true size after loading; or the load failed (bytes = 0 → forget).
     void loaded(const std::string& id, std::uint64_t bytes);
+    /// `device` reported that `id` now holds `bytes` there (more than recorded: a GPU renderer's
+    /// per-launch buffers grow with its largest launch). Ignored where `id` is no longer resident
+    /// on that device. The ledger may then exceed the budget; the next placement on the device
+    /// evicts the excess too.
+    void grew(const std::string& id, int device, std::uint64_t bytes);
     void forget(const std::string& id);
 
     std::uint64_t budget(int device) const { return mBudgets[std::size_t(device)]; }

@@ -909,6 +909,7 @@ private:
             dev.working = false;
             dev.idle = true;
             dev.renderTimes.add(ready->done);
+            for (const auto& [id, bytes] : ready->grown) mPlacement.grew(id, ready->device, bytes);
             dispatch(ready->device);
         } else if (auto* done = std::get_if<LoadDone>(&ev.body)) {
             DeviceState& dev = mDevices[std::size_t(done->device)];

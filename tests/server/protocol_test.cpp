@@ -168,6 +168,32 @@ TEST(PlacementLogic, MostFreeMemoryThenLruEvictionSessionsLast) {
     EXPECT_EQ(e->evict, (std::vector<std::string>{"d", "a"}));
 }
 
+TEST(PlacementLogic, AResidentThatGrewPastTheBudgetIsEvictedAtTheNextPlacement) {
+    Placement p({100});
+    p.place("a", {5});
+    p.place("b", {30});
+    p.grew("b", 1, 90);  // another device: not where b is
+    EXPECT_EQ(p.used(0), 35u);
+    p.grew("b", 0, 20);  // smaller than recorded: the larger stays
+    EXPECT_EQ(p.used(0), 35u);
+    p.grew("gone", 0, 50);
+    EXPECT_EQ(p.used(0), 35u);
+    p.grew("b", 0, 100);  // b's launch buffers grew: 105 of 100
+    EXPECT_EQ(p.used(0), 105u);
+    // c needs 4, and the device is 5 over: evicting a (5) would make room for c alone, not for
+    // the excess too; b goes as well.
+    const auto c = p.place("c", {4});
+    ASSERT_TRUE(c);
+    EXPECT_EQ(c->evict, (std::vector<std::string>{"a", "b"}));
+    EXPECT_EQ(p.used(0), 4u);
+    // Within the budget again: the next series evicts nothing.
+    p.grew("c", 0, 60);
+    const auto d = p.place("d", {40});
+    ASSERT_TRUE(d);
+    EXPECT_TRUE(d->evict.empty());
+    EXPECT_EQ(p.used(0), 100u);
+}
+
 TEST(PlacementLogic, DeviceListParsing) {
     const auto d = parseDeviceList("cpu,cuda:0,cuda:12");
     ASSERT_EQ(d.size(), 3u);
