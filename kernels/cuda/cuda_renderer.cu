@@ -106,21 +106,34 @@ __device__ inline void addCounts(const PixelStats& ps, unsigned long long* count
     }
 }
 
+/// The ray of a thread in the kernels that take one ray a thread: its frame's parameters (frame
+/// blockIdx.z of the launch), its pixel, and that pixel's index in the launch's frame-major buffers.
+struct PassRay {
+    const FrameParams* fp;
+    int x, y;
+    std::int64_t pixel;
+};
+
+/// Fills `r` for this thread; false where its pixel lies past the image's edge (a partial tile).
+__device__ inline bool passRay(const FrameParams* __restrict__ frames, const TileMap& tiles, PassRay& r) {
+    const int frame = int(blockIdx.z);
+    r.fp = &frames[frame];
+    tiles.pixel(r.x, r.y);
+    r.pixel = std::int64_t(frame) * r.fp->width * r.fp->height + r.y * r.fp->width + r.x;
+    return r.x < r.fp->width && r.y < r.fp->height;
+}
+
 template <class Sampler, class Config, bool kRgba8>
 __global__ void __launch_bounds__(kTileThreads, kRayThreadsPerSm / kTileThreads)
     renderFramesKernel(const FrameParams* __restrict__ frames, Sampler sampler, TileMap tiles,
                        void* out, unsigned long long* counters) {
-    const int frame = int(blockIdx.z);
-    const FrameParams& fp = frames[frame];
-    int x, y;
-    tiles.pixel(x, y);
+    PassRay r;
     PixelStats ps;
-    if (x < fp.width && y < fp.height) {
-        const int i = y * fp.width + x;
+    if (passRay(frames, tiles, r)) {
         float rgba[4];
         ps = renderPixel<Sampler, typename Config::Tf, typename Config::Mode, typename Config::Shade,
-                         typename Config::Real>(i, fp, sampler, rgba);
-        writePixel<kRgba8>(out, std::int64_t(frame) * fp.width * fp.height + i, rgba);
+                         typename Config::Real>(r.y * r.fp->width + r.x, *r.fp, sampler, rgba);
+        writePixel<kRgba8>(out, r.pixel, rgba);
     }
     addCounts(ps, counters);
 }
@@ -131,15 +144,11 @@ template <class Real>
 __global__ void __launch_bounds__(kTileThreads, kRayThreadsPerSm / kTileThreads)
     tightenKernel(const FrameParams* __restrict__ frames, int level, TileMap tiles,
                   RayInterval<Real>* intervals, SampleRuns* runs) {
-    const int frame = int(blockIdx.z);
-    const FrameParams& fp = frames[frame];
-    int x, y;
-    tiles.pixel(x, y);
-    if (x >= fp.width || y >= fp.height) return;
-    const std::int64_t pixel = std::int64_t(frame) * fp.width * fp.height + y * fp.width + x;
-    RayInterval<Real> iv = intervals[pixel];
-    tightenPass(x, y, fp, level, iv, runs != nullptr ? &runs[pixel] : nullptr);
-    intervals[pixel] = iv;
+    PassRay r;
+    if (!passRay(frames, tiles, r)) return;
+    RayInterval<Real> iv = intervals[r.pixel];
+    tightenPass(r.x, r.y, *r.fp, level, iv, runs != nullptr ? &runs[r.pixel] : nullptr);
+    intervals[r.pixel] = iv;
 }
 
 /// The runs scheme's last pass (breadth_first.h, runsPass): the finest level walked over what the
@@ -148,13 +157,9 @@ template <class Real>
 __global__ void __launch_bounds__(kTileThreads, kRayThreadsPerSm / kTileThreads)
     runsKernel(const FrameParams* __restrict__ frames, TileMap tiles,
                const RayInterval<Real>* __restrict__ intervals, SampleRuns* runs) {
-    const int frame = int(blockIdx.z);
-    const FrameParams& fp = frames[frame];
-    int x, y;
-    tiles.pixel(x, y);
-    if (x >= fp.width || y >= fp.height) return;
-    const std::int64_t pixel = std::int64_t(frame) * fp.width * fp.height + y * fp.width + x;
-    runsPass<Real>(x, y, fp, fp.numSkipLevels > 1 ? &intervals[pixel] : nullptr, &runs[pixel]);
+    PassRay r;
+    if (!passRay(frames, tiles, r)) return;
+    runsPass<Real>(r.x, r.y, *r.fp, r.fp->numSkipLevels > 1 ? &intervals[r.pixel] : nullptr, &runs[r.pixel]);
 }
 
 /// Breadth-first skipping: the integration pass over the runs the passes left (composite only),
