@@ -45,12 +45,13 @@ Command addServeCommand(CLI::App& app) {
     cmd->add_option("--data", a->data, "The data root: DICOM series folders and NRRD/NIfTI files, scanned at start")
         ->required();
     cmd->add_option("--devices", a->devices,
-                    "Devices to render on, comma-separated: cpu, cuda:N [default: the CPU and every GPU]");
+                    "Devices to render on, comma-separated: cpu, cuda:N; one named twice gets two device threads "
+                    "that share it [default: the CPU and every GPU]");
     cmd->add_option("--max-image-side", a->maxImageSide, "Largest image side a client may ask for, pixels")
         ->capture_default_str();
     cmd->add_option("--cache-budget-mb", a->cacheBudgetMb,
                     "Volume-cache budget per device, MiB [default: half the RAM for the CPU, 80% of free "
-                    "memory for a GPU]");
+                    "memory for a GPU, split among its entries where --devices names it more than once]");
     cmd->add_option("--session-timeout", a->sessionTimeout, "Seconds after which a silent client's session is freed")
         ->capture_default_str();
     cmd->add_option("--encoders", a->encoders, "Encoder threads (JPEG/PNG/zstd)")->capture_default_str();

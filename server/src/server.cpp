@@ -1095,9 +1095,23 @@ Server::Server(ServerConfig config) : mImpl(std::make_unique<Impl>()) {
             cfg.devices.push_back(d);
         }
     }
+    // A processor named more than once (cpu,cpu or cuda:0,cuda:0: several device threads on one,
+    // e.g. to exercise placement and the per-device queues with one GPU) is shared by its entries:
+    // each gets its share of the default budget and of the CPU's cores, not the whole of each.
+    // (An explicit budget, --cache-budget-mb or DeviceSpec::budgetBytes, is per entry as given.)
+    const auto onSameProcessor = [](const DeviceSpec& a, const DeviceSpec& b) {
+        return a.kind == b.kind && (a.kind == DeviceKind::Cpu || a.index == b.index);
+    };
     std::vector<DeviceState> states;
     int cpuCount = 0;
-    for (auto& spec : cfg.devices) {
+    for (std::size_t d = 0; d < cfg.devices.size(); ++d) {
+        DeviceSpec& spec = cfg.devices[d];
+        int sharers = 0, before = 0;  // entries on this processor, and those listed before this one
+        for (std::size_t e = 0; e < cfg.devices.size(); ++e) {
+            if (!onSameProcessor(cfg.devices[e], spec)) continue;
+            ++sharers;
+            if (e < d) ++before;
+        }
         DeviceState st;
         if (spec.kind == DeviceKind::Cuda) {
             const GpuDevice* g = nullptr;
@@ -1107,23 +1121,25 @@ Server::Server(ServerConfig config) : mImpl(std::make_unique<Impl>()) {
                 throw std::invalid_argument("--devices cuda:" + std::to_string(spec.index) + ": no such GPU (" +
                                             (gpus.note.empty() ? "not found" : gpus.note) + ")");
             if (spec.budgetBytes == 0)
-                spec.budgetBytes = cfg.cacheBudgetBytes ? cfg.cacheBudgetBytes : g->freeBytes / 10 * 8;
-            if (spec.name.empty()) spec.name = "cuda" + std::to_string(spec.index);
-            st.name = spec.name + " (" + g->name + ")";
+                spec.budgetBytes = cfg.cacheBudgetBytes ? cfg.cacheBudgetBytes : g->freeBytes / 10 * 8 / std::uint64_t(sharers);
+            // cuda0, then cuda0.1, cuda0.2 … for its further entries.
+            if (spec.name.empty())
+                spec.name = "cuda" + std::to_string(spec.index) + (before > 0 ? "." + std::to_string(before) : "");
         } else {
             if (spec.budgetBytes == 0) {
                 const long pages = ::sysconf(_SC_PHYS_PAGES), page = ::sysconf(_SC_PAGE_SIZE);
                 spec.budgetBytes = cfg.cacheBudgetBytes ? cfg.cacheBudgetBytes
-                                                        : std::uint64_t(pages) * std::uint64_t(page) / 2;
+                                                        : std::uint64_t(pages) * std::uint64_t(page) / 2 / std::uint64_t(sharers);
             }
+            if (spec.threads == 0 && sharers > 1)
+                spec.threads = std::max(1, int(std::thread::hardware_concurrency()) / sharers);
             if (spec.name.empty()) spec.name = "cpu" + std::to_string(cpuCount);
             ++cpuCount;
-            st.name = spec.name;
         }
         st.spec = spec;
+        st.name = spec.name;
         states.push_back(std::move(st));
     }
-    for (auto& st : states) st.name = st.spec.name;
 
     s.logLine("scanning " + cfg.dataDir.string());
     s.catalog = Catalog::scan(cfg.dataDir, s.log);

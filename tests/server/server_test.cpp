@@ -262,6 +262,33 @@ TEST(ServerScheduling, ManyClientsAtOnceWithGarbageBetweenThem) {
     EXPECT_EQ(resident, 2) << "each series loaded once, shared by its three sessions";
 }
 
+TEST(ServerPlacement, ACpuNamedTwiceSharesItsDefaultBudget) {
+    // The default budget of one CPU device, then of two entries of it (--devices cpu,cpu).
+    const auto budgets = [](std::vector<DeviceSpec> devices) {
+        ServedFolder f("srv-shared-cpu");
+        f.cfg.devices = std::move(devices);
+        net::Client c(f.serve().clientOptions());
+        std::vector<std::pair<std::string, std::uint64_t>> out;
+        const auto st = c.stats();
+        for (const auto& d : st["devices"]) out.emplace_back(d["name"], d["budgetBytes"].get<std::uint64_t>());
+        return out;
+    };
+    const auto one = budgets({DeviceSpec{}});
+    ASSERT_EQ(one.size(), 1u);
+    const auto two = budgets(server::parseDeviceList("cpu,cpu"));
+    ASSERT_EQ(two.size(), 2u);
+    EXPECT_EQ(two[0].first, "cpu0");
+    EXPECT_EQ(two[1].first, "cpu1");
+    EXPECT_EQ(two[0].second, one[0].second / 2) << "each entry gets half, not the whole";
+    EXPECT_EQ(two[1].second, one[0].second / 2);
+    // A budget given explicitly stays as given.
+    DeviceSpec given;
+    given.budgetBytes = 40u << 20;
+    const auto explicitly = budgets({given, given});
+    EXPECT_EQ(explicitly[0].second, std::uint64_t(40u << 20));
+    EXPECT_EQ(explicitly[1].second, std::uint64_t(40u << 20));
+}
+
 TEST(ServerPlacement, OpensGoToTheDeviceWithTheMostFreeMemory) {
     ServedFolder f("srv-place");
     f.withBalls(5, {128, 128, 64});  // 2 MiB of voxels each, ≈ 11 MiB with the gradient volume and tables
