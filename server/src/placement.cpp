@@ -58,13 +58,12 @@ std::optional<Placement::Decision> Placement::place(const std::string& id,
         const bool ua = sessionsOf(a->id) > 0, ub = sessionsOf(b->id) > 0;
         return ua != ub ? !ua : a->lastUse < b->lastUse;
     });
-    // Room for the new series, and for what the device's residents grew past its budget.
-    const std::uint64_t u = used(best);
-    const std::uint64_t need = bytes + (u > mBudgets[std::size_t(best)] ? u - mBudgets[std::size_t(best)] : 0);
-    std::uint64_t free = bestFree;
+    // Until the new series fits beside what stays: what the residents grew past the budget
+    // (Placement::grew) goes too. bytes ≤ budget, so evicting every resident always ends it.
+    std::uint64_t staying = used(best);
     for (const Resident* v : victims) {
-        if (free >= need) break;
-        free += v->bytes;
+        if (staying + bytes <= mBudgets[std::size_t(best)]) break;
+        staying -= v->bytes;
         dec.evict.push_back(v->id);
     }
     for (const auto& e : dec.evict) forget(e);
