@@ -207,7 +207,7 @@ TEST(ServerGpu, AGpuListedTwiceGetsTwoDeviceThreadsThatShareItsMemory) {
 TEST(ServerGpu, TheLedgerCountsTheLaunchBuffersOfTheLargestFrame) {
     VX_REQUIRE_GPU();
     ServedFolder f("srv-gpu-ledger");
-    writeBallVolume(f.dir.path / "ball.nrrd", {64, 64, 64}, 4);
+    f.withBalls(1, {64, 64, 64});
     f.cfg.devices = {cuda0()};
     TestServer& ts = f.serve();
     net::Client c(ts.clientOptions("ledger"));
