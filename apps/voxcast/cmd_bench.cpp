@@ -56,7 +56,7 @@ struct BenchArgs {
 const std::vector<std::string> kSkipSchemeNames{"fused", "breadth-first", "runs"};
 const std::vector<std::string> kGradientNames{"on-the-fly", "volume"};
 const std::vector<std::string> kTileOrderNames{"row-major", "centre-first"};
-const std::vector<std::string> kSampleBatchingNames{"single", "batched", "lookahead"};
+const std::vector<std::string> kSampleBatchingNames{"single", "batched"};
 const std::vector<std::string> kOnOffNames{"on", "off"};
 const std::vector<std::string> kBlockShapeNames{"tile", "warp"};
 void requireNames(const std::vector<std::string>& given, const std::vector<std::string>& names,
@@ -79,8 +79,7 @@ GpuTileOrder tileOrderNamed(const std::string& n) {
 }
 GpuBlockShape blockShapeNamed(const std::string& n) { return n == "warp" ? GpuBlockShape::Warp : GpuBlockShape::Tile; }
 SampleBatching sampleBatchingNamed(const std::string& n) {
-    if (n == "batched") return SampleBatching::Batched;
-    return n == "lookahead" ? SampleBatching::Lookahead : SampleBatching::Single;
+    return n == "batched" ? SampleBatching::Batched : SampleBatching::Single;
 }
 
 std::string cpuModel() {
@@ -553,8 +552,7 @@ Command addBenchCommand(CLI::App& app) {
     cmd->add_option("--tile-order", a->tileOrder, "CUDA tile orders to measure: row-major, centre-first")
         ->capture_default_str();
     cmd->add_option("--sample-batching", a->sampleBatching,
-                    "CUDA composite samples to measure: single (one at a time), batched (2 or 4 fetches in flight), "
-                    "lookahead (one at a time, culled stretches 4 at once)")
+                    "CUDA composite samples to measure: single (one at a time), batched (2 or 4 fetches in flight)")
         ->capture_default_str();
     cmd->add_option("--ray-segments", a->raySegments,
                     "CUDA breadth-first integration: pieces per ray to measure, 1, 2, 4, 8 (0: 4 for one frame per "

@@ -5,7 +5,7 @@
 # device runs before anything else, unpacks the test data the GPU segment tests read, and writes
 # .device/bundle.tar.xz and .device/torso.nrrd.xz (bundle.sh). On 2 cores ≈ 30 minutes, most of it
 # cuda_renderer.cu. Then:
-#   run(command="PHASES='tests lookahead pieces gradient' bash scripts/device/run.sh",
+#   run(command="PHASES='tests batching' bash scripts/device/run.sh",
 #       carry=[".device/bundle.tar.xz", ".device/torso.nrrd.xz"])
 # Usage: [VX_BUNDLE_BUILD=DIR] scripts/device/prepare.sh
 # VX_BUNDLE_BUILD (default build-bundle): the build folder. On a machine without a GPU, pointing it

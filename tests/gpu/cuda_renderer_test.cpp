@@ -334,9 +334,9 @@ TEST(CudaRenderer, SampleBatchingDoesNotChangeTheImage) {
     const Volume v = test::makeCtLikeVolume({96, 100, 80});
     CudaRenderer gpu(v);
     gpu.setPoisonOutput(true);
-    // Batches of 2 (shaded) and 4 (unshaded), and culled stretches looked ahead 4 at a time, with
-    // and without pre-integration, across bricks and early ray termination: the same samples and
-    // the same arithmetic, so the same bits and the same sample count.
+    // Batches of 2 (shaded) and 4 (unshaded), with and without pre-integration, across bricks and
+    // early ray termination: the same samples and the same arithmetic, so the same bits and the
+    // same sample count.
     for (const GpuCase& c : {GpuCase{"", IntegrationMode::Composite, true, true, true, false, false},
                              GpuCase{"", IntegrationMode::Composite, false, false, true, true, false},
                              GpuCase{"", IntegrationMode::Composite, true, false, false, false, false}}) {
@@ -349,17 +349,15 @@ TEST(CudaRenderer, SampleBatchingDoesNotChangeTheImage) {
                 RenderStats singleStats;
                 gpu.setSampleBatching(SampleBatching::Single);
                 gpu.render(o, tf, single, sampler, nullptr, &singleStats);
-                for (SampleBatching batching : {SampleBatching::Batched, SampleBatching::Lookahead}) {
-                    std::vector<float> other;
-                    RenderStats otherStats;
-                    gpu.setSampleBatching(batching);
-                    gpu.render(o, tf, other, sampler, nullptr, &otherStats);
-                    ASSERT_TRUE(allFinite(other)) << "unwritten (poisoned) pixels";
-                    EXPECT_EQ(std::memcmp(single.data(), other.data(), single.size() * sizeof(float)), 0)
-                        << "batching " << int(batching) << " shade " << c.shade << " preintegrate "
-                        << c.preintegrate << " skip " << c.skip << ": max diff " << test::maxAbsDiff(single, other);
-                    EXPECT_EQ(singleStats.samplesTaken, otherStats.samplesTaken) << "batching " << int(batching);
-                }
+                std::vector<float> batched;
+                RenderStats batchedStats;
+                gpu.setSampleBatching(SampleBatching::Batched);
+                gpu.render(o, tf, batched, sampler, nullptr, &batchedStats);
+                ASSERT_TRUE(allFinite(batched)) << "unwritten (poisoned) pixels";
+                EXPECT_EQ(std::memcmp(single.data(), batched.data(), single.size() * sizeof(float)), 0)
+                    << "shade " << c.shade << " preintegrate " << c.preintegrate << " skip " << c.skip
+                    << ": max diff " << test::maxAbsDiff(single, batched);
+                EXPECT_EQ(singleStats.samplesTaken, batchedStats.samplesTaken);
             }
         }
     }

@@ -197,12 +197,12 @@ TEST(TransparentValues, CpuFramesAreBitIdentical) {
     }
 }
 
-/// The three ways of evaluating composite samples (FrameParams::sampleBatching: one at a time,
-/// in batches, culled stretches looked ahead) take the same samples and give the same bits, in
+/// Both ways of evaluating composite samples (FrameParams::sampleBatching: one at a time, in
+/// batches) take the same samples and give the same bits, with culling transparent values on, in
 /// every walk (the fused walk with skipping on and off, the TR's breadth-first passes whole and in
 /// 4 pieces, the runs scheme), for plain, pre-integrated and shaded composite, with early ray
-/// termination, float32 and float64. The host runs the kernels' code for each, so a look-ahead
-/// that took a visible sample for culled, or lost pre-integration's previous value, shows here.
+/// termination, float32 and float64. The host runs the kernels' code for each, so a batch that
+/// lost pre-integration's previous value after a skipped run, or ran past termination, shows here.
 TEST(TransparentValues, SampleBatchingKeepsEveryBit) {
     const Volume v = test::makeCtLikeVolume({64, 60, 48});
     CpuRenderer cpu(v, 0);
@@ -217,7 +217,6 @@ TEST(TransparentValues, SampleBatchingKeepsEveryBit) {
                         o.ertThreshold = shade ? 0.95f : 1.0f;
                         o.skip = walk != Walk::FusedNoSkip;
                         FrameParams fp = cpu.prepareFrame(o, tf);
-                        ASSERT_TRUE(cullsAnything(fp)) << tf.name() << ": nothing culled proves nothing";
                         auto render = [&](SampleBatching b, std::vector<float>& rgba) {
                             fp.sampleBatching = b;
                             switch (walk) {
@@ -232,18 +231,14 @@ TEST(TransparentValues, SampleBatchingKeepsEveryBit) {
                         std::vector<float> single;
                         const RenderStats ss = render(SampleBatching::Single, single);
                         EXPECT_GT(test::meanAlpha(single), 0.0) << tf.name() << ": an empty image proves nothing";
-                        for (const SampleBatching b : {SampleBatching::Batched, SampleBatching::Lookahead}) {
-                            std::vector<float> other;
-                            const RenderStats so = render(b, other);
-                            ASSERT_EQ(single.size(), other.size());
-                            EXPECT_EQ(std::memcmp(single.data(), other.data(), single.size() * sizeof(float)), 0)
-                                << tf.name() << " batching " << int(b) << " walk " << int(walk) << " pre " << pre
-                                << " shade " << shade << " float64 " << float64 << ": max diff "
-                                << test::maxAbsDiff(single, other);
-                            EXPECT_EQ(ss.samplesTaken, so.samplesTaken)
-                                << tf.name() << " batching " << int(b) << " walk " << int(walk) << " pre " << pre;
-                            EXPECT_EQ(ss.samplesSkipped, so.samplesSkipped) << tf.name() << " walk " << int(walk);
-                        }
+                        std::vector<float> batched;
+                        const RenderStats sb = render(SampleBatching::Batched, batched);
+                        ASSERT_EQ(single.size(), batched.size());
+                        EXPECT_EQ(std::memcmp(single.data(), batched.data(), single.size() * sizeof(float)), 0)
+                            << tf.name() << " walk " << int(walk) << " pre " << pre << " shade " << shade
+                            << " float64 " << float64 << ": max diff " << test::maxAbsDiff(single, batched);
+                        EXPECT_EQ(ss.samplesTaken, sb.samplesTaken) << tf.name() << " walk " << int(walk) << " pre " << pre;
+                        EXPECT_EQ(ss.samplesSkipped, sb.samplesSkipped) << tf.name() << " walk " << int(walk);
                     }
 }
 

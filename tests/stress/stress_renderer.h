@@ -64,12 +64,10 @@ inline GpuSkipScheme stressSkipScheme() {
     if (e && !std::strcmp(e, "runs")) return GpuSkipScheme::Runs;
     return GpuSkipScheme::Fused;
 }
-/// VOXCAST_STRESS_SAMPLE_BATCHING=batched: composite samples in batches; =lookahead: culled
-/// stretches looked ahead (SampleBatching).
+/// VOXCAST_STRESS_SAMPLE_BATCHING=batched: composite samples in batches (SampleBatching).
 inline SampleBatching stressSampleBatching() {
     const char* e = std::getenv("VOXCAST_STRESS_SAMPLE_BATCHING");
-    if (e && !std::strcmp(e, "batched")) return SampleBatching::Batched;
-    return e && !std::strcmp(e, "lookahead") ? SampleBatching::Lookahead : SampleBatching::Single;
+    return e && !std::strcmp(e, "batched") ? SampleBatching::Batched : SampleBatching::Single;
 }
 #endif
 
@@ -81,9 +79,7 @@ inline std::string backendDescription(Backend b) {
            (stressSkipScheme() == GpuSkipScheme::BreadthFirst ? "breadth-first"
             : stressSkipScheme() == GpuSkipScheme::Runs       ? "runs"
                                                                : "fused") +
-           (stressSampleBatching() == SampleBatching::Batched     ? "; batched samples)"
-            : stressSampleBatching() == SampleBatching::Lookahead ? "; culled stretches looked ahead)"
-                                                                  : ")");
+           (stressSampleBatching() == SampleBatching::Batched ? "; batched samples)" : ")");
 #else
     return "cuda (not built)";
 #endif

@@ -22,13 +22,13 @@ enum class IntegrationMode : int {
     AverageIntensity = 3,  ///< TF(mean sample), α as it is
 };
 
-/// How a ray evaluates its composite samples (CompositeMarcher::processRun): one at a time; in
-/// batches of 2 (shaded) or 4 whose fetches and table reads are in flight together; or one at a
-/// time with stretches of culled samples (FrameParams::transparentBelow/Above) taken 4 at once,
-/// their value fetches in flight together and nothing else read. The samples, their order and
-/// every bit of the image are the same each way; they trade registers and wasted fetches against
-/// latency hidden per ray, which pays where a launch has too few rays to hide it (one 512² frame).
-enum class SampleBatching : std::uint8_t { Single, Batched, Lookahead };
+/// How a ray evaluates its composite samples (CompositeMarcher::processRun): one at a time, or in
+/// batches of 2 (shaded) or 4 whose fetches and table reads are in flight together. The samples,
+/// their order and every bit of the image are the same either way; batches trade registers
+/// against latency hidden per ray, which pays where a launch has too few rays to hide it (one
+/// 512² frame). (A third way, culled stretches looked ahead 4 samples at a time, was measured
+/// 1.7–5× slower on the GPU and removed: docs/BENCHMARKS.md, thirteenth session.)
+enum class SampleBatching : std::uint8_t { Single, Batched };
 
 /// The most pyramid levels a frame can carry.
 inline constexpr int kMaxSkipLevels = 4;

@@ -3,7 +3,6 @@
 /// Integration modes and transfer-function kinds as small functors (STYLE.md G4, G5), plus the
 /// opacity correction of DESIGN.md §3. All host/device, no state beyond what a ray carries.
 
-#include <cfloat>
 #include <cstdint>
 #include <cstring>
 #include <type_traits>
@@ -275,23 +274,6 @@ VX_HOSTDEV VX_ALWAYS_INLINE inline Vec4<Real> classifySample(const FrameParams& 
         (void)p;
         return Tf::classify(fp, prev, cur);
     }
-}
-
-/// Whether classifySample returns transparent for these values without reading a table (culling
-/// transparent values); segment tables are not culled.
-template <class Tf, class Real>
-VX_HOSTDEV VX_ALWAYS_INLINE inline bool cullsSample(const FrameParams& fp, Real prev, Real cur) {
-    if constexpr (Tf::kSegmented) {
-        (void)fp, (void)prev, (void)cur;
-        return false;
-    } else {
-        return Tf::culls(fp, prev, cur);
-    }
-}
-
-/// Whether any value is culled (FrameParams::transparentBelow/Above not both infinite).
-VX_HOSTDEV VX_ALWAYS_INLINE inline bool cullsAnything(const FrameParams& fp) {
-    return fp.transparentBelow > -FLT_MAX || fp.transparentAbove < FLT_MAX;
 }
 
 // ---- integration modes -----------------------------------------------------------------------

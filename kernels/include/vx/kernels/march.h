@@ -92,12 +92,6 @@ struct CompositeMarcher {
 
     /// Integrates sample j; true when early ray termination ends the ray.
     VX_HOSTDEV VX_ALWAYS_INLINE bool process(int j) {
-        bool culled;
-        return process(j, culled);
-    }
-
-    /// process(j), telling whether the sample was culled (cullsSample: transparent, no table read).
-    VX_HOSTDEV VX_ALWAYS_INLINE bool process(int j, bool& culled) {
         const Vec3<Real> p = ray.origin + ray.dir * grid.at(j);
         const Real v = (*sample)(p);
         ++taken;
@@ -114,8 +108,6 @@ struct CompositeMarcher {
             prevJ = j;
             prevV = v;
         }
-        culled = cullsSample<Tf>(*fp, prev, v);
-        if (culled) return false;  // what classification would say, without its table read
         Vec4<Real> src = classifySample<Tf>(*fp, prev, v, p);
         if (!(src.w > Real(0))) return false;
         countVisible(visible);
@@ -134,40 +126,6 @@ struct CompositeMarcher {
     /// thread against more latency hidden per ray, which pays where a launch has too few rays to
     /// hide it (one 512² frame).
     VX_HOSTDEV VX_ALWAYS_INLINE bool batched() const { return fp->sampleBatching == SampleBatching::Batched; }
-
-    /// Samples a look-ahead takes at once (SampleBatching::Lookahead, takeCulledAhead).
-    static constexpr int kAhead = 4;
-
-    /// Takes samples j … j + kAhead − 1 at once where every one is culled (cullsSample): their
-    /// value fetches in flight together, no table read, the colour untouched — exactly what
-    /// process() would do one by one (the same count, the same previous value). Where any one is
-    /// not culled, returns false with nothing changed; process() then fetches them again (a
-    /// texture-cache hit).
-    VX_HOSTDEV VX_ALWAYS_INLINE bool takeCulledAhead(int j) {
-        Real v[kAhead];
-        for (int k = 0; k < kAhead; ++k) v[k] = (*sample)(ray.origin + ray.dir * grid.at(j + k));
-        Real prev = v[0];
-        std::uint32_t extra = 0;  // process()'s fetch of the previous sample after a skipped run
-        if constexpr (Tf::kPreintegrated) {
-            if (j > 0) {
-                if (prevJ == j - 1) {
-                    prev = prevV;
-                } else {
-                    prev = (*sample)(ray.origin + ray.dir * grid.at(j - 1));
-                    extra = 1;
-                }
-            }
-        }
-        bool all = cullsSample<Tf>(*fp, prev, v[0]);
-        for (int k = 1; k < kAhead; ++k) all &= cullsSample<Tf>(*fp, Tf::kPreintegrated ? v[k - 1] : v[k], v[k]);
-        if (!all) return false;
-        taken += std::uint32_t(kAhead) + extra;
-        if constexpr (Tf::kPreintegrated) {
-            prevJ = j + kAhead - 1;
-            prevV = v[kAhead - 1];
-        }
-        return true;
-    }
 
     /// Source colour of a sample (previous value `prev` for pre-integration): zero where the
     /// table says transparent, else corrected and shaded. Blending a zero source changes nothing.
@@ -228,19 +186,6 @@ struct CompositeMarcher {
     /// sample used.
     template <bool bounded>
     VX_HOSTDEV VX_ALWAYS_INLINE bool processRun(int& j, int end, Real last) {
-        if (fp->sampleBatching == SampleBatching::Lookahead && cullsAnything(*fp)) {
-            // Stretches of culled samples kAhead at a time; elsewhere one by one, until a culled
-            // sample says a stretch may start again (so a visible stretch costs no wasted fetches).
-            for (;;) {
-                while (j + kAhead - 1 < end && (!bounded || grid.at(j + kAhead - 1) <= last) && takeCulledAhead(j))
-                    j += kAhead;
-                bool culled = false;
-                while (!culled) {
-                    if (!(j < end && (!bounded || grid.at(j) <= last))) return false;
-                    if (process(j++, culled)) return true;
-                }
-            }
-        }
         if (batched()) {
             // at() is non-decreasing in j: at(j + kBatch − 1) ≤ last implies the others are.
             while (j + kBatch - 1 < end && (!bounded || grid.at(j + kBatch - 1) <= last)) {
