@@ -275,10 +275,10 @@ std::vector<double> rgb8(const std::vector<float>& rgba, int w, int h) {
 
 /// The GPU peer run (issue 5): VTK's cameras (VTK's world frame: voxel (i, j, k) at
 /// (i·sx, j·sy, k·sz)), our converged render (float64, step/16, no skipping or termination,
-/// pre-integrated) and our variants (steps 2 … 0.25, plain and pre-integrated), each timed as a
-/// whole frame — request to the RGBA8 image in host memory (what the server encodes), wall clock —
-/// and its error taken as the RMSE of its 8-bit RGB image against the converged render's, as
-/// VTK's PNGs are compared.
+/// pre-integrated) and our variants (steps 2, 1.5, 1.25, 1, 0.75, 0.5 and 0.25, plain and
+/// pre-integrated), each timed as a whole frame — request to the RGBA8 image in host memory (what
+/// the server encodes), wall clock — and its error taken as the RMSE of its 8-bit RGB image
+/// against the converged render's, as VTK's PNGs are compared.
 json peerCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene>& scenes, int w, int h,
               CudaRenderer& renderer, GpuSampler sampler) {
     const std::vector<CameraParams> cams = loadVtkCameras(a.cameraJson, volume.dims, volume.indexToPatient);
@@ -317,7 +317,9 @@ json peerCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene>
             refs.push_back(rgb8(frame, w, h));
         }
         json variants = json::array();
-        for (float st : {2.0f, 1.0f, 0.5f, 0.25f}) {
+        // Steps between 2 and 0.5 as fine as the other variants', so the fastest one at or below
+        // each of VTK's errors is not one rung finer than it needs to be.
+        for (float st : {2.0f, 1.5f, 1.25f, 1.0f, 0.75f, 0.5f, 0.25f}) {
             for (bool pre : {false, true}) {
                 std::vector<double> total, kernel;
                 double sq = 0, n = 0;
