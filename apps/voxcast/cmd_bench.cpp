@@ -22,6 +22,7 @@
 #include "vx/kernels/cpu_renderer.h"
 #include "vx/kernels/cuda_renderer.h"
 #include "vx/kernels/gpu_devices.h"
+#include "vx/kernels/render_model.h"
 #include "vx/volume/resample.h"
 
 namespace fs = std::filesystem;
@@ -108,7 +109,7 @@ double rmse(const std::vector<float>& a, const std::vector<float>& b) {
 }
 
 /// The converged reference of one view: float64 at step Δ/16, no skipping, no termination,
-/// pre-integrated, cached on disk by a key of everything that determines it.
+/// pre-integrated, cached on disk by a key of everything that determines it (kRenderModel too).
 std::vector<float> convergedReference(CpuRenderer& renderer, const RenderOptions& base, const TransferFunction& tf,
                                       const std::string& key, const fs::path& cacheDir) {
     const fs::path file = cacheDir / (key + ".f32");
@@ -701,9 +702,10 @@ Command addBenchCommand(CLI::App& app) {
                     const double az = 360.0 * v / a->sweepViews + 15.0;  // off the axes
                     RenderOptions base = optionsFor(s, az, sw, sh);
                     base.step = 0.5f;
-                    const std::string key = hashKey(volume.id + "|" + s.tf.toJson() + "|" + std::to_string(az) + "|" +
-                                                    std::to_string(sw) + "x" + std::to_string(sh) + "|" + a->mode +
-                                                    (base.shade ? "|shaded" : "") + "|" + std::to_string(a->elevation));
+                    const std::string key =
+                        hashKey(std::string("model ") + kRenderModel + "|" + volume.id + "|" + s.tf.toJson() + "|" +
+                                std::to_string(az) + "|" + std::to_string(sw) + "x" + std::to_string(sh) + "|" +
+                                a->mode + (base.shade ? "|shaded" : "") + "|" + std::to_string(a->elevation));
                     progressToStderr(double(si) / double(scenes.size()), "converged reference for " + s.tfName + " view " +
                                                                       std::to_string(v + 1) + " (float64, step 1/32)");
                     const std::vector<float> ref = convergedReference(renderer, base, s.tf, key, a->cache);

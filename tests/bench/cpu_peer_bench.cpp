@@ -22,6 +22,7 @@
 #include "vx/geometry/camera.h"
 #include "vx/io/volume_io.h"
 #include "vx/kernels/cpu_renderer.h"
+#include "vx/kernels/render_model.h"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -112,14 +113,15 @@ int main(int argc, char** argv) {
         // multiples of the finest voxel spacing, mm). The converged renders use 1/16 of the finest.
         // The equal-error figure takes our cheapest setting at or below VTK's error, so plain
         // sampling runs on a ladder finer than powers of 2 (with a 2× ladder the chosen setting can
-        // cost up to twice what the error requires); pre-integration, which on this CT has the
-        // larger error at every step (PERF_NOTES.md), at the coarse steps only.
+        // cost up to twice what the error requires); pre-integration on most of it too (since its
+        // segments are shaded at their midpoint it is the more accurate of the two on Bones shaded
+        // at coarse steps, PERF_NOTES.md §1).
         struct Setting {
             float step;
             bool pre;
         };
         std::vector<Setting> ourSettings;
-        for (float st : {4.0f, 2.0f, 1.0f}) ourSettings.push_back({st, true});
+        for (float st : {4.0f, 3.0f, 2.0f, 1.5f, 1.0f, 0.75f, 0.5f, 0.35f}) ourSettings.push_back({st, true});
         for (float st : {4.0f, 3.0f, 2.5f, 2.0f, 1.5f, 1.25f, 1.0f, 0.75f, 0.5f, 0.35f, 0.25f})
             ourSettings.push_back({st, false});
         const std::vector<double> vtkSteps = {2.0, 1.0, 0.5, 0.25};
@@ -196,8 +198,10 @@ int main(int argc, char** argv) {
             for (int v = 0; v < errorViews; ++v) {
                 const CameraParams cam = cameraFor(v, errorViews);
                 const std::string key = vol.id + "_" + sc.name + "_vtk" + std::to_string(vtkRefStep) + "_" + std::to_string(size) + "_" + std::to_string(v) + "of" + std::to_string(errorViews);
+                // Ours under the model that rendered it (render_model.h); VTK's does not change with it.
+                const fs::path oursFile = cache / (std::string("ours_m") + kRenderModel + "_" + key + ".f32");
                 test::RgbImage a{size, size, std::vector<float>(std::size_t(size) * size * 3)};
-                if (!loadCached(cache / ("ours_" + key + ".f32"), a)) {
+                if (!loadCached(oursFile, a)) {
                     std::fprintf(stderr, "converged reference (ours) %s view %d...\n", sc.name.c_str(), v);
                     RenderOptions o = oursOptions(cam, 0.25f / 16, true);
                     o.float64 = true;
@@ -205,7 +209,7 @@ int main(int argc, char** argv) {
                     std::vector<float> rgba;
                     ours.render(o, sc.tf, rgba);
                     a = toRgb(rgba, size, size);
-                    saveCached(cache / ("ours_" + key + ".f32"), a);
+                    saveCached(oursFile, a);
                 }
                 oursRef.push_back(a);
                 test::RgbImage b = a;

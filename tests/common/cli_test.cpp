@@ -256,7 +256,9 @@ TEST(CliRender, SegmentsFromALabelMapHideAndRecolourOrgans) {
     };
     const Image8 red = render("red", "--segment-tf 5=" + liverTf.string());
     const Image8 hidden = render("hidden", "--segment-tf 5=" + liverTf.string() + " --hide 5");
-    const Image8 only = render("only", "--segment-tf 5=" + liverTf.string() + " --show-only 5");
+    // Unshaded: the headlight's specular term is white, so a shaded liver shows some green (up to
+    // 0.04 where it shines), and only a TF's own colours tell what is hidden.
+    const Image8 only = render("only", "--segment-tf 5=" + liverTf.string() + " --show-only 5 --no-shade");
     ASSERT_EQ(red.pixels.size(), 64u * 64u * 3u);
     ASSERT_EQ(hidden.pixels.size(), red.pixels.size());
     ASSERT_EQ(only.pixels.size(), red.pixels.size());

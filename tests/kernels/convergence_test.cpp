@@ -3,7 +3,9 @@
 // the step (a sample either sees the step or not), pre-integration to second order (each segment
 // integrates the TF exactly, up to self-attenuation inside it). A pre-integrated table that
 // averaged α instead of the extinction −ln(1 − α) would fall back to first order: the segment that
-// straddles the step gets the wrong opacity whatever the step.
+// straddles the step gets the wrong opacity whatever the step. Shaded, the same holds only if a
+// segment is shaded where it emits — at its midpoint; shaded at its far end, its colour is lit as
+// if it lay Δ/2 deeper, a first-order error.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -25,7 +27,7 @@ double rmse(const std::vector<float>& a, const std::vector<float>& b) {
     return std::sqrt(s / double(a.size()));
 }
 
-Orders measureOrders(bool float64) {
+Orders measureOrders(bool float64, bool shade) {
     // A Gaussian blob, 2000 HU at the centre: the TF's step at 600 HU is a smooth closed surface.
     constexpr int kN = 40;
     const Volume v = test::makeInt16Volume({kN, kN, kN}, {1, 1, 1}, [](int x, int y, int z) {
@@ -42,6 +44,7 @@ Orders measureOrders(bool float64) {
     o.projection = projectionForNamedView({25, 15, 1.2}, v.dims, v.indexToPatient, 48, 48);
     o.ertThreshold = 1.0f;
     o.skip = false;
+    o.shade = shade;
     o.float64 = true;
     // ~1 HU per entry: bilinear T2D lookups smear the TF's step over one entry, an error floor
     // that does not shrink with the step (at 512 entries it is reached by Δ = 0.25 already).
@@ -70,8 +73,8 @@ Orders measureOrders(bool float64) {
         }
         const double n = double(err.size());
         const double slope = (n * sxy - sx * sy) / (n * sxx - sx * sx);
-        std::printf("%s %s: rmse %.3g %.3g %.3g, order %.2f\n", float64 ? "float64" : "float32",
-                    pre ? "pre-integrated" : "plain", err[0], err[1], err[2], slope);
+        std::printf("%s %s%s: rmse %.3g %.3g %.3g, order %.2f\n", float64 ? "float64" : "float32",
+                    shade ? "shaded " : "", pre ? "pre-integrated" : "plain", err[0], err[1], err[2], slope);
         (pre ? out.pre : out.plain) = slope;
         (pre ? out.preErr : out.plainErr) = err.back();
     }
@@ -80,11 +83,25 @@ Orders measureOrders(bool float64) {
 
 TEST(Convergence, PlainIsFirstOrderPreintegratedSecondOrder) {
     for (bool float64 : {true, false}) {
-        const Orders o = measureOrders(float64);
+        const Orders o = measureOrders(float64, false);
         EXPECT_GT(o.plain, 0.7) << "plain sampling should converge about to first order";
         EXPECT_LT(o.plain, 1.4);
         // Measured: 0.97 and 1.77 (float64 and float32 alike); averaging α in the table gave 0.8.
         EXPECT_GT(o.pre, 1.5) << "pre-integration should converge about to second order";
+        EXPECT_LT(o.preErr, o.plainErr);
+    }
+}
+
+/// Shaded (Blinn–Phong headlight, the gradient by central differences): the lighting varies
+/// smoothly over the blob, so shading each pre-integrated segment at its midpoint keeps the second
+/// order; at its far end the order falls to about 1 (measured: 1.03 at the far end, 1.81 at the
+/// midpoint, float64 and float32 alike).
+TEST(Convergence, ShadedPreintegrationStaysSecondOrder) {
+    for (bool float64 : {true, false}) {
+        const Orders o = measureOrders(float64, true);
+        EXPECT_GT(o.plain, 0.7) << "plain sampling should converge about to first order";
+        EXPECT_LT(o.plain, 1.4);
+        EXPECT_GT(o.pre, 1.5) << "shaded pre-integration should converge about to second order";
         EXPECT_LT(o.preErr, o.plainErr);
     }
 }

@@ -114,7 +114,7 @@ struct CompositeMarcher {
         // Correcting before shading is the same product (shading scales the colour and adds a
         // specular term ∝ α, both linear in the correction's factor α'/α).
         src = Tf::correct(src, exponent);
-        src = Shade::apply(src, *sample, p, shade);
+        src = Shade::apply(src, *sample, shadingPoint(j, p), shade);
         Composite::blend(acc, src);
         return Composite::done(acc, fp->ertThreshold);
     }
@@ -127,13 +127,25 @@ struct CompositeMarcher {
     /// hide it (one 512² frame).
     VX_HOSTDEV VX_ALWAYS_INLINE bool batched() const { return fp->sampleBatching == SampleBatching::Batched; }
 
-    /// Source colour of a sample (previous value `prev` for pre-integration): zero where the
-    /// table says transparent, else corrected and shaded. Blending a zero source changes nothing.
-    VX_HOSTDEV VX_ALWAYS_INLINE Vec4<Real> source(Real prev, Real v, const Vec3<Real>& p) const {
+    /// Where sample j (at `p`) is shaded: at p; with pre-integration, at the midpoint of its
+    /// segment [λ_{j−1}, λ_j], whose colour the whole segment emits. Lit at its far end, a segment
+    /// is shaded as if it lay Δ/2 deeper: a first-order error that made shaded pre-integration
+    /// less accurate than plain sampling (Convergence.ShadedPreintegrationStaysSecondOrder). The
+    /// first segment of a ray degenerates to its sample.
+    VX_HOSTDEV VX_ALWAYS_INLINE Vec3<Real> shadingPoint(int j, const Vec3<Real>& p) const {
+        if constexpr (Tf::kPreintegrated && Shade::kShaded) {
+            if (j > 0) return ray.origin + ray.dir * (Real(0.5) * (grid.at(j - 1) + grid.at(j)));
+        }
+        return p;
+    }
+
+    /// Source colour of sample j (at `p`; previous value `prev` for pre-integration): zero where
+    /// the table says transparent, else corrected and shaded. Blending a zero source changes nothing.
+    VX_HOSTDEV VX_ALWAYS_INLINE Vec4<Real> source(int j, Real prev, Real v, const Vec3<Real>& p) const {
         Vec4<Real> src = classifySample<Tf>(*fp, prev, v, p);
         if (!(src.w > Real(0))) return Vec4<Real>{};
         src = Tf::correct(src, exponent);
-        return Shade::apply(src, *sample, p, shade);
+        return Shade::apply(src, *sample, shadingPoint(j, p), shade);
     }
 
     /// Samples per batch (processBatch): more where each sample's chain is short (unshaded).
@@ -165,7 +177,7 @@ struct CompositeMarcher {
         Vec4<Real> src[N];
         for (int k = 0; k < N; ++k) {
             const Real prev = !Tf::kPreintegrated ? v[k] : (k == 0 ? prev0 : v[k - 1]);
-            src[k] = source(prev, v[k], p[k]);
+            src[k] = source(j + k, prev, v[k], p[k]);
         }
         for (int k = 0; k < N; ++k) {
             ++taken;
