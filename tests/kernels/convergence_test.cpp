@@ -81,30 +81,27 @@ Orders measureOrders(bool float64, bool shade) {
     return out;
 }
 
-TEST(Convergence, PlainIsFirstOrderPreintegratedSecondOrder) {
+/// Plain sampling converges about to first order, pre-integration about to second and is the
+/// more accurate at the finest step, in float64 and float32 alike.
+void expectOrders(bool shade) {
+    const char* what = shade ? "shaded " : "";
     for (bool float64 : {true, false}) {
-        const Orders o = measureOrders(float64, false);
-        EXPECT_GT(o.plain, 0.7) << "plain sampling should converge about to first order";
-        EXPECT_LT(o.plain, 1.4);
-        // Measured: 0.97 and 1.77 (float64 and float32 alike); averaging α in the table gave 0.8.
-        EXPECT_GT(o.pre, 1.5) << "pre-integration should converge about to second order";
-        EXPECT_LT(o.preErr, o.plainErr);
+        const Orders o = measureOrders(float64, shade);
+        EXPECT_GT(o.plain, 0.7) << what << "plain sampling should converge about to first order";
+        EXPECT_LT(o.plain, 1.4) << what << "plain sampling";
+        EXPECT_GT(o.pre, 1.5) << what << "pre-integration should converge about to second order";
+        EXPECT_LT(o.preErr, o.plainErr) << what << "pre-integration at the finest step";
     }
 }
+
+// Measured: 0.95 and 1.77 (float64 and float32 alike); averaging α in the table gave 0.8.
+TEST(Convergence, PlainIsFirstOrderPreintegratedSecondOrder) { expectOrders(false); }
 
 /// Shaded (Blinn–Phong headlight, the gradient by central differences): the lighting varies
 /// smoothly over the blob, so shading each pre-integrated segment at its midpoint keeps the second
 /// order; at its far end the order falls to about 1 (measured: 1.03 at the far end, 1.81 at the
 /// midpoint, float64 and float32 alike).
-TEST(Convergence, ShadedPreintegrationStaysSecondOrder) {
-    for (bool float64 : {true, false}) {
-        const Orders o = measureOrders(float64, true);
-        EXPECT_GT(o.plain, 0.7) << "plain sampling should converge about to first order";
-        EXPECT_LT(o.plain, 1.4);
-        EXPECT_GT(o.pre, 1.5) << "shaded pre-integration should converge about to second order";
-        EXPECT_LT(o.preErr, o.plainErr);
-    }
-}
+TEST(Convergence, ShadedPreintegrationStaysSecondOrder) { expectOrders(true); }
 
 }  // namespace
 }  // namespace vx
