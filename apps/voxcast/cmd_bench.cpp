@@ -322,7 +322,8 @@ json peerCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene>
         // each of VTK's errors is not one rung finer than it needs to be.
         for (float st : {2.0f, 1.5f, 1.25f, 1.0f, 0.75f, 0.5f, 0.25f}) {
             for (bool pre : {false, true}) {
-                std::vector<double> total, kernel;
+                // The whole frame and its parts: preparation, kernels, read-back, copy out of pinned memory.
+                std::vector<double> total, kernel, prepare, readBack, copyOut;
                 double sq = 0, n = 0;
                 for (std::size_t c = 0; c < cams.size(); ++c) {
                     RenderOptions o = optionsAt(c);
@@ -337,6 +338,9 @@ json peerCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene>
                         renderer.renderBatch(one, s.tf, rgba8, sampler, &t);
                         total.push_back(t.totalMs);
                         kernel.push_back(t.kernelMs);
+                        prepare.push_back(t.prepareMs);
+                        readBack.push_back(t.readBackMs);
+                        copyOut.push_back(t.copyOutMs);
                     }
                     frame.resize(rgba8[0].size());
                     for (std::size_t i = 0; i < frame.size(); ++i) frame[i] = float(rgba8[0][i]) / 255.0f;
@@ -357,7 +361,9 @@ json peerCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene>
                 }
                 variants.push_back({{"step", st}, {"preintegrate", pre}, {"totalMedianMs", quantile(total, 0.5)},
                                     {"totalP95Ms", quantile(total, 0.95)}, {"kernelMedianMs", quantile(kernel, 0.5)},
-                                    {"rmse8", std::sqrt(sq / n)}});
+                                    {"prepareMedianMs", quantile(prepare, 0.5)},
+                                    {"readBackMedianMs", quantile(readBack, 0.5)},
+                                    {"copyOutMedianMs", quantile(copyOut, 0.5)}, {"rmse8", std::sqrt(sq / n)}});
             }
         }
         scenesOut.push_back({{"tf", s.tfName}, {"shade", s.shade}, {"variants", variants}});
@@ -435,7 +441,7 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
             b.skip = skip;
             for (int i = 0; i < std::max(1, a.warmup); ++i)
                 renderer.render(orbitOptions(b, volume, mode, s.shade, 0, w, h), s.tf, frame, sampler);
-            std::vector<double> kernel, total, skipPass;
+            std::vector<double> kernel, total, skipPass, readBack, copyOut;
             double taken = 0, skipped = 0;
             for (int v = 0; v < a.views; ++v) {
                 GpuFrameTimes t;
@@ -444,13 +450,16 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
                 kernel.push_back(t.kernelMs);
                 total.push_back(t.totalMs);
                 skipPass.push_back(t.skipPassMs);
+                readBack.push_back(t.readBackMs);
+                copyOut.push_back(t.copyOutMs);
                 taken += double(st.samplesTaken);
                 skipped += double(st.samplesSkipped);
             }
             return json{{"kernelMedianMs", quantile(kernel, 0.5)}, {"kernelP95Ms", quantile(kernel, 0.95)},
                         {"totalMedianMs", quantile(total, 0.5)}, {"totalP95Ms", quantile(total, 0.95)},
-                        {"skipPassMedianMs", quantile(skipPass, 0.5)},
-                        {"samplesTakenPerFrame", taken / a.views}, {"samplesSkippedPerFrame", skipped / a.views}};
+                        {"skipPassMedianMs", quantile(skipPass, 0.5)}, {"readBackMedianMs", quantile(readBack, 0.5)},
+                        {"copyOutMedianMs", quantile(copyOut, 0.5)}, {"samplesTakenPerFrame", taken / a.views},
+                        {"samplesSkippedPerFrame", skipped / a.views}};
         };
         json entry{{"tf", s.tfName}, {"shade", s.shade}, {"mode", a.mode}, {"size", {w, h}}, {"step", a.step},
                    {"ert", a.ert}, {"preintegrate", a.preintegrate}, {"views", a.views},

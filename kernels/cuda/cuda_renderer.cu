@@ -246,6 +246,7 @@ struct CudaRenderer::Impl {
     bool poison = false;
     cudaEvent_t start = nullptr, stop = nullptr;
     cudaEvent_t skipDone = nullptr;  ///< after the breadth-first passes
+    cudaEvent_t readBack = nullptr;  ///< after the output's copy into pinned memory
     /// The renderer's own stream (non-blocking: it waits for no other renderer's work, so the
     /// batches of several series run side by side on the GPU). Frame preparation stays on the
     /// legacy stream (table builds, texture copies, uploads) and is complete before a launch
@@ -306,6 +307,7 @@ struct CudaRenderer::Impl {
         if (start) cudaEventDestroy(start);
         if (stop) cudaEventDestroy(stop);
         if (skipDone) cudaEventDestroy(skipDone);
+        if (readBack) cudaEventDestroy(readBack);
         if (stream) {
             cudaStreamSynchronize(stream);  // a batch never finished: let it end before its buffers go
             cudaStreamDestroy(stream);
@@ -511,6 +513,8 @@ struct CudaRenderer::Impl {
         float ms = 0;
         VX_CUDA_CHECK(cudaEventElapsedTime(&ms, start, stop));
         t.kernelMs = double(ms);
+        VX_CUDA_CHECK(cudaEventElapsedTime(&ms, stop, readBack));
+        t.readBackMs = double(ms);
         t.skipPassMs = 0.0;
         if (usedBreadthFirst) {
             VX_CUDA_CHECK(cudaEventElapsedTime(&ms, start, skipDone));
@@ -627,6 +631,7 @@ struct CudaRenderer::Impl {
             launch<kRgba8>(fps[0], int(count), float64, sampler, ctr);
             VX_CUDA_CHECK(cudaEventRecord(stop, stream));
             VX_CUDA_CHECK(cudaMemcpyAsync(host, output.get<void>(), bytes, cudaMemcpyDeviceToHost, stream));
+            VX_CUDA_CHECK(cudaEventRecord(readBack, stream));
         } catch (...) {
             cudaStreamSynchronize(stream);
             throw;
@@ -649,6 +654,7 @@ CudaRenderer::CudaRenderer(const Volume& volume, int device) : mImpl(std::make_u
     VX_CUDA_CHECK(cudaEventCreate(&m.start));
     VX_CUDA_CHECK(cudaEventCreate(&m.stop));
     VX_CUDA_CHECK(cudaEventCreate(&m.skipDone));
+    VX_CUDA_CHECK(cudaEventCreate(&m.readBack));
     VX_CUDA_CHECK(cudaStreamCreateWithFlags(&m.stream, cudaStreamNonBlocking));
     // Linear copy for the software sampler.
     std::visit([&](const auto& v) { m.voxels.upload(v.data(), v.size()); }, volume.storage());
@@ -756,13 +762,16 @@ void CudaRenderer::render(const RenderOptions& o, const TransferFunction& tf, st
     unsigned long long* ctr = stats ? m.counters.get<unsigned long long>() : nullptr;
     m.enqueueLaunch<false>(&fp, 1, o.float64, sampler, bytes, ctr);
     VX_CUDA_CHECK(cudaStreamSynchronize(m.stream));
+    const auto copyStart = std::chrono::steady_clock::now();
     rgba.resize(bytes / sizeof(float));
     std::memcpy(rgba.data(), m.pinned, bytes);
-    const double total = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    const auto end = std::chrono::steady_clock::now();
+    const double total = std::chrono::duration<double, std::milli>(end - t0).count();
     if (times) {
         m.eventTimes(*times);
         times->totalMs = total;
         times->prepareMs = m.prepareMs;
+        times->copyOutMs = std::chrono::duration<double, std::milli>(end - copyStart).count();
     }
     if (stats) {
         unsigned long long c[2];
@@ -841,13 +850,16 @@ void CudaRenderer::finishBatch(std::vector<std::vector<std::uint8_t>>& rgba8, Gp
     if (f.frames == 0) return;
     VX_CUDA_CHECK(cudaSetDevice(m.device));
     VX_CUDA_CHECK(cudaStreamSynchronize(m.stream));
+    const auto copyStart = std::chrono::steady_clock::now();
     const auto* pinned = static_cast<const std::uint8_t*>(m.pinned);
     for (std::size_t i = 0; i < f.frames; ++i)
         rgba8[i].assign(pinned + i * f.bytesPerFrame, pinned + (i + 1) * f.bytesPerFrame);
     if (times) {
+        const auto end = std::chrono::steady_clock::now();
         m.eventTimes(*times);
-        times->totalMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - f.started).count();
+        times->totalMs = std::chrono::duration<double, std::milli>(end - f.started).count();
         times->prepareMs = f.prepareMs;
+        times->copyOutMs = std::chrono::duration<double, std::milli>(end - copyStart).count();
     }
 }
 

@@ -3,8 +3,8 @@
 # "tests bench latency"; also "ab", a short A/B of kernel variants, "runs", the skipping schemes'
 # A/B with the runs scheme's own stability and memcheck runs, "cull", culling transparent values
 # on against off and the block shapes, "batching", one composite sample at a time against two in
-# flight, "pieces", a lone frame's rays in 4 against 8 pieces, "gradient", the gradient's source
-# for the server's frames, and "segments"): the GPU tests (the CUDA backend's, the stability suite on the GPU, a memcheck
+# flight, "overhead", the peer's whole frames and their parts, "pieces", a lone frame's rays in 4
+# against 8 pieces, "gradient", the gradient's source for the server's frames, and "segments"): the GPU tests (the CUDA backend's, the stability suite on the GPU, a memcheck
 # pass), and the CUDA benchmarks (orbit, batches, skipping schemes, gradient sources, the sweep,
 # the card's texture rate), and the server's end-to-end latency on the CUDA device. Everything goes to $OUT (log.txt and JSON). From the repository root:
 #   run(command="bash scripts/device/run.sh", carry=[".device"])
@@ -176,6 +176,32 @@ if has batching; then
     timeout 120 compute-sanitizer --tool memcheck --error-exitcode 9 "$vx/bin/vx_gpu_test" --gtest_color=no \
       --gtest_filter='CudaRenderer.SampleBatching*:CudaRenderer.CullingTransparent*' 2>&1 | tail -6
     echo "memcheck exit status: ${PIPESTATUS[0]}"
+  fi
+fi
+
+# The peer's whole frames and their parts (issue 5, thirteenth session): the VTK peer's frames
+# (RGBA8, one a launch, the server's settings) on VTK's cameras from an earlier peer run
+# (.device/cameras.json: res/cameras.json of its vtk_peer.tar.gz), without VTK: per variant the
+# whole frame, the kernels, the preparation, the read-back and the copy out of pinned memory.
+if has overhead; then
+  if [ -f "$root/.device/cameras.json" ]; then
+    echo "== the peer's frames and their parts: torso resampled along z to 512 slices (trilinear), stand-in presets"
+    torso512
+    timeout 200 "$vx/bin/voxcast" bench "$work/torso512.nrrd" --backend cuda --sampler hardware --size 512x512 \
+      "${tfs[@]}" --shade --gpu-skip breadth-first --gradient volume --ray-segments 0 \
+      --camera-json "$root/.device/cameras.json" --json "$OUT/peer_overhead.json" 2>&1 | tail -1
+    /usr/bin/env python3 - "$OUT/peer_overhead.json" <<'PY'
+import json, sys
+for s in json.load(open(sys.argv[1]))["peer"]["scenes"]:
+    for v in s["variants"]:
+        if v["step"] in (2.0, 1.25, 0.5):
+            rest = v["totalMedianMs"] - v["kernelMedianMs"] - v["prepareMedianMs"] - v["readBackMedianMs"] - v["copyOutMedianMs"]
+            print(f'{s["tf"].split("/")[-1]:14} step {v["step"]:<5} {"pre  " if v["preintegrate"] else "plain"} total {v["totalMedianMs"]:.3f}'
+                  f' = kernel {v["kernelMedianMs"]:.3f} + prepare {v["prepareMedianMs"]:.3f} + read-back {v["readBackMedianMs"]:.3f}'
+                  f' + copy out {v["copyOutMedianMs"]:.3f} + rest {rest:.3f}')
+PY
+  else
+    echo "== overhead: no .device/cameras.json (res/cameras.json of an earlier vtk_peer.tar.gz)"
   fi
 fi
 

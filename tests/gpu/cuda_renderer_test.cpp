@@ -466,7 +466,9 @@ TEST(CudaRenderer, BatchesOfTwoRenderersSideBySideEqualThoseRenderedAlone) {
     EXPECT_EQ(sideA, aloneA) << "the same kernel on the same frames: the same bytes";
     EXPECT_EQ(sideB, aloneB);
     EXPECT_GT(ta.kernelMs, 0.0);
-    EXPECT_GE(ta.totalMs, ta.kernelMs);
+    EXPECT_GT(ta.readBackMs, 0.0);
+    EXPECT_GE(ta.copyOutMs, 0.0);
+    EXPECT_GE(ta.totalMs, ta.kernelMs + ta.readBackMs + ta.copyOutMs);
     EXPECT_THROW(ga.finishBatch(sideA), std::logic_error) << "nothing left to finish";
     // A submit that throws leaves the renderer free for the next.
     RenderOptions bad = fa[0];

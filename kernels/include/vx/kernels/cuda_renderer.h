@@ -39,6 +39,10 @@ struct GpuFrameTimes {
     /// geometry, and after a TF edit (or a change of table size, theta or brick sizes) the
     /// device's table builds and brick classification, synchronised. The TF-edit cost.
     double prepareMs = 0.0;
+    /// CUDA events around the read-back of the output into pinned host memory, after the launch.
+    double readBackMs = 0.0;
+    /// Wall time of copying the images out of the pinned buffer into the caller's.
+    double copyOutMs = 0.0;
 };
 
 /// Empty-space skipping on the GPU. Fused: each ray tightens its interval on the coarse levels and
