@@ -217,6 +217,9 @@ TEST(TransparentValues, SampleBatchingKeepsEveryBit) {
                         o.ertThreshold = shade ? 0.95f : 1.0f;
                         o.skip = walk != Walk::FusedNoSkip;
                         FrameParams fp = cpu.prepareFrame(o, tf);
+                        constexpr float kAll = std::numeric_limits<float>::max();
+                        ASSERT_TRUE(fp.transparentBelow > -kAll || fp.transparentAbove < kAll)
+                            << tf.name() << ": nothing culled proves nothing about batches with culling";
                         auto render = [&](SampleBatching b, std::vector<float>& rgba) {
                             fp.sampleBatching = b;
                             switch (walk) {
