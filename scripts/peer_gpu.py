@@ -281,6 +281,8 @@ def load_ours(paths):
             name = scene_name(s["tf"])
             for v in s["variants"]:
                 label = f"{sampler} Δ{v['step']:g} {'pre-integrated' if v['preintegrate'] else 'plain'}"
+                if "readBack" in v:  # read-back choices measured side by side (fourteenth session on)
+                    label += f" {v['readBack']}"
                 scenes.setdefault(name, []).append(dict(v, sampler=sampler, variant=label, shade=s.get("shade")))
     return scenes, info
 

@@ -41,6 +41,8 @@ struct BenchArgs {
     std::vector<std::string> tileOrder{"row-major"};  ///< CUDA tile orders
     std::vector<std::string> sampleBatching{"single"};  ///< CUDA composite sample evaluation
     std::vector<std::string> blockShape{"tile"};  ///< CUDA ray kernels' blocks
+    std::vector<std::string> readBack{"mapped"};  ///< CUDA: how the images reach host memory
+    std::vector<int> pieceRound{8};  ///< CUDA rays in pieces: samples between looks ahead (0: none)
     std::vector<int> raySegments{1};  ///< CUDA breadth-first integration: pieces per ray (0: by frames)
     /// RenderOptions::cullTransparentValues to measure ("on", "off"; the CPU orbit takes the first)
     std::vector<std::string> cullTransparent{"on"};
@@ -60,6 +62,7 @@ const std::vector<std::string> kTileOrderNames{"row-major", "centre-first"};
 const std::vector<std::string> kSampleBatchingNames{"single", "batched"};
 const std::vector<std::string> kOnOffNames{"on", "off"};
 const std::vector<std::string> kBlockShapeNames{"tile", "warp"};
+const std::vector<std::string> kReadBackNames{"copy", "mapped"};
 void requireNames(const std::vector<std::string>& given, const std::vector<std::string>& names,
                   const std::string& option) {
     for (const std::string& g : given) {
@@ -79,6 +82,7 @@ GpuTileOrder tileOrderNamed(const std::string& n) {
     return n == "centre-first" ? GpuTileOrder::CentreFirst : GpuTileOrder::RowMajor;
 }
 GpuBlockShape blockShapeNamed(const std::string& n) { return n == "warp" ? GpuBlockShape::Warp : GpuBlockShape::Tile; }
+GpuReadBack readBackNamed(const std::string& n) { return n == "mapped" ? GpuReadBack::Mapped : GpuReadBack::Copy; }
 SampleBatching sampleBatchingNamed(const std::string& n) {
     return n == "batched" ? SampleBatching::Batched : SampleBatching::Single;
 }
@@ -277,9 +281,11 @@ std::vector<double> rgb8(const std::vector<float>& rgba, int w, int h) {
 /// The GPU peer run (issue 5): VTK's cameras (VTK's world frame: voxel (i, j, k) at
 /// (i·sx, j·sy, k·sz)), our converged render (float64, step/16, no skipping or termination,
 /// pre-integrated) and our variants (steps 2, 1.5, 1.25, 1, 0.75, 0.5 and 0.25, plain and
-/// pre-integrated), each timed as a whole frame — request to the RGBA8 image in host memory (what
-/// the server encodes), wall clock — and its error taken as the RMSE of its 8-bit RGB image
-/// against the converged render's, as VTK's PNGs are compared.
+/// pre-integrated), for each --read-back, each timed as a whole frame — request to the RGBA8 image
+/// in host memory (what the server encodes), wall clock, read where the renderer left it
+/// (finishBatchInPlace; the copy into a vector of its own is timed after it, apart) — and its
+/// error taken as the RMSE of its 8-bit RGB image against the converged render's, as VTK's PNGs
+/// are compared.
 json peerCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene>& scenes, int w, int h,
               CudaRenderer& renderer, GpuSampler sampler) {
     const std::vector<CameraParams> cams = loadVtkCameras(a.cameraJson, volume.dims, volume.indexToPatient);
@@ -289,6 +295,7 @@ json peerCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene>
     renderer.setSampleBatching(sampleBatchingNamed(a.sampleBatching.front()));
     renderer.setRaySegments(a.raySegments.front());
     renderer.setBlockShape(blockShapeNamed(a.blockShape.front()));
+    renderer.setPieceRound(a.pieceRound.front());
     json scenesOut = json::array();
     std::vector<float> frame;
     Image8 montage;
@@ -320,50 +327,64 @@ json peerCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene>
         json variants = json::array();
         // Steps between 2 and 0.5 as fine as the other variants', so the fastest one at or below
         // each of VTK's errors is not one rung finer than it needs to be.
-        for (float st : {2.0f, 1.5f, 1.25f, 1.0f, 0.75f, 0.5f, 0.25f}) {
-            for (bool pre : {false, true}) {
-                // The whole frame and its parts: preparation, kernels, read-back, copy out of pinned memory.
-                std::vector<double> total, kernel, prepare, readBack, copyOut;
-                double sq = 0, n = 0;
-                for (std::size_t c = 0; c < cams.size(); ++c) {
-                    RenderOptions o = optionsAt(c);
-                    o.step = st;
-                    o.preintegrate = pre;
-                    // The frame as the server sends it: RGBA8 in host memory (a batch of one).
-                    const std::vector<RenderOptions> one{o};
-                    std::vector<std::vector<std::uint8_t>> rgba8;
-                    renderer.renderBatch(one, s.tf, rgba8, sampler);  // warm
-                    for (int k = 0; k < 5; ++k) {
-                        GpuFrameTimes t;
-                        renderer.renderBatch(one, s.tf, rgba8, sampler, &t);
-                        total.push_back(t.totalMs);
-                        kernel.push_back(t.kernelMs);
-                        prepare.push_back(t.prepareMs);
-                        readBack.push_back(t.readBackMs);
-                        copyOut.push_back(t.copyOutMs);
+        for (const std::string& rb : a.readBack) {
+            renderer.setReadBack(readBackNamed(rb));
+            for (float st : {2.0f, 1.5f, 1.25f, 1.0f, 0.75f, 0.5f, 0.25f}) {
+                for (bool pre : {false, true}) {
+                    // The whole frame and its parts: preparation, kernels, read-back; and apart, what
+                    // copying the image out of pinned memory into a vector of its own costs after it.
+                    std::vector<double> total, kernel, prepare, readBack, copyOut, totalWithCopy;
+                    double sq = 0, n = 0;
+                    for (std::size_t c = 0; c < cams.size(); ++c) {
+                        RenderOptions o = optionsAt(c);
+                        o.step = st;
+                        o.preintegrate = pre;
+                        // The frame as the server renders it: RGBA8 in host memory (a batch of one).
+                        const std::vector<RenderOptions> one{o};
+                        const std::vector<const TransferFunction*> tfs{&s.tf};
+                        std::vector<std::uint8_t> rgba8;
+                        renderer.submitBatch(one, tfs, sampler);  // warm
+                        (void)renderer.finishBatchInPlace();
+                        for (int k = 0; k < 5; ++k) {
+                            GpuFrameTimes t;
+                            renderer.submitBatch(one, tfs, sampler);
+                            const GpuBatchImages images = renderer.finishBatchInPlace(&t);
+                            const auto copyStart = std::chrono::steady_clock::now();
+                            rgba8.assign(images.frame(0), images.frame(0) + images.bytesPerFrame);
+                            const double copyMs =
+                                std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - copyStart).count();
+                            total.push_back(t.totalMs);
+                            kernel.push_back(t.kernelMs);
+                            prepare.push_back(t.prepareMs);
+                            readBack.push_back(t.readBackMs);
+                            copyOut.push_back(copyMs);
+                            totalWithCopy.push_back(t.totalMs + copyMs);
+                        }
+                        frame.resize(rgba8.size());
+                        for (std::size_t i = 0; i < frame.size(); ++i) frame[i] = float(rgba8[i]) / 255.0f;
+                        const std::vector<double> img = rgb8(frame, w, h);
+                        for (std::size_t i = 0; i < img.size(); ++i) {
+                            const double d = img[i] - refs[c][i];
+                            sq += d * d;
+                        }
+                        n += double(img.size());
+                        if (!a.peerPng.empty() && st == 0.5f && pre && &s == &scenes.front() && rb == a.readBack.front()) {
+                            if (montage.pixels.empty()) montage = {cols * w, rows * h, 3, std::vector<std::uint8_t>(std::size_t(cols * w) * std::size_t(rows * h) * 3)};
+                            const Image8 im = overBlackRgb8(frame, w, h);
+                            const int ox = int(c % std::size_t(cols)) * w, oy = int(c / std::size_t(cols)) * h;
+                            for (int y = 0; y < h; ++y)
+                                std::copy_n(&im.pixels[std::size_t(y) * w * 3], std::size_t(w) * 3,
+                                            &montage.pixels[(std::size_t(oy + y) * std::size_t(cols * w) + std::size_t(ox)) * 3]);
+                        }
                     }
-                    frame.resize(rgba8[0].size());
-                    for (std::size_t i = 0; i < frame.size(); ++i) frame[i] = float(rgba8[0][i]) / 255.0f;
-                    const std::vector<double> img = rgb8(frame, w, h);
-                    for (std::size_t i = 0; i < img.size(); ++i) {
-                        const double d = img[i] - refs[c][i];
-                        sq += d * d;
-                    }
-                    n += double(img.size());
-                    if (!a.peerPng.empty() && st == 0.5f && pre && &s == &scenes.front()) {
-                        if (montage.pixels.empty()) montage = {cols * w, rows * h, 3, std::vector<std::uint8_t>(std::size_t(cols * w) * std::size_t(rows * h) * 3)};
-                        const Image8 im = overBlackRgb8(frame, w, h);
-                        const int ox = int(c % std::size_t(cols)) * w, oy = int(c / std::size_t(cols)) * h;
-                        for (int y = 0; y < h; ++y)
-                            std::copy_n(&im.pixels[std::size_t(y) * w * 3], std::size_t(w) * 3,
-                                        &montage.pixels[(std::size_t(oy + y) * std::size_t(cols * w) + std::size_t(ox)) * 3]);
-                    }
+                    variants.push_back({{"step", st}, {"preintegrate", pre}, {"readBack", rb},
+                                        {"totalMedianMs", quantile(total, 0.5)}, {"totalP95Ms", quantile(total, 0.95)},
+                                        {"kernelMedianMs", quantile(kernel, 0.5)},
+                                        {"prepareMedianMs", quantile(prepare, 0.5)},
+                                        {"readBackMedianMs", quantile(readBack, 0.5)},
+                                        {"copyOutMedianMs", quantile(copyOut, 0.5)},
+                                        {"totalWithCopyMedianMs", quantile(totalWithCopy, 0.5)}, {"rmse8", std::sqrt(sq / n)}});
                 }
-                variants.push_back({{"step", st}, {"preintegrate", pre}, {"totalMedianMs", quantile(total, 0.5)},
-                                    {"totalP95Ms", quantile(total, 0.95)}, {"kernelMedianMs", quantile(kernel, 0.5)},
-                                    {"prepareMedianMs", quantile(prepare, 0.5)},
-                                    {"readBackMedianMs", quantile(readBack, 0.5)},
-                                    {"copyOutMedianMs", quantile(copyOut, 0.5)}, {"rmse8", std::sqrt(sq / n)}});
             }
         }
         scenesOut.push_back({{"tf", s.tfName}, {"shade", s.shade}, {"variants", variants}});
@@ -374,6 +395,8 @@ json peerCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene>
                 {"skipScheme", a.gpuSkip.front()}, {"gradient", a.gradient.front()}, {"tileOrder", a.tileOrder.front()},
                 {"sampleBatching", a.sampleBatching.front()}, {"raySegments", a.raySegments.front()},
                 {"blockShape", a.blockShape.front()}, {"cullTransparent", a.cullTransparent.front()},
+                {"readBack", a.readBack}, {"pieceRound", a.pieceRound.front()},
+                {"image", "in place (finishBatchInPlace); copyOut and totalWithCopy: a copy into a vector after it"},
                 {"frame", "VTK world: voxel (i, j, k) at (i·sx, j·sy, k·sz)"}, {"scenes", scenesOut},
                 {"montage", {{"cols", cols}, {"rows", rows}, {"tf", scenes.front().tfName}, {"step", 0.5}, {"preintegrate", true}}}};
 }
@@ -406,6 +429,8 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
         int segments = 1;
         std::string cull = "on";
         std::string blocks = "tile";
+        std::string readBack = "mapped";
+        int pieceRound = 8;
     };
     std::vector<Variant> variants;
     for (const std::string& k : a.gpuSkip) {
@@ -418,13 +443,20 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
                         // Pieces of rays apply to the breadth-first (and runs) integration pass only.
                         if (k == "fused" && r != a.raySegments.front()) continue;
                         for (const std::string& c : a.cullTransparent)
-                            for (const std::string& bs : a.blockShape) variants.push_back({k, g, t, b, r, c, bs});
+                            for (const std::string& bs : a.blockShape)
+                                for (const std::string& rb : a.readBack)
+                                    for (const int pr : a.pieceRound) {
+                                        // Rounds apply to rays in pieces only.
+                                        if ((k == "fused" || r == 1) && pr != a.pieceRound.front()) continue;
+                                        variants.push_back({k, g, t, b, r, c, bs, rb, pr});
+                                    }
                     }
         }
     }
     if (variants.empty())
         variants.push_back({a.gpuSkip.front(), "on-the-fly", a.tileOrder.front(), a.sampleBatching.front(),
-                            a.raySegments.front(), a.cullTransparent.front(), a.blockShape.front()});
+                            a.raySegments.front(), a.cullTransparent.front(), a.blockShape.front(), a.readBack.front(),
+                            a.pieceRound.front()});
     for (std::size_t si = 0; si < scenes.size() * variants.size(); ++si) {
         const Scene& s = scenes[si / variants.size()];
         const Variant& variant = variants[si % variants.size()];
@@ -434,6 +466,8 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
         renderer.setSampleBatching(sampleBatchingNamed(variant.batching));
         renderer.setRaySegments(variant.segments);
         renderer.setBlockShape(blockShapeNamed(variant.blocks));
+        renderer.setReadBack(readBackNamed(variant.readBack));
+        renderer.setPieceRound(variant.pieceRound);
         BenchArgs va = a;  // the variant's render options
         va.cullTransparent = {variant.cull};
         auto measure = [&](bool skip) {
@@ -465,7 +499,8 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
                    {"ert", a.ert}, {"preintegrate", a.preintegrate}, {"views", a.views},
                    {"skipScheme", variant.skip}, {"gradient", variant.gradient}, {"tileOrder", variant.tiles},
                    {"sampleBatching", variant.batching}, {"raySegments", variant.segments},
-                   {"cullTransparent", variant.cull}, {"blockShape", variant.blocks}};
+                   {"cullTransparent", variant.cull}, {"blockShape", variant.blocks}, {"readBack", variant.readBack},
+                   {"pieceRound", variant.pieceRound}};
         entry["skip"] = measure(true);
         entry["noSkip"] = measure(false);
         entry["skipSpeedup"] = entry["noSkip"]["kernelMedianMs"].get<double>() / entry["skip"]["kernelMedianMs"].get<double>();
@@ -567,11 +602,19 @@ Command addBenchCommand(CLI::App& app) {
                     "CUDA composite samples to measure: single (one at a time), batched (2 or 4 fetches in flight)")
         ->capture_default_str();
     cmd->add_option("--ray-segments", a->raySegments,
-                    "CUDA breadth-first integration: pieces per ray to measure, 1, 2, 4, 8 (0: 4 for one frame per "
-                    "launch, 2 for two or three, 1 for more)")
+                    "CUDA breadth-first integration: pieces per ray to measure, 1, 2, 4, 8 (0: by the launch's rays, "
+                    "4 up to one 512² frame's, 2 up to three's, 1 for more)")
         ->capture_default_str();
     cmd->add_option("--block-shape", a->blockShape,
                     "CUDA ray kernels' blocks to measure: tile (an 8x8 tile a block), warp (one warp a block)")
+        ->capture_default_str();
+    cmd->add_option("--read-back", a->readBack,
+                    "CUDA: how images reach host memory, to measure: copy (read back after the launch), mapped "
+                    "(the kernels write pinned host memory)")
+        ->capture_default_str();
+    cmd->add_option("--piece-round", a->pieceRound,
+                    "CUDA rays in pieces: samples a piece integrates between looks at the pieces in front of it, "
+                    "stopping once one has terminated, to measure (0: none, each piece to its own end)")
         ->capture_default_str();
     cmd->add_option("--cull-transparent", a->cullTransparent,
                     "Classify samples where the TF's alpha is 0 without table reads: on, off (CUDA: each is "
@@ -599,6 +642,10 @@ Command addBenchCommand(CLI::App& app) {
         requireNames(a->sampleBatching, kSampleBatchingNames, "--sample-batching");
         requireNames(a->cullTransparent, kOnOffNames, "--cull-transparent");
         requireNames(a->blockShape, kBlockShapeNames, "--block-shape");
+        requireNames(a->readBack, kReadBackNames, "--read-back");
+        for (const int pr : a->pieceRound)
+            if (!validPieceRound(pr))
+                throw std::invalid_argument("--piece-round takes 0 … 4096 samples, not " + std::to_string(pr));
         for (const int r : a->raySegments)
             if (!validRaySegments(r))
                 throw std::invalid_argument("--ray-segments takes 0, 1, 2, 4 or 8, not " + std::to_string(r));

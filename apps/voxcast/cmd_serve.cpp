@@ -24,6 +24,7 @@ struct ServeArgs {
     int jpegStripThreads = 4;
     std::string gpuSkip = "breadth-first";
     int raySegments = 0;
+    bool gpuMappedImages = true;
     int gpuMaxBatch = 8;
     int gpuConcurrentSeries = 4;
     int gpuTfsPerLaunch = 4;
@@ -64,8 +65,11 @@ Command addServeCommand(CLI::App& app) {
         ->capture_default_str();
     cmd->add_option("--ray-segments", a->raySegments,
                     "CUDA devices with --gpu-skip breadth-first or runs: pieces per ray, 1, 2, 4, 8, or 0 (4 for a lone "
-                    "frame, fewer for batches)")
+                    "512² frame, fewer for more rays a launch)")
         ->capture_default_str();
+    cmd->add_flag("--gpu-mapped-images,!--no-gpu-mapped-images", a->gpuMappedImages,
+                  "CUDA devices: the kernels write each frame straight into pinned host memory, instead of a "
+                  "read-back after the launch [default: on]");
     cmd->add_option("--gpu-max-batch", a->gpuMaxBatch,
                     "CUDA devices: the most queued frames of one series and configuration per launch, 1 … 64")
         ->capture_default_str();
@@ -98,6 +102,7 @@ Command addServeCommand(CLI::App& app) {
         cfg.jpegStripThreads = a->jpegStripThreads;
         cfg.gpuSkip = server::parseGpuSkip(a->gpuSkip);
         cfg.gpuRaySegments = a->raySegments;
+        cfg.gpuMappedImages = a->gpuMappedImages;
         cfg.gpuMaxBatch = a->gpuMaxBatch;
         cfg.gpuConcurrentSeries = a->gpuConcurrentSeries;
         cfg.gpuTfsPerLaunch = a->gpuTfsPerLaunch;

@@ -17,15 +17,18 @@ void CudaRenderer::renderBatch(const std::vector<RenderOptions>&, const Transfer
                                std::vector<std::vector<std::uint8_t>>&, GpuSampler, GpuFrameTimes*) {}
 void CudaRenderer::submitBatch(const std::vector<RenderOptions>&, const std::vector<const TransferFunction*>&, GpuSampler) {}
 void CudaRenderer::finishBatch(std::vector<std::vector<std::uint8_t>>&, GpuFrameTimes*) {}
+GpuBatchImages CudaRenderer::finishBatchInPlace(GpuFrameTimes*) { return {}; }
 std::uint64_t CudaRenderer::deviceBytes() const { return 0; }
 void CudaRenderer::setLabels(const Volume&) {}
 void CudaRenderer::clearLabels() {}
 void CudaRenderer::setPoisonOutput(bool) {}
+void CudaRenderer::setReadBack(GpuReadBack) {}
 void CudaRenderer::setSkipScheme(GpuSkipScheme) {}
 void CudaRenderer::setGradient(GpuGradient) {}
 void CudaRenderer::setTileOrder(GpuTileOrder) {}
 void CudaRenderer::setSampleBatching(SampleBatching) {}
 void CudaRenderer::setBlockShape(GpuBlockShape) {}
 void CudaRenderer::setRaySegments(int) {}
+void CudaRenderer::setPieceRound(int) {}
 
 }  // namespace vx

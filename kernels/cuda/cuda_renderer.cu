@@ -163,31 +163,56 @@ __global__ void __launch_bounds__(kTileThreads, kRayThreadsPerSm / kTileThreads)
 }
 
 /// Breadth-first skipping: the integration pass over the runs the passes left (composite only),
-/// each ray in kSegments pieces on neighbouring lanes (integrateRuns).
+/// each ray in kSegments pieces on neighbouring lanes (RunPiece, breadth_first.h), round by round
+/// as integratePieces runs them on the host: after each round (FrameParams::pieceRound samples)
+/// one ballot tells every lane whether a piece in front of its own, on the same ray, has
+/// terminated, and if so it stops.
 template <class Sampler, class Config, bool kRgba8, int kSegments>
 __global__ void __launch_bounds__(kTileThreads* kSegments,
                                   kRayThreadsPerSm / (kTileThreads * kSegments))
     integrateRunsKernel(const FrameParams* __restrict__ frames, Sampler sampler, TileMap tiles,
                         const SampleRuns* __restrict__ runs, void* out, unsigned long long* counters) {
     using Real = typename Config::Real;
+    using Piece = RunPiece<Sampler, typename Config::Tf, typename Config::Shade, Real>;
     const int frame = int(blockIdx.z);
     const FrameParams& fp = frames[frame];
     int x, y, segment;
     tiles.pixel<kSegments>(x, y, segment);
-    PixelStats ps;
     const bool inside = x < fp.width && y < fp.height;
     const std::int64_t pixel = std::int64_t(frame) * fp.width * fp.height + y * fp.width + x;
-    Vec4<Real> c{};
-    if (inside)
-        ps = integrateRuns<Sampler, typename Config::Tf, typename Config::Shade, Real>(
-            x, y, fp, sampler, &runs[pixel], segment, kSegments, c);
+    Piece piece = Piece::start(x, y, fp, sampler, inside ? &runs[pixel] : nullptr, segment, kSegments);
+    if constexpr (kSegments == 1) {
+        piece.advance(Piece::kWholePiece);
+    } else {
+        // A ray's pieces are kSegments neighbouring lanes, `segment` the first's distance from it.
+        const unsigned lane = (threadIdx.y * blockDim.x + threadIdx.x) % 32u;
+        const unsigned front = ((1u << unsigned(segment)) - 1u) << (lane - unsigned(segment));
+        const int round = Piece::roundOf(fp);
+        bool going = piece.more();
+        while (__any_sync(0xffffffffu, going)) {
+            if (going) going = piece.advance(round);
+            const unsigned ended = __ballot_sync(0xffffffffu, piece.terminated);
+            if (going && (ended & front) != 0u && fp.pieceRound > 0) {
+                piece.stop();
+                going = false;
+            }
+        }
+    }
+    Vec4<Real> c = piece.m.acc.c;
     if constexpr (kSegments > 1) c = composeSegments<kSegments>(c, segment);
     if (inside && segment == 0) {
         float rgba[4];
         storePixel(c, rgba);
         writePixel<kRgba8>(out, pixel, rgba);
     }
-    addCounts(ps, counters);
+    addCounts(piece.stats(segment == kSegments - 1), counters);
+}
+
+using Clock = std::chrono::steady_clock;
+
+/// Milliseconds from `a` to `b` (default: now).
+double msBetween(Clock::time_point a, Clock::time_point b = Clock::now()) {
+    return std::chrono::duration<double, std::milli>(b - a).count();
 }
 
 cudaChannelFormatDesc channelFor(ScalarType t) {
@@ -241,12 +266,14 @@ struct CudaRenderer::Impl {
     std::uint64_t framesBegan = 0;  ///< slotClock when the frames being prepared began (beginFrames)
     std::array<double, 2> valueRange{0.0, 0.0};  ///< Volume::valueRange(), from the pyramid
     double prepareMs = 0.0;                      ///< prepare()'s wall time since the frame began
-    void* pinned = nullptr;
+    void* pinned = nullptr;         ///< the launches' images in host memory (mapped: the kernels may write it)
+    void* pinnedOnDevice = nullptr; ///< `pinned` in the device's address space
     std::size_t pinnedBytes = 0;
+    GpuReadBack readBack = GpuReadBack::Mapped;
     bool poison = false;
     cudaEvent_t start = nullptr, stop = nullptr;
     cudaEvent_t skipDone = nullptr;  ///< after the breadth-first passes
-    cudaEvent_t readBack = nullptr;  ///< after the output's copy into pinned memory
+    cudaEvent_t readBackDone = nullptr;  ///< after the output's copy into pinned memory
     /// The renderer's own stream (non-blocking: it waits for no other renderer's work, so the
     /// batches of several series run side by side on the GPU). Frame preparation stays on the
     /// legacy stream (table builds, texture copies, uploads) and is complete before a launch
@@ -255,20 +282,25 @@ struct CudaRenderer::Impl {
     /// A batch submitted and not yet finished (submitBatch … finishBatch).
     struct InFlight {
         std::size_t frames = 0, bytesPerFrame = 0;
-        std::chrono::steady_clock::time_point started;
+        Clock::time_point started;
         double prepareMs = 0.0;
     };
     std::optional<InFlight> inFlight;
     GpuSkipScheme skipScheme = GpuSkipScheme::Fused;
     GpuTileOrder tileOrder = GpuTileOrder::RowMajor;
     SampleBatching sampleBatching = SampleBatching::Single;
+    int pieceRound = FrameParams{}.pieceRound;  // setPieceRound
     GpuBlockShape blockShape = GpuBlockShape::Tile;
-    int raySegments = 1;  // setRaySegments: 1, 2, 4, 8, or 0 (by the launch's frame count)
+    int raySegments = 1;  // setRaySegments: 1, 2, 4, 8, or 0 (by the launch's rays)
 
-    /// Pieces per ray of the breadth-first integration pass for a launch of `frameCount` frames.
-    int raySegmentsFor(int frameCount) const {
+    /// Pieces per ray of the breadth-first integration pass for a launch of `rays` rays (frames ×
+    /// pixels): up to one 512² frame's 256 Ki rays leave the SMs idle behind the longest rays, so
+    /// 4 pieces; up to 768 Ki, 2; more (four 512² frames, one 1024² frame) fill the card with whole
+    /// rays — one 1024² frame: whole rays 22 % faster than 4 pieces (H200, fourteenth session).
+    int raySegmentsFor(std::int64_t rays) const {
         if (raySegments > 0) return raySegments;
-        return frameCount == 1 ? 4 : frameCount <= 3 ? 2 : 1;
+        constexpr std::int64_t kLoneFrame = std::int64_t(512) * 512;
+        return rays <= kLoneFrame ? 4 : rays <= 3 * kLoneFrame ? 2 : 1;
     }
     DeviceBuffer tileOrderBuffer;                  ///< the centre-first permutation of the tiles
     std::array<int, 2> tileOrderFor{0, 0};        ///< the frame size it was built for
@@ -307,7 +339,7 @@ struct CudaRenderer::Impl {
         if (start) cudaEventDestroy(start);
         if (stop) cudaEventDestroy(stop);
         if (skipDone) cudaEventDestroy(skipDone);
-        if (readBack) cudaEventDestroy(readBack);
+        if (readBackDone) cudaEventDestroy(readBackDone);
         if (stream) {
             cudaStreamSynchronize(stream);  // a batch never finished: let it end before its buffers go
             cudaStreamDestroy(stream);
@@ -332,10 +364,11 @@ struct CudaRenderer::Impl {
     void* pinnedFor(std::size_t bytes) {
         if (bytes > pinnedBytes) {
             if (pinned) cudaFreeHost(pinned);
-            pinned = nullptr;
+            pinned = pinnedOnDevice = nullptr;
             pinnedBytes = 0;
-            VX_CUDA_CHECK(cudaMallocHost(&pinned, bytes));
+            VX_CUDA_CHECK(cudaHostAlloc(&pinned, bytes, cudaHostAllocMapped));
             pinnedBytes = bytes;
+            VX_CUDA_CHECK(cudaHostGetDevicePointer(&pinnedOnDevice, pinned, 0));
         }
         return pinned;
     }
@@ -369,9 +402,10 @@ struct CudaRenderer::Impl {
     /// exactly when the CPU backend's prepareFrame would rebuild it; the time goes to prepareMs.
     /// `slot` is the frame's table slot (for ready()).
     FrameParams prepare(const RenderOptions& o, const TransferFunction& tf, TableSlot*& slot) {
-        const auto t0 = std::chrono::steady_clock::now();
+        const auto t0 = Clock::now();
         FrameParams fp = prepareFrameGeometry(*volume, o);
         fp.sampleBatching = sampleBatching;
+        fp.pieceRound = pieceRound;
         if (o.skip && pyramid.brickSizes() != o.brickSizes)
             pyramid.build(voxels.get<void>(), volume->type(), volume->dims, o.brickSizes);
         slot = &slotFor(tf);
@@ -395,7 +429,7 @@ struct CudaRenderer::Impl {
         } else if (!o.hiddenLabels.empty() || !o.segmentTfs.empty()) {
             throw std::invalid_argument("Hidden labels and segment TFs need a label volume.");
         }
-        prepareMs += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+        prepareMs += msBetween(t0);
         return fp;
     }
 
@@ -513,7 +547,7 @@ struct CudaRenderer::Impl {
         float ms = 0;
         VX_CUDA_CHECK(cudaEventElapsedTime(&ms, start, stop));
         t.kernelMs = double(ms);
-        VX_CUDA_CHECK(cudaEventElapsedTime(&ms, stop, readBack));
+        VX_CUDA_CHECK(cudaEventElapsedTime(&ms, stop, readBackDone));
         t.readBackMs = double(ms);
         t.skipPassMs = 0.0;
         if (usedBreadthFirst) {
@@ -523,9 +557,9 @@ struct CudaRenderer::Impl {
     }
 
     /// Launches one configuration over `count` frames (already in `frames` on the device): the
-    /// breadth-first passes and the integration pass, or the fused kernel.
+    /// breadth-first passes and the integration pass, or the fused kernel, writing to `out`.
     template <bool kRgba8, class Sampler, class C>
-    void launchConfig(const Sampler& s, const FrameParams& first, int count, unsigned long long* ctr) {
+    void launchConfig(const Sampler& s, const FrameParams& first, int count, void* out, unsigned long long* ctr) {
         using Real = typename C::Real;
         TileMap tiles = tileMap(first.width, first.height);
         const int tileCount = tiles.tilesX * ((first.height + kTileY - 1) / kTileY);
@@ -533,7 +567,6 @@ struct CudaRenderer::Impl {
         const dim3 block = blocksFor(1, tiles, gridX, tileCount);
         const dim3 grid(gridX, 1, unsigned(count));
         const FrameParams* df = frames.get<FrameParams>();
-        void* out = output.get<void>();
         usedBreadthFirst = false;
         if constexpr (C::Mode::kComposite) {  // the scalar modes' skipping rules follow the running value
             if (skipScheme != GpuSkipScheme::Fused && first.numSkipLevels > 0) {
@@ -556,7 +589,7 @@ struct CudaRenderer::Impl {
                     VX_CUDA_CHECK_LAUNCH();
                 }
                 VX_CUDA_CHECK(cudaEventRecord(skipDone, stream));
-                const int segments = raySegmentsFor(count);
+                const int segments = raySegmentsFor(std::int64_t(count) * first.width * first.height);
                 TileMap pieceTiles = tiles;
                 unsigned pieceGridX = 0;
                 const dim3 pieces = blocksFor(segments, pieceTiles, pieceGridX, tileCount);
@@ -575,7 +608,8 @@ struct CudaRenderer::Impl {
 
     /// Launches the frames (already in `frames` on the device) with the configuration of `first`.
     template <bool kRgba8>
-    void launch(const FrameParams& first, int count, bool float64, GpuSampler sampler, unsigned long long* ctr) {
+    void launch(const FrameParams& first, int count, bool float64, GpuSampler sampler, void* out,
+                unsigned long long* ctr) {
         if (sampler == GpuSampler::Hardware) {
             if (float64) throw std::invalid_argument("The hardware sampler filters in float32; float64 needs the software sampler.");
             const TexSampler plain{tex, normalisedScale(volume->type())};
@@ -587,13 +621,13 @@ struct CudaRenderer::Impl {
                 dispatchKernel(first, false, [&](auto config) {
                     using C = decltype(config);
                     if constexpr (std::is_same_v<typename C::Real, float> && C::Shade::kShaded)
-                        launchConfig<kRgba8, TexGradientSampler, C>(g, first, count, ctr);
+                        launchConfig<kRgba8, TexGradientSampler, C>(g, first, count, out, ctr);
                 });
             } else {
                 dispatchKernel(first, false, [&](auto config) {
                     using C = decltype(config);
                     if constexpr (std::is_same_v<typename C::Real, float>)
-                        launchConfig<kRgba8, TexSampler, C>(plain, first, count, ctr);
+                        launchConfig<kRgba8, TexSampler, C>(plain, first, count, out, ctr);
                 });
             }
         } else {
@@ -604,7 +638,7 @@ struct CudaRenderer::Impl {
                     dispatchKernel(first, float64, [&](auto config) {
                         using C = decltype(config);
                         const TrilinearSampler<T, typename C::Real> s{view};
-                        launchConfig<kRgba8, TrilinearSampler<T, typename C::Real>, C>(s, first, count, ctr);
+                        launchConfig<kRgba8, TrilinearSampler<T, typename C::Real>, C>(s, first, count, out, ctr);
                     });
                 },
                 volume->storage());
@@ -613,25 +647,30 @@ struct CudaRenderer::Impl {
 
     /// Enqueues the launch of `count` prepared frames on the renderer's stream, once the frame
     /// preparation is done: their parameters, the counters (`ctr`, if any) zeroed, the output
-    /// poisoned (setPoisonOutput), the events around the launch and the read-back of the `bytes`
-    /// of output into the pinned buffer. Should one of these throw, what was enqueued ends before
-    /// the exception leaves, so that the next launch may reuse the buffers.
+    /// poisoned (setPoisonOutput), the events around the launch and, with GpuReadBack::Copy, the
+    /// read-back of the `bytes` of output into the pinned buffer (Mapped: the kernels write it
+    /// there). Should one of these throw, what was enqueued ends before the exception leaves, so
+    /// that the next launch may reuse the buffers.
     template <bool kRgba8>
     void enqueueLaunch(const FrameParams* fps, std::size_t count, bool float64, GpuSampler sampler,
                        std::size_t bytes, unsigned long long* ctr) {
         (void)tileMap(fps[0].width, fps[0].height);  // its upload, if any, before the sync
-        output.resize(bytes);
+        const bool mapped = readBack == GpuReadBack::Mapped;
+        if (!mapped) output.resize(bytes);
         void* host = pinnedFor(bytes);
+        void* out = mapped ? pinnedOnDevice : output.get<void>();
         syncPreparation();
         try {
             enqueueFrames(fps, count);
             if (ctr) VX_CUDA_CHECK(cudaMemsetAsync(ctr, 0, 2 * sizeof(unsigned long long), stream));
-            if (poison) VX_CUDA_CHECK(cudaMemsetAsync(output.get<void>(), 0xff, bytes, stream));
+            // The previous launch has ended (requireIdle), so the host may poison its pinned images.
+            if (poison && mapped) std::memset(host, 0xff, bytes);
+            if (poison && !mapped) VX_CUDA_CHECK(cudaMemsetAsync(out, 0xff, bytes, stream));
             VX_CUDA_CHECK(cudaEventRecord(start, stream));
-            launch<kRgba8>(fps[0], int(count), float64, sampler, ctr);
+            launch<kRgba8>(fps[0], int(count), float64, sampler, out, ctr);
             VX_CUDA_CHECK(cudaEventRecord(stop, stream));
-            VX_CUDA_CHECK(cudaMemcpyAsync(host, output.get<void>(), bytes, cudaMemcpyDeviceToHost, stream));
-            VX_CUDA_CHECK(cudaEventRecord(readBack, stream));
+            if (!mapped) VX_CUDA_CHECK(cudaMemcpyAsync(host, out, bytes, cudaMemcpyDeviceToHost, stream));
+            VX_CUDA_CHECK(cudaEventRecord(readBackDone, stream));
         } catch (...) {
             cudaStreamSynchronize(stream);
             throw;
@@ -654,7 +693,7 @@ CudaRenderer::CudaRenderer(const Volume& volume, int device) : mImpl(std::make_u
     VX_CUDA_CHECK(cudaEventCreate(&m.start));
     VX_CUDA_CHECK(cudaEventCreate(&m.stop));
     VX_CUDA_CHECK(cudaEventCreate(&m.skipDone));
-    VX_CUDA_CHECK(cudaEventCreate(&m.readBack));
+    VX_CUDA_CHECK(cudaEventCreate(&m.readBackDone));
     VX_CUDA_CHECK(cudaStreamCreateWithFlags(&m.stream, cudaStreamNonBlocking));
     // Linear copy for the software sampler.
     std::visit([&](const auto& v) { m.voxels.upload(v.data(), v.size()); }, volume.storage());
@@ -736,10 +775,16 @@ void CudaRenderer::clearLabels() {
 }
 
 void CudaRenderer::setPoisonOutput(bool on) { mImpl->poison = on; }
+void CudaRenderer::setReadBack(GpuReadBack readBack) { mImpl->readBack = readBack; }
 void CudaRenderer::setSkipScheme(GpuSkipScheme scheme) { mImpl->skipScheme = scheme; }
 void CudaRenderer::setGradient(GpuGradient gradient) { mImpl->gradientSource = gradient; }
 void CudaRenderer::setTileOrder(GpuTileOrder order) { mImpl->tileOrder = order; }
 void CudaRenderer::setSampleBatching(SampleBatching batching) { mImpl->sampleBatching = batching; }
+void CudaRenderer::setPieceRound(int samples) {
+    if (!validPieceRound(samples))
+        throw std::invalid_argument("piece round: 0 … 4096 samples, not " + std::to_string(samples));
+    mImpl->pieceRound = samples;
+}
 void CudaRenderer::setBlockShape(GpuBlockShape shape) { mImpl->blockShape = shape; }
 void CudaRenderer::setRaySegments(int segments) {
     if (!validRaySegments(segments))
@@ -752,7 +797,7 @@ void CudaRenderer::render(const RenderOptions& o, const TransferFunction& tf, st
                           GpuSampler sampler, GpuFrameTimes* times, RenderStats* stats) {
     Impl& m = *mImpl;
     m.requireIdle();
-    const auto t0 = std::chrono::steady_clock::now();
+    const auto t0 = Clock::now();
     m.beginFrames();
     VX_CUDA_CHECK(cudaSetDevice(m.device));
     Impl::TableSlot* slot = nullptr;
@@ -762,16 +807,16 @@ void CudaRenderer::render(const RenderOptions& o, const TransferFunction& tf, st
     unsigned long long* ctr = stats ? m.counters.get<unsigned long long>() : nullptr;
     m.enqueueLaunch<false>(&fp, 1, o.float64, sampler, bytes, ctr);
     VX_CUDA_CHECK(cudaStreamSynchronize(m.stream));
-    const auto copyStart = std::chrono::steady_clock::now();
+    const auto copyStart = Clock::now();
     rgba.resize(bytes / sizeof(float));
     std::memcpy(rgba.data(), m.pinned, bytes);
-    const auto end = std::chrono::steady_clock::now();
-    const double total = std::chrono::duration<double, std::milli>(end - t0).count();
+    const auto end = Clock::now();
+    const double total = msBetween(t0, end);
     if (times) {
         m.eventTimes(*times);
         times->totalMs = total;
         times->prepareMs = m.prepareMs;
-        times->copyOutMs = std::chrono::duration<double, std::milli>(end - copyStart).count();
+        times->copyOutMs = msBetween(copyStart, end);
     }
     if (stats) {
         unsigned long long c[2];
@@ -804,7 +849,7 @@ void CudaRenderer::submitBatch(const std::vector<RenderOptions>& frames, const s
             distinct.push_back(tf);
     if (distinct.size() > kMaxTfsPerBatch)
         throw std::invalid_argument("A batch holds at most " + std::to_string(kMaxTfsPerBatch) + " transfer functions.");
-    const auto t0 = std::chrono::steady_clock::now();
+    const auto t0 = Clock::now();
     m.beginFrames();
     VX_CUDA_CHECK(cudaSetDevice(m.device));
     std::vector<FrameParams> fps;
@@ -841,25 +886,37 @@ void CudaRenderer::submitBatch(const std::vector<RenderOptions>& frames, const s
     m.inFlight = flight;
 }
 
-void CudaRenderer::finishBatch(std::vector<std::vector<std::uint8_t>>& rgba8, GpuFrameTimes* times) {
+GpuBatchImages CudaRenderer::finishBatchInPlace(GpuFrameTimes* times) {
     Impl& m = *mImpl;
     if (!m.inFlight) throw std::logic_error("CudaRenderer::finishBatch: no batch was submitted.");
     const Impl::InFlight f = *m.inFlight;
     m.inFlight.reset();  // whatever happens below, the renderer takes the next batch
-    rgba8.resize(f.frames);
-    if (f.frames == 0) return;
+    GpuBatchImages images;
+    if (f.frames == 0) return images;
     VX_CUDA_CHECK(cudaSetDevice(m.device));
     VX_CUDA_CHECK(cudaStreamSynchronize(m.stream));
-    const auto copyStart = std::chrono::steady_clock::now();
-    const auto* pinned = static_cast<const std::uint8_t*>(m.pinned);
-    for (std::size_t i = 0; i < f.frames; ++i)
-        rgba8[i].assign(pinned + i * f.bytesPerFrame, pinned + (i + 1) * f.bytesPerFrame);
     if (times) {
-        const auto end = std::chrono::steady_clock::now();
+        times->totalMs = msBetween(f.started);
         m.eventTimes(*times);
-        times->totalMs = std::chrono::duration<double, std::milli>(end - f.started).count();
         times->prepareMs = f.prepareMs;
-        times->copyOutMs = std::chrono::duration<double, std::milli>(end - copyStart).count();
+        times->copyOutMs = 0.0;
+    }
+    images.data = static_cast<const std::uint8_t*>(m.pinned);
+    images.frames = f.frames;
+    images.bytesPerFrame = f.bytesPerFrame;
+    return images;
+}
+
+void CudaRenderer::finishBatch(std::vector<std::vector<std::uint8_t>>& rgba8, GpuFrameTimes* times) {
+    const GpuBatchImages images = finishBatchInPlace(times);
+    const auto copyStart = Clock::now();
+    rgba8.resize(images.frames);
+    for (std::size_t i = 0; i < images.frames; ++i)
+        rgba8[i].assign(images.frame(i), images.frame(i) + images.bytesPerFrame);
+    if (times) {
+        const double copyMs = msBetween(copyStart);
+        times->copyOutMs = copyMs;
+        times->totalMs += copyMs;
     }
 }
 

@@ -3,8 +3,9 @@
 # "tests bench latency"; also "ab", a short A/B of kernel variants, "runs", the skipping schemes'
 # A/B with the runs scheme's own stability and memcheck runs, "cull", culling transparent values
 # on against off and the block shapes, "batching", one composite sample at a time against two in
-# flight, "overhead", the peer's whole frames and their parts, "pieces", a lone frame's rays in 4
-# against 8 pieces, "gradient", the gradient's source for the server's frames, and "segments"): the GPU tests (the CUDA backend's, the stability suite on the GPU, a memcheck
+# flight, "overhead", the peer's whole frames and their parts, "readback", images read back against
+# written into mapped host memory, "pieces", a lone frame's rays whole, in 4 and in 8 pieces (each
+# stopping behind a terminated piece and not), "gradient", the gradient's source for the server's frames, and "segments"): the GPU tests (the CUDA backend's, the stability suite on the GPU, a memcheck
 # pass), and the CUDA benchmarks (orbit, batches, skipping schemes, gradient sources, the sweep,
 # the card's texture rate), and the server's end-to-end latency on the CUDA device. Everything goes to $OUT (log.txt and JSON). From the repository root:
 #   run(command="bash scripts/device/run.sh", carry=[".device"])
@@ -75,13 +76,16 @@ if has latency; then
     mkdir -p "$work/data" && ln -sf "$torso" "$work/data/torso.nrrd"
     # One JPEG per frame, then the viewer's default of four strips encoded and decoded in parallel;
     # the fused walk, then breadth-first skipping with each ray in pieces (0: four for a lone frame).
-    # LATENCY_VARIANTS: other "strips scheme segments" triples, comma-separated.
+    # LATENCY_VARIANTS: other "strips scheme segments [copy|mapped]" entries, comma-separated (the
+    # fourth: how the images reach host memory, GpuReadBack; mapped, the server's default, when left out).
     IFS=',' read -r -a latency_variants <<< "${LATENCY_VARIANTS:-1 fused 1,4 fused 1,4 breadth-first 0}"
     for v in "${latency_variants[@]}"; do
-      read -r strips skip segs <<<"$v"
-      name="server_latency_cuda_s${strips}_${skip}_r${segs}"
+      read -r strips skip segs images <<<"$v"
+      images=${images:-mapped}
+      mapped=(); [ "$images" = copy ] && mapped=(--no-gpu-mapped-images)
+      name="server_latency_cuda_s${strips}_${skip}_r${segs}_${images}"
       timeout 100 "$vx/bin/vx_server_latency" --data "$work/data" --devices cuda:0 --size 512 --frames 500 \
-        --jpeg-strips "$strips" --gpu-skip "$skip" --ray-segments "$segs" --out "$OUT/$name.json" >/dev/null 2>&1
+        --jpeg-strips "$strips" --gpu-skip "$skip" --ray-segments "$segs" "${mapped[@]}" --out "$OUT/$name.json" >/dev/null 2>&1
       python3 -c "import json,sys; d=json.load(open(sys.argv[1]))['ms']; print(sys.argv[2], ' '.join(f\"{k} {v['p50']:.2f}/{v['p99']:.2f}\" for k,v in d.items()))" \
         "$OUT/$name.json" "$name" || echo "$name: failed"
     done
@@ -179,43 +183,67 @@ if has batching; then
   fi
 fi
 
-# The peer's whole frames and their parts (issue 5, thirteenth session): the VTK peer's frames
-# (RGBA8, one a launch, the server's settings) on VTK's cameras from an earlier peer run
-# (.device/cameras.json: res/cameras.json of its vtk_peer.tar.gz), without VTK: per variant the
-# whole frame, the kernels, the preparation, the read-back and the copy out of pinned memory.
+# The peer's whole frames and their parts (issue 5, thirteenth and fourteenth sessions): the VTK
+# peer's frames (RGBA8, one a launch, the server's settings) on VTK's cameras from an earlier peer
+# run (.device/cameras.json: res/cameras.json of its vtk_peer.tar.gz), without VTK: per variant
+# and read-back (copy, mapped) the whole frame read in place, the kernels, the preparation, the
+# read-back, and apart from it the copy out of pinned memory. Then "readback": the orbit's
+# frames, alone and in batches, with each read-back.
 if has overhead; then
   if [ -f "$root/.device/cameras.json" ]; then
     echo "== the peer's frames and their parts: torso resampled along z to 512 slices (trilinear), stand-in presets"
     torso512
     timeout 200 "$vx/bin/voxcast" bench "$work/torso512.nrrd" --backend cuda --sampler hardware --size 512x512 \
       "${tfs[@]}" --shade --gpu-skip breadth-first --gradient volume --ray-segments 0 \
-      --camera-json "$root/.device/cameras.json" --json "$OUT/peer_overhead.json" 2>&1 | tail -1
+      --read-back copy mapped --camera-json "$root/.device/cameras.json" --json "$OUT/peer_overhead.json" 2>&1 | tail -1
     /usr/bin/env python3 - "$OUT/peer_overhead.json" <<'PY'
 import json, sys
 for s in json.load(open(sys.argv[1]))["peer"]["scenes"]:
     for v in s["variants"]:
         if v["step"] in (2.0, 1.25, 0.5):
-            rest = v["totalMedianMs"] - v["kernelMedianMs"] - v["prepareMedianMs"] - v["readBackMedianMs"] - v["copyOutMedianMs"]
-            print(f'{s["tf"].split("/")[-1]:14} step {v["step"]:<5} {"pre  " if v["preintegrate"] else "plain"} total {v["totalMedianMs"]:.3f}'
-                  f' = kernel {v["kernelMedianMs"]:.3f} + prepare {v["prepareMedianMs"]:.3f} + read-back {v["readBackMedianMs"]:.3f}'
-                  f' + copy out {v["copyOutMedianMs"]:.3f} + rest {rest:.3f}')
+            rest = v["totalMedianMs"] - v["kernelMedianMs"] - v["prepareMedianMs"] - v["readBackMedianMs"]
+            print(f'{s["tf"].split("/")[-1]:14} {v["readBack"]:6} step {v["step"]:<5} {"pre  " if v["preintegrate"] else "plain"}'
+                  f' in place {v["totalMedianMs"]:.3f} = kernel {v["kernelMedianMs"]:.3f} + prepare {v["prepareMedianMs"]:.3f}'
+                  f' + read-back {v["readBackMedianMs"]:.3f} + rest {rest:.3f}; copied out {v["totalWithCopyMedianMs"]:.3f}'
+                  f' (copy {v["copyOutMedianMs"]:.3f})')
 PY
   else
     echo "== overhead: no .device/cameras.json (res/cameras.json of an earlier vtk_peer.tar.gz)"
   fi
 fi
 
+if has readback; then
+  echo "== read back after the launch against written into mapped host memory: torso resampled along z to 512 slices (trilinear), stand-in presets"
+  torso512
+  common=(--backend cuda --views 24 --shade --preintegrate --step 0.5 --sampler hardware --gradient volume
+          --gpu-skip breadth-first --ray-segments 0 --read-back copy mapped)
+  timeout 200 "$vx/bin/voxcast" bench "$work/torso512.nrrd" "${common[@]}" --size 512x512 \
+    "${tfs[@]}" --batch 1 8 32 --json "$OUT/cuda_readback_512.json" 2>&1 | tail -1
+  timeout 120 "$vx/bin/voxcast" bench "$work/torso512.nrrd" "${common[@]}" --size 1024x1024 \
+    --tf "$vx/presets/internal.json" --tf "$vx/presets/bones.json" --batch 1 8 --json "$OUT/cuda_readback_1024.json" 2>&1 | tail -1
+  if command -v compute-sanitizer >/dev/null; then
+    echo "== compute-sanitizer memcheck: the read-backs"
+    timeout 120 compute-sanitizer --tool memcheck --error-exitcode 9 "$vx/bin/vx_gpu_test" --gtest_color=no \
+      --gtest_filter='CudaRenderer.ReadBack*:CudaRenderer.Batch*' 2>&1 | tail -6
+    echo "memcheck exit status: ${PIPESTATUS[0]}"
+  fi
+fi
+
 # A lone frame's rays in 4 against 8 pieces (issue 5, tenth session): 512² and 1024², one frame
 # per launch, the server's frames.
+# Fourteenth session: pieces that look every 8, 16 or 32 samples whether a piece in front of them
+# has terminated, and stop, against pieces that run to their ends (--piece-round 0); and at 1024²
+# whole rays against 2 and 4 pieces.
 if has pieces; then
-  echo "== a lone frame's rays in 4 and 8 pieces: torso resampled along z to 512 slices (trilinear), stand-in presets"
+  echo "== a lone frame's rays whole and in pieces, stopping behind a terminated piece and not: torso resampled along z to 512 slices (trilinear), stand-in presets"
   torso512
   common=(--backend cuda --views 24 --shade --preintegrate --step 0.5 --sampler hardware --gradient volume --gpu-skip breadth-first
-          --ray-segments 4 8 --batch 1)
+          --batch 1)
   timeout 200 "$vx/bin/voxcast" bench "$work/torso512.nrrd" "${common[@]}" --size 512x512 \
-    "${tfs[@]}" --json "$OUT/cuda_pieces_512.json" 2>&1 | tail -1
+    "${tfs[@]}" --ray-segments 1 4 8 --piece-round 8 16 32 0 --json "$OUT/cuda_pieces_512.json" 2>&1 | tail -1
   timeout 120 "$vx/bin/voxcast" bench "$work/torso512.nrrd" "${common[@]}" --size 1024x1024 \
-    --tf "$vx/presets/internal.json" --tf "$vx/presets/bones.json" --json "$OUT/cuda_pieces_1024.json" 2>&1 | tail -1
+    --tf "$vx/presets/internal.json" --tf "$vx/presets/bones.json" --ray-segments 1 2 4 --piece-round 8 0 \
+    --json "$OUT/cuda_pieces_1024.json" 2>&1 | tail -1
 fi
 
 # The gradient's source for the server's frames (issue 5, eleventh session): six taps of the volume

@@ -5,7 +5,8 @@
 //
 //   vx_server_latency --data DIR [--series ID] [--devices cpu|cuda:0] [--size 512] [--frames 200]
 //                     [--codec jpeg|png|raw] [--quality 85] [--jpeg-strips 4] [--sampler hardware|software]
-//                     [--gpu-skip fused|breadth-first|runs] [--ray-segments 0|1|2|4|8] [--no-shade] [--no-preintegrate]
+//                     [--gpu-skip fused|breadth-first|runs] [--ray-segments 0|1|2|4|8] [--no-gpu-mapped-images]
+//                     [--no-shade] [--no-preintegrate]
 //                     [--server ADDR (an external server instead of an in-process one)] [--out F.json]
 #include <algorithm>
 #include <chrono>
@@ -28,6 +29,7 @@ int main(int argc, char** argv) {
     CLI::App app{"End-to-end latency of interactive frames from a voxcast server on loopback, as JSON."};
     std::string data, series, devices = "cpu", server, codec = "jpeg", sampler = "hardware", gpuSkip = "breadth-first", out;
     int raySegments = 0;
+    bool mappedImages = true;
     int size = 512, frames = 200, warmup = 10, quality = 85, jpegStrips = 4;
     bool shade = true, preintegrate = true;
     app.add_option("--data", data, "Data root for the in-process server");
@@ -51,6 +53,8 @@ int main(int argc, char** argv) {
         ->capture_default_str();
     app.add_option("--ray-segments", raySegments, "In-process server's pieces per ray (breadth-first, runs): 0, 1, 2, 4, 8")
         ->capture_default_str();
+    app.add_flag("--gpu-mapped-images,!--no-gpu-mapped-images", mappedImages,
+                 "In-process server's CUDA kernels write each frame straight into pinned host memory [default: on]");
     app.add_flag("--shade,!--no-shade", shade, "Gradient shading [default: on]");
     app.add_flag("--preintegrate,!--no-preintegrate", preintegrate, "Pre-integration [default: on]");
     app.add_option("--out", out, "Write the JSON here as well as to stdout");
@@ -65,6 +69,7 @@ int main(int argc, char** argv) {
             cfg.devices = vx::server::parseDeviceList(devices);
             cfg.gpuSkip = vx::server::parseGpuSkip(gpuSkip);
             cfg.gpuRaySegments = raySegments;
+            cfg.gpuMappedImages = mappedImages;
             cfg.log = [](const std::string& l) { std::fprintf(stderr, "server: %s\n", l.c_str()); };
             srv = std::make_unique<vx::server::Server>(cfg);
             server = srv->endpoints().front();
@@ -123,7 +128,7 @@ int main(int argc, char** argv) {
                          {"preintegrate", preintegrate},
                          {"sampler", sampler},
                          {"gpuSkip", gpuSkip},
-                         {"raySegments", raySegments},
+                         {"raySegments", raySegments}, {"gpuMappedImages", mappedImages},
                          {"frames", frames},
                          {"meanEncodedBytes", frames ? double(bytes) / frames : 0.0},
                          {"ms",

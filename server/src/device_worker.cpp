@@ -157,7 +157,8 @@ std::uint64_t estimateDeviceBytes(const DeviceSpec& spec, ScalarType type, std::
     // host copy count there). A GPU renderer keeps the tables of 2 · kMaxTfsPerBatch TFs, each
     // ≈ 8.2 MiB (the 512² pre-integrated table and its texture, the 1D table and its texture)
     // plus its classification, a byte and a float per 8³ brick (≤ voxelBytes / 128 with both levels).
-    // Its per-launch buffers (52 B a ray of a breadth-first launch, the frames' output) depend on
+    // Its per-launch buffers (52 B a ray of a breadth-first launch, and the frames' output where it
+    // is read back rather than mapped, gpuMappedImages) depend on
     // the frames asked for, not the series: the device reports them as they grow (Ready::grown).
     const std::uint64_t tables = std::uint64_t(1) << 20;
     if (spec.kind == DeviceKind::Cuda) {
@@ -270,6 +271,7 @@ void deviceLoop(zmq::context_t& ctx, DeviceWorkerConfig& cfg) {
                                                : cfg.gpuSkip == GpuSkip::BreadthFirst ? GpuSkipScheme::BreadthFirst
                                                                                       : GpuSkipScheme::Fused);
                         r->cuda->setRaySegments(cfg.gpuRaySegments);
+                        r->cuda->setReadBack(cfg.gpuMappedImages ? GpuReadBack::Mapped : GpuReadBack::Copy);
                         if (loaded.labels) r->cuda->setLabels(*loaded.labels);
                         // What it holds now, or what it will hold once its TF tables are built.
                         r->bytes = std::max(r->cuda->deviceBytes(),

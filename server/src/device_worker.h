@@ -26,6 +26,7 @@ struct DeviceWorkerConfig {
     int testRenderDelayMs = 0;
     GpuSkip gpuSkip = GpuSkip::BreadthFirst;  ///< ServerConfig::gpuSkip
     int gpuRaySegments = 0;       ///< ServerConfig::gpuRaySegments
+    bool gpuMappedImages = true;  ///< ServerConfig::gpuMappedImages
     std::function<void(const std::string&)> log;
 };
 

@@ -1170,6 +1170,7 @@ Server::Server(ServerConfig config) : mImpl(std::make_unique<Impl>()) {
         w.testRenderDelayMs = cfg.testRenderDelayMs;
         w.gpuSkip = cfg.gpuSkip;
         w.gpuRaySegments = cfg.gpuRaySegments;
+        w.gpuMappedImages = cfg.gpuMappedImages;
         w.log = s.log;
         workers.push_back(std::move(w));
     }

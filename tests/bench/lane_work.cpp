@@ -3,7 +3,8 @@
 // run) and counts, per thread of the integration kernel's lane layout, the samples it takes: a
 // warp is one row of 8 pixels × 4 pieces with 4 pieces a ray, and 8 × 4 pixels with whole rays.
 // Prints per preset and view: the samples, the lane-steps the warps execute (32 × their longest
-// lane), their ratio (SIMT efficiency) and the distribution of a warp's longest lane.
+// lane), their ratio (SIMT efficiency) and the distribution of a warp's longest lane, with pieces
+// that stop behind a terminated piece (FrameParams::pieceRound 8) and without (0).
 // Usage: vx_lane_work VOLUME PRESET.json... [--resample-z N] [--size N] [--views AZ,AZ,...]
 #include <algorithm>
 #include <cstdio>
@@ -34,12 +35,14 @@ struct Summary {
 
 /// One frame's per-thread sample counts in `segments` pieces a ray (shaded, pre-integrated, as the
 /// benchmarks' frames), folded into the kernel's warps.
-Summary laneWork(const Volume& v, CpuRenderer& cpu, const TransferFunction& tf, double az, int size, int segments) {
+Summary laneWork(const Volume& v, CpuRenderer& cpu, const TransferFunction& tf, double az, int size, int segments,
+                 bool stopBehind) {
     RenderOptions o;
     o.width = o.height = size;
     o.shade = o.preintegrate = true;
     o.projection = projectionForNamedView({az, 0, 1}, v.dims, v.indexToPatient, size, size);
-    const FrameParams fp = cpu.prepareFrame(o, tf);
+    FrameParams fp = cpu.prepareFrame(o, tf);
+    fp.pieceRound = stopBehind ? FrameParams{}.pieceRound : 0;
     if (fp.numSkipLevels < 1) throw std::runtime_error("skipping is off: no breadth-first passes");
     const VolumeView<std::int16_t> view{v.voxels<std::int16_t>().data(), v.dims[0], v.dims[1], v.dims[2]};
     const TrilinearSampler<std::int16_t, float> sampler{view};
@@ -51,12 +54,11 @@ Summary laneWork(const Volume& v, CpuRenderer& cpu, const TransferFunction& tf, 
         const int last = fp.numSkipLevels - 1;
         for (int l = 0; l < last; ++l) tightenPass(px, py, fp, l, iv);
         tightenPass(px, py, fp, last, iv, &runs);
-        for (int k = 0; k < segments; ++k) {
-            Vec4<float> c;
-            const PixelStats ps = integrateRuns<TrilinearSampler<std::int16_t, float>, TfPreintegrated,
-                                                BlinnPhongHeadlight, float>(px, py, fp, sampler, &runs, k, segments, c);
-            cost[std::size_t(i) * segments + k] = int(ps.taken);
-        }
+        Vec4<float> c;
+        PixelStats perPiece[kMaxRayPieces];
+        integratePieces<TrilinearSampler<std::int16_t, float>, TfPreintegrated, BlinnPhongHeadlight, float>(
+            px, py, fp, sampler, &runs, segments, c, perPiece);
+        for (int k = 0; k < segments; ++k) cost[std::size_t(i) * segments + k] = int(perPiece[k].taken);
     }
     Summary s;
     // A warp holds 32 / segments pixels of a tile, row by row: 4 rows of whole rays, 1 row of 4
@@ -116,12 +118,15 @@ int main(int argc, char** argv) {
         for (const std::string& p : presets) {
             const TransferFunction tf = TransferFunction::load(p);
             for (const double az : views)
-                for (const int segments : {1, 4, 8}) {
-                    const Summary s = laneWork(v, cpu, tf, az, size, segments);
+                for (const int segments : {1, 4, 8})
+                for (const bool stopBehind : {false, true}) {
+                    if (segments == 1 && stopBehind) continue;
+                    const Summary s = laneWork(v, cpu, tf, az, size, segments, stopBehind);
                     const std::vector<int>& m = s.warpMax;
-                    std::printf("%s az %.0f, %d piece%s a ray: samples %.2f M, lane-steps %.2f M, SIMT efficiency %.2f; "
+                    std::printf("%s az %.0f, %d piece%s a ray%s: samples %.2f M, lane-steps %.2f M, SIMT efficiency %.2f; "
                                 "a warp's longest lane: mean %.0f, p50 %d, p99 %d, max %d\n",
-                                tf.name().c_str(), az, segments, segments > 1 ? "s" : "", s.samples / 1e6,
+                                tf.name().c_str(), az, segments, segments > 1 ? "s" : "",
+                                segments > 1 ? (stopBehind ? ", stopping behind" : ", each to its end") : "", s.samples / 1e6,
                                 s.laneSteps / 1e6, s.laneSteps > 0 ? s.samples / s.laneSteps : 0.0,
                                 s.laneSteps / 32.0 / double(m.size()), m[m.size() / 2], m[m.size() * 99 / 100], m.back());
                 }

@@ -6,6 +6,7 @@
 #include <cstring>
 #include <filesystem>
 #include <memory>
+#include <string>
 #include <variant>
 
 #include <gtest/gtest.h>
@@ -142,36 +143,42 @@ TEST_P(CudaParity, BreadthFirstSkippingMatchesTheSharedPasses) {
     RenderStats fusedStats;
     gpu.render(o, tf, fused, GpuSampler::Software, nullptr, &fusedStats);
     for (const GpuSkipScheme scheme : {GpuSkipScheme::BreadthFirst, GpuSkipScheme::Runs}) {
-        const bool runs = scheme == GpuSkipScheme::Runs;
-        const char* name = runs ? "runs" : "breadth-first";
-        gpu.setSkipScheme(scheme);
-        std::vector<float> host, device;
-        const RenderStats hs = test::renderBreadthFirst(v, cpu.prepareFrame(o, tf), o.float64, host, 1, runs);
-        RenderStats gs;
-        GpuFrameTimes t;
-        gpu.render(o, tf, device, GpuSampler::Software, &t, &gs);
-        ASSERT_TRUE(allFinite(device)) << name << ": unwritten (poisoned) or non-finite pixels";
-        const float worst = test::maxAbsDiff(device, host);
-        std::printf("[ gpu      ] %s %s: max |GPU - host passes| = %.3g, |GPU - skip off| = %.3g, "
-                    "|GPU - fused| = %.3g, skip passes %.3f of %.3f ms, samples %llu (fused %llu)\n",
-                    c.name, name, double(worst), double(test::maxAbsDiff(device, off)),
-                    double(test::maxAbsDiff(device, fused)), t.skipPassMs, t.kernelMs,
-                    static_cast<unsigned long long>(gs.samplesTaken),
-                    static_cast<unsigned long long>(fusedStats.samplesTaken));
-        const float tolerance = c.float64 ? kSoftwareDoubleTolerance : kSoftwareFloatTolerance;
-        EXPECT_LE(worst, tolerance) << c.name << " " << name;
-        EXPECT_LE(test::maxAbsDiff(device, off), 1.0f / 255.0f) << c.name << " " << name;
-        EXPECT_EQ(gs.samplesTaken, hs.samplesTaken) << name;
-        EXPECT_EQ(gs.samplesSkipped, hs.samplesSkipped) << name;
-        // The runs scheme takes the fused walk's samples (this volume leaves no ray more gaps than
-        // runs: breadth_first_test.cpp), so its image is the fused walk's up to the device's rounding.
-        if (runs && c.mode == IntegrationMode::Composite) {
-            EXPECT_LE(test::maxAbsDiff(device, fused), tolerance) << c.name;
-            EXPECT_EQ(gs.samplesTaken, fusedStats.samplesTaken) << c.name;
-        }
-        if (o.skip && c.mode == IntegrationMode::Composite) {
-            EXPECT_GT(gs.samplesSkipped, 0u);
-            EXPECT_GT(t.skipPassMs, 0.0);
+        // Whole rays, and rays in 4 and 8 pieces that stop behind a terminated piece round by
+        // round: the lanes' ballots give the host's rounds (integratePieces), sample for sample.
+        for (const int segments : {1, 4, 8}) {
+            const bool runs = scheme == GpuSkipScheme::Runs;
+            const std::string name = std::string(runs ? "runs" : "breadth-first") + ", pieces " + std::to_string(segments);
+            gpu.setSkipScheme(scheme);
+            gpu.setRaySegments(segments);
+            std::vector<float> host, device;
+            const RenderStats hs = test::renderBreadthFirst(v, cpu.prepareFrame(o, tf), o.float64, host, segments, runs);
+            RenderStats gs;
+            GpuFrameTimes t;
+            gpu.render(o, tf, device, GpuSampler::Software, &t, &gs);
+            ASSERT_TRUE(allFinite(device)) << name << ": unwritten (poisoned) or non-finite pixels";
+            const float worst = test::maxAbsDiff(device, host);
+            std::printf("[ gpu      ] %s %s: max |GPU - host passes| = %.3g, |GPU - skip off| = %.3g, "
+                        "|GPU - fused| = %.3g, skip passes %.3f of %.3f ms, samples %llu (fused %llu)\n",
+                        c.name, name.c_str(), double(worst), double(test::maxAbsDiff(device, off)),
+                        double(test::maxAbsDiff(device, fused)), t.skipPassMs, t.kernelMs,
+                        static_cast<unsigned long long>(gs.samplesTaken),
+                        static_cast<unsigned long long>(fusedStats.samplesTaken));
+            const float tolerance = c.float64 ? kSoftwareDoubleTolerance : kSoftwareFloatTolerance;
+            EXPECT_LE(worst, tolerance) << c.name << " " << name;
+            EXPECT_EQ(gs.samplesTaken, hs.samplesTaken) << name;
+            EXPECT_EQ(gs.samplesSkipped, hs.samplesSkipped) << name;
+            if (segments > 1) continue;  // pieces move the image by up to 1 − ert (RaySegments test)
+            EXPECT_LE(test::maxAbsDiff(device, off), 1.0f / 255.0f) << c.name << " " << name;
+            // The runs scheme takes the fused walk's samples (this volume leaves no ray more gaps than
+            // runs: breadth_first_test.cpp), so its image is the fused walk's up to the device's rounding.
+            if (runs && c.mode == IntegrationMode::Composite) {
+                EXPECT_LE(test::maxAbsDiff(device, fused), tolerance) << c.name;
+                EXPECT_EQ(gs.samplesTaken, fusedStats.samplesTaken) << c.name;
+            }
+            if (o.skip && c.mode == IntegrationMode::Composite) {
+                EXPECT_GT(gs.samplesSkipped, 0u);
+                EXPECT_GT(t.skipPassMs, 0.0);
+            }
         }
     }
 }
@@ -365,9 +372,9 @@ TEST(CudaRenderer, SampleBatchingDoesNotChangeTheImage) {
 
 // Rays in pieces (setRaySegments, breadth-first integration): every pixel written; with early ray
 // termination off the image is the uncut one up to rounding, with it on within 1 − ert per channel
-// (integrateRuns, breadth_first.h; the host-side composition is tested in breadth_first_test.cpp),
+// (RunPiece, breadth_first.h; the host-side composition is tested in breadth_first_test.cpp),
 // for the TR's passes and the runs scheme's.
-// The fused walk and batches of four or more frames (segments 0) are left as they were.
+// The fused walk, and launches of more rays than three 512² frames (segments 0), take whole rays.
 TEST(CudaRenderer, RaySegmentsKeepTheImageWithinTheirBound) {
     VX_REQUIRE_GPU();
     const Volume v = test::makeCtLikeVolume({96, 100, 80});
@@ -397,15 +404,24 @@ TEST(CudaRenderer, RaySegmentsKeepTheImageWithinTheirBound) {
                         << "segments " << segments << " ert " << ert << " shade " << c.shade << " float64 " << c.float64
                         << (scheme == GpuSkipScheme::Runs ? " runs" : " breadth-first");
                 }
-                // Four frames per launch: segments 0 takes whole rays, the same bits as segments 1.
-                std::vector<RenderOptions> frames(4, o);
-                std::vector<std::vector<std::uint8_t>> one, automatic;
+                // Segments 0 goes by the launch's rays: four of these small frames are fewer than one
+                // 512² frame's, so 4 pieces; one 1024² frame is more than three 512² frames', so
+                // whole rays, the same bits as segments 1.
                 if (c.float64) continue;
-                gpu.setRaySegments(1);
-                gpu.renderBatch(frames, tf, one, sampler);
+                std::vector<RenderOptions> frames(4, o);
+                std::vector<std::vector<std::uint8_t>> fixed, automatic;
+                gpu.setRaySegments(4);
+                gpu.renderBatch(frames, tf, fixed, sampler);
                 gpu.setRaySegments(0);
                 gpu.renderBatch(frames, tf, automatic, sampler);
-                EXPECT_EQ(one, automatic);
+                EXPECT_EQ(fixed, automatic) << "four small frames";
+                RenderOptions large = optionsFor(c, v, 1024, 1024, {35.0, 20, 1.3});
+                large.ertThreshold = ert;
+                gpu.setRaySegments(1);
+                gpu.renderBatch({large}, tf, fixed, sampler);
+                gpu.setRaySegments(0);
+                gpu.renderBatch({large}, tf, automatic, sampler);
+                EXPECT_EQ(fixed, automatic) << "one 1024² frame";
             }
         }
     }
@@ -443,6 +459,7 @@ TEST(CudaRenderer, BatchesOfTwoRenderersSideBySideEqualThoseRenderedAlone) {
     const Volume a = test::makeCtLikeVolume({96, 100, 80}), b = test::makeCtLikeVolume({80, 72, 90});
     CudaRenderer ga(a), gb(b);
     ga.setSkipScheme(GpuSkipScheme::BreadthFirst);  // the server's scheme beside the default fused walk
+    ga.setReadBack(GpuReadBack::Copy);               // a read-back beside the default mapped images
     for (CudaRenderer* g : {&ga, &gb}) g->setPoisonOutput(true);
     const GpuCase c{"", IntegrationMode::Composite, true, true, true, false, false};
     const TransferFunction tf = tfFor(c.mode);
@@ -476,6 +493,54 @@ TEST(CudaRenderer, BatchesOfTwoRenderersSideBySideEqualThoseRenderedAlone) {
     EXPECT_THROW(ga.submitBatch({bad}, {&tf}, GpuSampler::Hardware), std::invalid_argument);
     ga.renderBatch(fa, tf, sideA, GpuSampler::Hardware);
     EXPECT_EQ(sideA, aloneA);
+}
+
+TEST(CudaRenderer, ReadBackMappedEqualsCopyAndWritesEveryPixel) {
+    VX_REQUIRE_GPU();
+    const Volume v = test::makeCtLikeVolume({96, 100, 80});
+    const GpuCase c{"", IntegrationMode::Composite, true, true, true, false, false};
+    const TransferFunction tf = tfFor(c.mode);
+    std::vector<RenderOptions> frames;
+    for (int k = 0; k < 5; ++k) frames.push_back(optionsFor(c, v, 90, 70, {72.0 * k, 15, 1.2}));
+    const std::size_t bytesPerFrame = 90 * 70 * 4;
+    for (const GpuSkipScheme scheme : {GpuSkipScheme::Fused, GpuSkipScheme::BreadthFirst}) {
+        for (const GpuSampler sampler : {GpuSampler::Software, GpuSampler::Hardware}) {
+            SCOPED_TRACE(testing::Message() << "scheme " << int(scheme) << ", sampler " << int(sampler));
+            CudaRenderer copy(v), mapped(v);
+            for (CudaRenderer* g : {&copy, &mapped}) {
+                g->setPoisonOutput(true);  // a pixel a kernel left unwritten stays 255s, or NaN
+                g->setSkipScheme(scheme);
+                g->setRaySegments(0);
+            }
+            copy.setReadBack(GpuReadBack::Copy);
+            mapped.setReadBack(GpuReadBack::Mapped);
+            std::vector<std::vector<std::uint8_t>> byCopy, byMapping;
+            copy.renderBatch(frames, tf, byCopy, sampler);
+            mapped.renderBatch(frames, tf, byMapping, sampler);
+            EXPECT_EQ(byMapping, byCopy) << "the same kernels writing elsewhere: the same bytes";
+            // The device keeps no output buffer for the mapped images.
+            EXPECT_GE(copy.deviceBytes(), mapped.deviceBytes() + frames.size() * bytesPerFrame);
+            // In place: the same images where the renderer keeps them, no copy out.
+            for (CudaRenderer* g : {&copy, &mapped}) {
+                g->submitBatch(frames, {&tf}, sampler);
+                GpuFrameTimes t;
+                const GpuBatchImages images = g->finishBatchInPlace(&t);
+                ASSERT_EQ(images.frames, frames.size());
+                ASSERT_EQ(images.bytesPerFrame, bytesPerFrame);
+                for (std::size_t f = 0; f < frames.size(); ++f)
+                    EXPECT_EQ(0, std::memcmp(images.frame(f), byCopy[f].data(), bytesPerFrame)) << "frame " << f;
+                EXPECT_EQ(t.copyOutMs, 0.0);
+                EXPECT_GE(t.totalMs, t.kernelMs);
+            }
+            // Float frames (render) through the mapped memory too: every bit as copied.
+            std::vector<float> a, b;
+            copy.render(frames[1], tf, a, sampler);
+            mapped.render(frames[1], tf, b, sampler);
+            ASSERT_EQ(a.size(), b.size());
+            EXPECT_TRUE(allFinite(b)) << "a pixel was left unwritten";
+            EXPECT_EQ(0, std::memcmp(a.data(), b.data(), a.size() * sizeof(float)));
+        }
+    }
 }
 
 TEST(CudaRenderer, ABatchOfSeveralTfsEqualsEachFrameWithItsOwnTf) {

@@ -94,11 +94,12 @@ INSTANTIATE_TEST_SUITE_P(
                        ::testing::Range(0, int(std::size(kCases)))),
     [](const auto& p) { return std::get<0>(p.param) + "_" + kCases[std::get<1>(p.param)].name; });
 
-// Rays cut into pieces (integrateRuns, the CUDA backend's setRaySegments), over the TR's one
-// interval a ray or over the runs scheme's runs (`runs`), for the stand-in presets `names`: with
-// early ray termination off, the pieces composited front to back are the whole ray up to rounding
-// (the same samples, another order of sums); with it on, a piece behind an opaque front still
-// integrates, which moves a channel by at most 1 − ert.
+// Rays cut into pieces (RunPiece, integratePieces: the CUDA backend's setRaySegments), over the
+// TR's one interval a ray or over the runs scheme's runs (`runs`), for the stand-in presets
+// `names`: with early ray termination off, the pieces composited front to back are the whole ray
+// up to rounding (the same samples, another order of sums); with it on, a piece behind an opaque
+// front integrates until it stops (or to its end, with FrameParams::pieceRound 0), which moves a
+// channel by at most 1 − ert; stopping takes fewer samples, never more.
 void expectPiecesComposeToTheWholeRay(const std::vector<std::string>& names, bool runs) {
     static const Volume v = test::makeCtLikeVolume({72, 76, 60});
     CpuRenderer r(v, 2);
@@ -120,15 +121,24 @@ void expectPiecesComposeToTheWholeRay(const std::vector<std::string>& names, boo
                 ASSERT_EQ(fp.numSkipLevels, 2);
                 std::vector<float> whole;
                 const RenderStats sWhole = test::renderBreadthFirst(v, fp, float64, whole, 1, runs);
+                FrameParams fpRunOn = fp;
+                fpRunOn.pieceRound = 0;
                 for (const int segments : {2, 4, 8}) {
-                    std::vector<float> pieces;
+                    std::vector<float> pieces, runOn;
                     const RenderStats sPieces = test::renderBreadthFirst(v, fp, float64, pieces, segments, runs);
+                    const RenderStats sRunOn = test::renderBreadthFirst(v, fpRunOn, float64, runOn, segments, runs);
                     for (float f : pieces) ASSERT_GE(f, 0.0f) << "a pixel was not written";
                     const float rounding = float64 ? 1e-12f : 1e-5f;
                     const float bound = (ert < 1.0f ? 1.0f - ert : 0.0f) + rounding;
                     SCOPED_TRACE(name + (runs ? " runs" : "") + (float64 ? " float64" : " float32") + " ert " +
                                  std::to_string(ert) + " segments " + std::to_string(segments));
                     EXPECT_LE(test::maxAbsDiff(pieces, whole), bound);
+                    EXPECT_LE(test::maxAbsDiff(runOn, whole), bound);
+                    EXPECT_LE(sPieces.samplesTaken, sRunOn.samplesTaken);
+                    if (ert >= 1.0f) {
+                        EXPECT_EQ(sPieces.samplesTaken, sRunOn.samplesTaken) << "nothing terminates, nothing stops";
+                        EXPECT_EQ(pieces, runOn);
+                    }
                     // A piece stops no earlier than the whole ray within its run (its own α is the
                     // smaller); each piece after the first fetches pre-integration's previous
                     // sample anew.
@@ -145,7 +155,42 @@ void expectPiecesComposeToTheWholeRay(const std::vector<std::string>& names, boo
 
 TEST(BreadthFirst, RayPiecesComposeToTheWholeRay) { expectPiecesComposeToTheWholeRay({"internal", "bones"}, false); }
 
-// The runs scheme (breadth_first.h: coarse passes, runsPass, integrateRuns) takes the fused walk's
+// An opaque slab in front of a long translucent stretch, seen head-on: the first piece of each ray
+// terminates at its first sample, so every piece behind it stops after exactly one round of
+// FrameParams::pieceRound samples (with no rounds it integrates all of its own), and the image is nearer
+// the whole ray's than with pieces that run on (the table's largest opacity is a hair below 1, so
+// a little of what lies behind still shows through the slab).
+TEST(BreadthFirst, PiecesBehindATerminatedPieceStopAfterOneRound) {
+    const std::array<int, 3> dims{16, 16, 128};
+    const Volume v = test::makeInt16Volume(dims, {1, 1, 1}, [](int, int, int z) { return z < 8 ? 1000 : 0; });
+    const TransferFunction tf({{0, 0.01, 0.005, 0.005, 0.005}, {1000, 1, 0.5, 0.5, 0.5}});
+    CpuRenderer r(v, 1);
+    RenderOptions o;
+    o.width = o.height = 8;
+    o.projection = test::axisAlignedProjection(dims, 8, 8);
+    o.preintegrate = false;
+    o.shade = false;
+    const FrameParams fp = r.prepareFrame(o, tf);
+    ASSERT_GE(fp.numSkipLevels, 1);
+    FrameParams runOn = fp;
+    runOn.pieceRound = 0;
+    std::vector<float> whole;
+    const RenderStats sWhole = test::renderBreadthFirst(v, fp, false, whole, 1);
+    const std::uint64_t pixels = 64;
+    ASSERT_EQ(sWhole.samplesTaken, pixels) << "each whole ray ends at its first sample";
+    for (const int segments : {2, 4, 8}) {
+        std::vector<float> stopped, ran;
+        const RenderStats sStopped = test::renderBreadthFirst(v, fp, false, stopped, segments);
+        const RenderStats sRan = test::renderBreadthFirst(v, runOn, false, ran, segments);
+        SCOPED_TRACE("segments " + std::to_string(segments));
+        EXPECT_EQ(sStopped.samplesTaken, pixels * std::uint64_t(1 + (segments - 1) * fp.pieceRound));
+        EXPECT_GT(sRan.samplesTaken, sStopped.samplesTaken + pixels * std::uint64_t(segments - 1));
+        EXPECT_LE(test::maxAbsDiff(stopped, whole), test::maxAbsDiff(ran, whole));
+        EXPECT_LE(test::maxAbsDiff(ran, whole), 1.0f - o.ertThreshold);
+    }
+}
+
+// The runs scheme (breadth_first.h: coarse passes, runsPass, RunPiece) takes the fused walk's
 // samples: every ray with fewer than kMaxSampleRuns runs renders the fused walk's pixel to the bit
 // (the same samples in the same order, the same arithmetic); a ray with more has its last gaps
 // filled, which keeps it within skipping's tolerance of skipping off. Over a frame whose rays all

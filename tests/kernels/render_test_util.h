@@ -197,7 +197,7 @@ inline RenderStats renderFused(const Volume& v, const FrameParams& fp, bool floa
 /// The breadth-first passes of breadth_first.h run back to back per pixel on the host, for every
 /// pixel of `fp` (the reference of the CUDA backend's breadth-first kernels). `rgba` starts at −1,
 /// so an unwritten pixel shows; returns the samples taken and skipped. With `segments` > 1 each
-/// composite ray's integration pass runs in that many pieces (integrateRuns), composited front
+/// composite ray's integration pass runs in that many pieces (integratePieces), composited front
 /// to back, as the CUDA backend's setRaySegments does it on neighbouring lanes. `runs`: the runs
 /// scheme (GpuSkipScheme::Runs) instead of the TR's; `runCounts` (optional) gets each pixel's
 /// number of runs (−1 where the fallback, renderPixel, rendered it).

@@ -182,58 +182,164 @@ VX_HOSTDEV inline void runsPass(int px, int py, const FrameParams& fp, const Ray
     runs->count = n;
 }
 
-/// Piece `segment` of `segments` of the integration pass (composite only) for pixel (px, py): the
-/// samples of `runs`, counted through the runs and cut into `segments` pieces of (nearly) equal
+/// The most pieces a ray is cut into (CudaRenderer::setRaySegments).
+inline constexpr int kMaxRayPieces = 8;
+
+/// Piece `segment` of `segments` of the integration pass (composite only) for one pixel: the
+/// samples of its runs, counted through the runs and cut into `segments` pieces of (nearly) equal
 /// length, so that as many threads integrate one long ray side by side (a lone frame's time is
-/// that of its longest rays). `c` is the piece's own pre-multiplied RGBA, front to back;
-/// composeSegments() joins the pieces. One piece is the whole pass, sample for sample.
-/// Each piece stops at its own early ray termination, so a ray cut in pieces takes the samples
-/// behind its opaque front that one thread would have left out: the image differs from the uncut
-/// one by at most 1 − ert per channel (plus rounding), and not at all with termination off.
+/// that of its longest rays). `m.acc.c` is the piece's own pre-multiplied RGBA, front to back;
+/// composeOver() joins the pieces. One piece is the whole pass, sample for sample.
+///
+/// advance() integrates a round of samples at a time (FrameParams::pieceRound), so that the pieces
+/// of one ray can stop together: a piece ends at its own early ray termination, and also (stop())
+/// once a piece in front of it has ended so, at the end of a round (integratePieces; the CUDA
+/// kernel's lanes look with one ballot a round). What a stopped piece leaves out lies behind
+/// α ≥ ert, as what one thread would leave out does; the samples a piece takes behind an opaque
+/// front before it stops are the difference: the image differs from the uncut one by at most
+/// 1 − ert per channel (plus rounding), and not at all with termination off.
 template <class Sampler, class Tf, class Shade, class Real>
-VX_HOSTDEV inline PixelStats integrateRuns(int px, int py, const FrameParams& fp, const Sampler& sample,
-                                           const SampleRuns* runs, int segment, int segments, Vec4<Real>& c) {
-    PixelStats stats;
-    c = Vec4<Real>{};
-    const RaySetup<Real> s = setupRay<Real>(px, py, fp);
-    const int count = runs->count;
-    if (s.count <= 0 || count == 0) {
-        if (s.count > 0 && segment == 0) stats.skipped = std::uint32_t(s.count);
-        return stats;
-    }
-    int total = 0;
-    for (int k = 0; k < count; ++k) total += runs->end[k] - runs->begin[k];
-    const int lo = int(std::int64_t(total) * segment / segments);
-    const int hi = int(std::int64_t(total) * (segment + 1) / segments);
-    CompositeMarcher<Sampler, Tf, Shade, Real> m{&fp, &sample, s.ray, s.shade, s.grid, s.exponent};
-    bool finished = false;
-    int ordinal = 0;  // samples of the runs before run k
-    for (int k = 0; k < count && ordinal < hi && !finished; ++k) {
-        const int b = runs->begin[k], len = runs->end[k] - b;
-        const int from = vxMax(lo, ordinal), to = vxMin(hi, ordinal + len);
-        if (from < to) {
-            // The samples skipped before a run count for the piece that starts it, once it gets
-            // there (the fused walk never reaches the gaps behind its early termination).
-            if (ordinal >= lo) stats.skipped += std::uint32_t(b - (k > 0 ? runs->end[k - 1] : 0));
-            int j = b + (from - ordinal);
-            // A piece or a run after a gap starts with pre-integration's previous sample fetched
-            // anew, as the fused walk resumes after a skipped brick (CompositeMarcher::process).
-            finished = m.template processRun<false>(j, b + (to - ordinal), Real(0));
+struct RunPiece {
+    CompositeMarcher<Sampler, Tf, Shade, Real> m;
+    const SampleRuns* runs = nullptr;  ///< in global memory on the device: read once a run
+    int runCount = 0;         ///< runs->count
+    int rayCount = 0;         ///< the ray's samples (RaySetup::count)
+    int lo = 0, hi = 0;       ///< the piece's samples: ordinals lo … hi − 1 through the runs
+    int k = 0;                ///< the run being integrated
+    int ordinal = 0;          ///< samples of the runs before run k
+    int j = -1;               ///< the next sample of run k; −1 before run k is entered
+    int jEnd = 0;             ///< one past the piece's last sample in run k (once entered)
+    int nextOrdinal = 0;      ///< samples of the runs up to and with run k (once entered)
+    bool terminated = false;  ///< its own early ray termination ended it
+    bool stopped = false;     ///< a piece in front of it ended so (stop())
+    std::uint32_t skipped = 0;
+
+    /// A round's samples under `fp` (FrameParams::pieceRound; 0: the whole piece at once).
+    VX_HOSTDEV static int roundOf(const FrameParams& fp) { return fp.pieceRound > 0 ? fp.pieceRound : kWholePiece; }
+    static constexpr int kWholePiece = 1 << 30;
+
+    /// Piece `segment` of `segments` of the ray through (px, py) over `runs`; with `runs` null
+    /// (a thread past the image's edge) a piece with nothing to do.
+    VX_HOSTDEV static RunPiece start(int px, int py, const FrameParams& fp, const Sampler& sample,
+                                     const SampleRuns* runs, int segment, int segments) {
+        RunPiece p;
+        if (runs == nullptr) return p;
+        const RaySetup<Real> s = setupRay<Real>(px, py, fp);
+        p.m = CompositeMarcher<Sampler, Tf, Shade, Real>{&fp, &sample, s.ray, s.shade, s.grid, s.exponent};
+        p.runs = runs;
+        p.rayCount = s.count;
+        const int count = runs->count;
+        if (s.count <= 0 || count == 0) {
+            if (s.count > 0 && segment == 0) p.skipped = std::uint32_t(s.count);
+            return p;
         }
-        ordinal += len;
+        p.runCount = count;
+        int total = 0;
+        for (int r = 0; r < count; ++r) total += runs->end[r] - runs->begin[r];
+        p.lo = int(std::int64_t(total) * segment / segments);
+        p.hi = int(std::int64_t(total) * (segment + 1) / segments);
+        return p;
     }
-    if (segment == segments - 1 && !finished) stats.skipped += std::uint32_t(s.count - runs->end[count - 1]);
-    stats.taken = m.taken;
-    stats.visible = m.visible;
-    c = m.acc.c;
-    return stats;
-}
+
+    /// Whether samples are left to integrate.
+    VX_HOSTDEV VX_ALWAYS_INLINE bool more() const { return ordinal < hi && k < runCount && !terminated && !stopped; }
+
+    /// Integrates up to `budget` more samples; returns more().
+    VX_HOSTDEV bool advance(int budget) {
+        while (budget > 0 && more()) {
+            if (j < 0) {  // run k: enter it where the piece begins, or pass it
+                const int b = runs->begin[k], len = runs->end[k] - b;
+                const int from = vxMax(lo, ordinal), to = vxMin(hi, ordinal + len);
+                if (from >= to) {
+                    ordinal += len;
+                    ++k;
+                    continue;
+                }
+                // The samples skipped before a run count for the piece that starts it, once it
+                // gets there (the fused walk never reaches the gaps behind its early termination).
+                if (ordinal >= lo) skipped += std::uint32_t(b - (k > 0 ? runs->end[k - 1] : 0));
+                j = b + (from - ordinal);
+                jEnd = b + (to - ordinal);
+                nextOrdinal = ordinal + len;
+            }
+            // A piece or a run after a gap starts with pre-integration's previous sample fetched
+            // anew, as the fused walk resumes after a skipped brick (CompositeMarcher::process);
+            // a round's end inside a run keeps it (prevJ).
+            const int first = j;
+            terminated = m.template processRun<false>(j, vxMin(jEnd, j + budget), Real(0));
+            budget -= j - first;
+            if (!terminated && j >= jEnd) {
+                ordinal = nextOrdinal;
+                ++k;
+                j = -1;
+            }
+        }
+        return more();
+    }
+
+    /// Ends the piece because a piece in front of it has terminated.
+    VX_HOSTDEV void stop() { stopped = true; }
+
+    /// The piece's counts; `last`: it is the ray's last piece, which also counts the samples after
+    /// the last run as skipped unless the ray ended before them.
+    VX_HOSTDEV PixelStats stats(bool last) const {
+        PixelStats st;
+        st.taken = m.taken;
+        st.visible = m.visible;
+        st.skipped = skipped;
+        if (last && runCount > 0 && rayCount > 0 && !terminated && !stopped)
+            st.skipped += std::uint32_t(rayCount - runs->end[runCount - 1]);
+        return st;
+    }
+};
 
 /// Front-to-back composition of a ray's pieces: `back` seen through `front`.
 template <class Real>
 VX_HOSTDEV VX_ALWAYS_INLINE inline Vec4<Real> composeOver(const Vec4<Real>& front, const Vec4<Real>& back) {
     const Real t = Real(1) - front.w;
     return Vec4<Real>{front.x + t * back.x, front.y + t * back.y, front.z + t * back.z, front.w + t * back.w};
+}
+
+/// The integration pass of one ray in `segments` pieces (RunPiece), as the CUDA kernel runs them
+/// on neighbouring lanes: round after round each piece with samples left integrates
+/// FrameParams::pieceRound more, then every piece behind one that has terminated stops (with
+/// pieceRound 0 each piece runs to its own end in one round). Returns the pieces composited
+/// front to back in `c`; `perPiece` (optional, `segments` entries) gets each piece's counts.
+template <class Sampler, class Tf, class Shade, class Real>
+VX_HOSTDEV inline PixelStats integratePieces(int px, int py, const FrameParams& fp, const Sampler& sample,
+                                             const SampleRuns* runs, int segments, Vec4<Real>& c,
+                                             PixelStats* perPiece = nullptr) {
+    using Piece = RunPiece<Sampler, Tf, Shade, Real>;
+    Piece pieces[kMaxRayPieces];
+    segments = vxMax(1, vxMin(segments, kMaxRayPieces));
+    bool going = false;
+    for (int k = 0; k < segments; ++k) {
+        pieces[k] = Piece::start(px, py, fp, sample, runs, k, segments);
+        going = going || pieces[k].more();
+    }
+    const int round = Piece::roundOf(fp);
+    while (going) {
+        going = false;
+        for (int k = 0; k < segments; ++k)
+            if (pieces[k].more()) pieces[k].advance(round);
+        bool frontEnded = false;
+        for (int k = 0; k < segments; ++k) {
+            if (frontEnded && fp.pieceRound > 0 && pieces[k].more()) pieces[k].stop();
+            frontEnded = frontEnded || pieces[k].terminated;
+            going = going || pieces[k].more();
+        }
+    }
+    PixelStats stats;
+    c = Vec4<Real>{};
+    for (int k = 0; k < segments; ++k) {
+        c = composeOver(c, pieces[k].m.acc.c);
+        const PixelStats ps = pieces[k].stats(k == segments - 1);
+        if (perPiece) perPiece[k] = ps;
+        stats.taken += ps.taken;
+        stats.skipped += ps.skipped;
+        stats.visible += ps.visible;
+    }
+    return stats;
 }
 
 /// Every pass for one pixel in turn, for tests and for a backend without separate launches: the
@@ -260,16 +366,8 @@ VX_HOSTDEV inline PixelStats renderPixelBreadthFirst(int i, const FrameParams& f
             tightenPass(px, py, fp, last, iv, &sr);
         }
         if (runCount) *runCount = sr.count;
-        PixelStats stats;
-        Vec4<Real> whole{};
-        for (int k = 0; k < segments; ++k) {
-            Vec4<Real> piece;
-            const PixelStats ps = integrateRuns<Sampler, Tf, Shade, Real>(px, py, fp, sample, &sr, k, segments, piece);
-            whole = composeOver(whole, piece);
-            stats.taken += ps.taken;
-            stats.skipped += ps.skipped;
-            stats.visible += ps.visible;
-        }
+        Vec4<Real> whole;
+        const PixelStats stats = integratePieces<Sampler, Tf, Shade, Real>(px, py, fp, sample, &sr, segments, whole);
         storePixel(whole, rgba);
         return stats;
     }

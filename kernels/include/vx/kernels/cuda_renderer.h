@@ -39,9 +39,10 @@ struct GpuFrameTimes {
     /// geometry, and after a TF edit (or a change of table size, theta or brick sizes) the
     /// device's table builds and brick classification, synchronised. The TF-edit cost.
     double prepareMs = 0.0;
-    /// CUDA events around the read-back of the output into pinned host memory, after the launch.
+    /// CUDA events around the read-back of the output into pinned host memory, after the launch
+    /// (0 with GpuReadBack::Mapped: the kernels wrote it there).
     double readBackMs = 0.0;
-    /// Wall time of copying the images out of the pinned buffer into the caller's.
+    /// Wall time of copying the images out of the pinned buffer into the caller's (0 in place).
     double copyOutMs = 0.0;
 };
 
@@ -74,7 +75,26 @@ enum class GpuTileOrder { RowMajor, CentreFirst };
 /// warp blocks free each slot as its warp ends. The image is the same either way.
 enum class GpuBlockShape { Tile, Warp };
 
-/// The pieces per ray CudaRenderer::setRaySegments takes: 1, 2, 4, 8, or 0 (by the launch's frames).
+/// How a launch's images reach host memory. Copy: the kernels write the device's output buffer,
+/// read back into pinned host memory after the last kernel. Mapped: the kernels write each pixel
+/// straight into that pinned memory, mapped into the device's address space, so the image crosses
+/// PCIe while the rays still run and no read-back waits for the launch (and the launch needs no
+/// device output buffer). The images are the same either way.
+enum class GpuReadBack { Copy, Mapped };
+
+/// A finished batch's RGBA8 images where the renderer keeps them, in its pinned host memory, frame
+/// after frame: valid until this renderer's next submitBatch, renderBatch or render.
+struct GpuBatchImages {
+    const std::uint8_t* data = nullptr;
+    std::size_t frames = 0;
+    std::size_t bytesPerFrame = 0;
+    const std::uint8_t* frame(std::size_t i) const { return data + i * bytesPerFrame; }
+};
+
+/// The samples a round CudaRenderer::setPieceRound takes: 0 (no rounds) … 4096.
+inline bool validPieceRound(int samples) { return samples >= 0 && samples <= 4096; }
+
+/// The pieces per ray CudaRenderer::setRaySegments takes: 1, 2, 4, 8, or 0 (by the launch's rays).
 inline bool validRaySegments(int segments) {
     return segments == 0 || segments == 1 || segments == 2 || segments == 4 || segments == 8;
 }
@@ -114,11 +134,17 @@ public:
     void submitBatch(const std::vector<RenderOptions>& frames, const std::vector<const TransferFunction*>& tfs,
                      GpuSampler sampler);
     void finishBatch(std::vector<std::vector<std::uint8_t>>& rgba8, GpuFrameTimes* times = nullptr);
+    /// finishBatch without the copy: the images stay in the renderer's pinned memory (GpuBatchImages),
+    /// for a caller that reads them before it asks for another frame (times->copyOutMs is 0).
+    GpuBatchImages finishBatchInPlace(GpuFrameTimes* times = nullptr);
 
     /// Fills the device output with all-ones bytes (NaN floats, 255 bytes) before each launch, so a
     /// pixel the kernel failed to write shows (tests; costs a memset per frame).
     void setPoisonOutput(bool on);
 
+    /// Chooses how later frames' images reach host memory (default Mapped: the kernels' time is
+    /// the same either way, and the read-back after them is gone; BENCHMARKS.md, fourteenth session).
+    void setReadBack(GpuReadBack readBack);
     /// Chooses the skipping scheme for later frames (default Fused).
     void setSkipScheme(GpuSkipScheme scheme);
     /// Chooses the gradient source of the hardware sampler (default OnTheFly); Volume builds the
@@ -133,11 +159,16 @@ public:
     void setBlockShape(GpuBlockShape shape);
     /// Cuts each ray of the breadth-first (and runs) integration pass into this many pieces (1, 2, 4 or 8),
     /// integrated by neighbouring threads and composited front to back at the end, so that a lone
-    /// frame's longest rays take a fraction of the time; 0: by the launch's frame count (4 for one
-    /// frame, 2 for two or three, 1 for more, which fill the GPU without). Default 1. With early
-    /// ray termination on, pieces behind an opaque front still integrate: the image moves by at
-    /// most 1 − ert per channel (breadth_first.h, integrateRuns). The fused walk ignores it.
+    /// frame's longest rays take a fraction of the time; 0: by the launch's rays, frames × pixels
+    /// (4 up to one 512² frame's, 2 up to three's, 1 for more, which fill the GPU without). Default 1. With early
+    /// ray termination on, a piece behind an opaque front integrates until it stops (below): the
+    /// image moves by at most 1 − ert per channel (breadth_first.h, RunPiece). The fused walk
+    /// ignores it.
     void setRaySegments(int segments);
+    /// The samples a piece of a ray integrates between looks at the pieces in front of it, each
+    /// stopping once one in front has terminated (FrameParams::pieceRound; default 8); 0: each
+    /// piece runs to its own end. 0 … 4096 (validPieceRound), else std::invalid_argument.
+    void setPieceRound(int samples);
 
     /// Sets the label volume for later composite frames, as CpuRenderer::setLabels: its segment
     /// indices go to the device as a linear copy (read nearest, 8 labels per sample, TfSegmented),

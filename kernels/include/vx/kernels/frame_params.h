@@ -112,6 +112,12 @@ struct FrameParams {
     /// batch's chains); the CUDA backend sets its renderer's choice. The same image either way.
     SampleBatching sampleBatching = SampleBatching::Batched;
 
+    /// Rays integrated in pieces (breadth_first.h, RunPiece): the samples a piece integrates
+    /// between looks at the pieces in front of it, stopping once one of them has ended by early
+    /// ray termination; 0: no looks, each piece runs to its own end (the pieces of the tenth to
+    /// thirteenth sessions, the benchmark's baseline). The CUDA backend sets its renderer's choice.
+    int pieceRound = 8;
+
     int numSkipLevels = 0;                     ///< 0 = skipping off
     SkipLevelView skipLevels[kMaxSkipLevels];  ///< coarse to fine
 

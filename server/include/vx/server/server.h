@@ -48,10 +48,14 @@ struct ServerConfig {
     int jpegStripThreads = 4;
     /// CUDA devices: the skipping scheme and the pieces per ray of a lone frame
     /// (CudaRenderer::setSkipScheme / setRaySegments). Breadth-first with pieces chosen by the
-    /// batch: measured fastest for one client and for batches of 8 (docs/BENCHMARKS.md, fifth
-    /// session; against the runs scheme, eighth session).
+    /// launch's rays: measured fastest for one client and for batches of 8 (docs/BENCHMARKS.md, fifth
+    /// session; against the runs scheme, eighth session; by rays, not frames, fourteenth session).
     GpuSkip gpuSkip = GpuSkip::BreadthFirst;
     int gpuRaySegments = 0;
+    /// CUDA devices: the kernels write each frame straight into pinned host memory
+    /// (CudaRenderer::setReadBack(GpuReadBack::Mapped)) instead of a read-back after the launch:
+    /// the same kernel time, no read-back (docs/BENCHMARKS.md, fourteenth session).
+    bool gpuMappedImages = true;
     /// CUDA devices: the most queued frames of one series and configuration rendered in one launch
     /// (1 … 64). More frames per launch cost less each (docs/BENCHMARKS.md: 8 against 32 per
     /// launch) but hold the first frame of the launch back for the whole launch.
