@@ -42,7 +42,7 @@ struct BenchArgs {
     std::vector<std::string> sampleBatching{"single"};  ///< CUDA composite sample evaluation
     std::vector<std::string> blockShape{"tile"};  ///< CUDA ray kernels' blocks
     std::vector<std::string> readBack{"mapped"};  ///< CUDA: how the images reach host memory
-    std::vector<int> pieceRound{8};  ///< CUDA rays in pieces: samples between looks ahead (0: none)
+    std::vector<int> pieceRound{8};  ///< CUDA rays in pieces: samples between looks at the pieces in front (0: none)
     std::vector<int> raySegments{1};  ///< CUDA breadth-first integration: pieces per ray (0: by frames)
     /// RenderOptions::cullTransparentValues to measure ("on", "off"; the CPU orbit takes the first)
     std::vector<std::string> cullTransparent{"on"};
