@@ -87,6 +87,11 @@ SampleBatching sampleBatchingNamed(const std::string& n) {
     return n == "batched" ? SampleBatching::Batched : SampleBatching::Single;
 }
 
+/// Wall-clock milliseconds since `t0`.
+double msSince(std::chrono::steady_clock::time_point t0) {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
 std::string cpuModel() {
     std::ifstream in("/proc/cpuinfo");
     std::string line;
@@ -351,8 +356,7 @@ json peerCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene>
                             const GpuBatchImages images = renderer.finishBatchInPlace(&t);
                             const auto copyStart = std::chrono::steady_clock::now();
                             rgba8.assign(images.frame(0), images.frame(0) + images.bytesPerFrame);
-                            const double copyMs =
-                                std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - copyStart).count();
+                            const double copyMs = msSince(copyStart);
                             total.push_back(t.totalMs);
                             kernel.push_back(t.kernelMs);
                             prepare.push_back(t.prepareMs);
@@ -713,7 +717,7 @@ Command addBenchCommand(CLI::App& app) {
                 RenderStats st;
                 const auto t0 = std::chrono::steady_clock::now();
                 renderer.render(optionsFor(s, 360.0 * v / a->views, w, h), s.tf, frame, &st);
-                ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+                ms.push_back(msSince(t0));
                 taken += double(st.samplesTaken);
                 skipped += double(st.samplesSkipped);
                 visible += double(st.samplesVisible);
@@ -776,7 +780,7 @@ Command addBenchCommand(CLI::App& app) {
                         for (int r = 0; r < 3; ++r) {
                             const auto t0 = std::chrono::steady_clock::now();
                             renderer.render(o, s.tf, frame);
-                            ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+                            ms.push_back(msSince(t0));
                         }
                         sweep.push_back({{"tf", s.tfName}, {"shade", s.shade}, {"view", v}, {"variant", var.name},
                                          {"step", var.step}, {"ert", var.ert}, {"preintegrate", o.preintegrate},

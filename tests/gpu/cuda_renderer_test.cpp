@@ -427,6 +427,8 @@ TEST(CudaRenderer, RaySegmentsKeepTheImageWithinTheirBound) {
     }
     gpu.setRaySegments(1);
     EXPECT_THROW(gpu.setRaySegments(3), std::invalid_argument);
+    EXPECT_THROW(gpu.setPieceRound(-1), std::invalid_argument);
+    EXPECT_THROW(gpu.setPieceRound(4097), std::invalid_argument);
 }
 
 TEST(CudaRenderer, BatchEqualsSingleFramesAndWritesEveryPixel) {
