@@ -4,7 +4,10 @@
 // warp is one row of 8 pixels × 4 pieces with 4 pieces a ray, and 8 × 4 pixels with whole rays.
 // Prints per preset and view: the samples, the lane-steps the warps execute (32 × their longest
 // lane), their ratio (SIMT efficiency) and the distribution of a warp's longest lane, with pieces
-// that stop behind a terminated piece (FrameParams::pieceRound 8) and without (0).
+// that stop behind a terminated piece (FrameParams::pieceRound 8) and without (0), and with a
+// warp's 32 lanes shared among its 8 rays by their samples instead of 4 each (a layout the kernel
+// does not have: measured here first, fifteenth session, it left the longest lanes as they were,
+// since a warp's neighbouring rays are about as long as each other).
 // Usage: vx_lane_work VOLUME PRESET.json... [--resample-z N] [--size N] [--views AZ,AZ,...]
 #include <algorithm>
 #include <cstdio>
@@ -83,6 +86,82 @@ Summary laneWork(const Volume& v, CpuRenderer& cpu, const TransferFunction& tf, 
     return s;
 }
 
+/// The 32 lanes of a warp shared among its `rays` rays by their samples: one lane each, the other
+/// 32 − rays in proportion to the samples, the few left by rounding each to the ray whose pieces are
+/// then longest.
+void shareLanes(const int* samples, int rays, int* lanes) {
+    long total = 0;
+    for (int r = 0; r < rays; ++r) total += samples[r];
+    int used = 0;
+    for (int r = 0; r < rays; ++r) {
+        lanes[r] = 1 + (total > 0 ? int((long(32 - rays) * samples[r]) / total) : 0);
+        used += lanes[r];
+    }
+    for (; used < 32; ++used) {
+        int best = 0;
+        for (int r = 1; r < rays; ++r)
+            if (long(samples[r]) * lanes[best] > long(samples[best]) * lanes[r]) best = r;
+        ++lanes[best];
+    }
+}
+
+/// As laneWork with 4 pieces' layout (a warp = a row of 8 pixels), but each warp's 32 lanes shared
+/// among its 8 rays by their samples (shareLanes), the pieces stopping behind a terminated one.
+Summary laneWorkBalanced(const Volume& v, CpuRenderer& cpu, const TransferFunction& tf, double az, int size,
+                         int round) {
+    using Sampler = TrilinearSampler<std::int16_t, float>;
+    using Piece = RunPiece<Sampler, TfPreintegrated, BlinnPhongHeadlight, float>;
+    RenderOptions o;
+    o.width = o.height = size;
+    o.shade = o.preintegrate = true;
+    o.projection = projectionForNamedView({az, 0, 1}, v.dims, v.indexToPatient, size, size);
+    FrameParams fp = cpu.prepareFrame(o, tf);
+    fp.pieceRound = round;
+    const VolumeView<std::int16_t> view{v.voxels<std::int16_t>().data(), v.dims[0], v.dims[1], v.dims[2]};
+    const Sampler sampler{view};
+    Summary s;
+    for (int py = 0; py < size; ++py)
+        for (int x0 = 0; x0 < size; x0 += kTile) {
+            SampleRuns runs[kTile];
+            int samples[kTile], lanes[kTile];
+            for (int r = 0; r < kTile; ++r) {
+                RayInterval<float> iv;
+                const int last = fp.numSkipLevels - 1;
+                for (int l = 0; l < last; ++l) tightenPass(x0 + r, py, fp, l, iv);
+                tightenPass(x0 + r, py, fp, last, iv, &runs[r]);
+                samples[r] = 0;
+                for (int k = 0; k < runs[r].count; ++k) samples[r] += runs[r].end[k] - runs[r].begin[k];
+            }
+            shareLanes(samples, kTile, lanes);
+            int longest = 0;
+            for (int r = 0; r < kTile; ++r) {
+                std::vector<Piece> pieces;
+                for (int k = 0; k < lanes[r]; ++k)
+                    pieces.push_back(Piece::start(x0 + r, py, fp, sampler, &runs[r], k, lanes[r]));
+                bool going = true;
+                while (going) {
+                    going = false;
+                    for (Piece& pc : pieces)
+                        if (pc.more()) pc.advance(Piece::roundOf(fp));
+                    bool frontEnded = false;
+                    for (Piece& pc : pieces) {
+                        if (frontEnded && fp.pieceRound > 0 && pc.more()) pc.stop();
+                        frontEnded = frontEnded || pc.terminated;
+                        going = going || pc.more();
+                    }
+                }
+                for (const Piece& pc : pieces) {
+                    s.samples += pc.m.taken;
+                    longest = std::max(longest, int(pc.m.taken));
+                }
+            }
+            s.laneSteps += 32.0 * longest;
+            s.warpMax.push_back(longest);
+        }
+    std::sort(s.warpMax.begin(), s.warpMax.end());
+    return s;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -118,11 +197,13 @@ int main(int argc, char** argv) {
         for (const std::string& p : presets) {
             const TransferFunction tf = TransferFunction::load(p);
             for (const double az : views)
-                for (const int segments : {1, 4, 8})
+                for (const int segments : {1, 4, 8, 0})
                 for (const bool stopBehind : {false, true}) {
-                    if (segments == 1 && stopBehind) continue;
-                    const Summary s = laneWork(v, cpu, tf, az, size, segments, stopBehind);
+                    if ((segments == 1 || segments == 0) && !stopBehind) continue;
+                    const Summary s = segments == 0 ? laneWorkBalanced(v, cpu, tf, az, size, 8)
+                                                    : laneWork(v, cpu, tf, az, size, segments, stopBehind);
                     const std::vector<int>& m = s.warpMax;
+                    if (segments == 0) std::printf("(lanes shared by samples) ");
                     std::printf("%s az %.0f, %d piece%s a ray%s: samples %.2f M, lane-steps %.2f M, SIMT efficiency %.2f; "
                                 "a warp's longest lane: mean %.0f, p50 %d, p99 %d, max %d\n",
                                 tf.name().c_str(), az, segments, segments > 1 ? "s" : "",
