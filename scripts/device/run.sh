@@ -92,6 +92,12 @@ if has latency; then
   fi
 fi
 
+# The card's fetch rates alone (vx_gpu_texture_rate, ≈ 20 s; the bench phase runs it too).
+if has texrate; then
+  echo "== the card's texture rate"
+  "$vx/bin/vx_gpu_texture_rate" --image 512 --json "$OUT/texture_rate.json" 2>&1 | tail -9
+fi
+
 if has bench; then
   echo "== the card's texture rate"
   [ -x "$vx/bin/vx_gpu_texture_rate" ] && "$vx/bin/vx_gpu_texture_rate" --image 512 --json "$OUT/texture_rate.json" 2>&1 | tail -20

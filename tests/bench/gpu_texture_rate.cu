@@ -15,12 +15,15 @@
 //   tex2d_float4      2D texture of float4 (the pre-integration table, T × T, linear, clamp), at
 //                     (s_prev, s_cur) of a smooth value field along the ray: near the diagonal and
 //                     moving slowly, as pre-integrated lookups do
+//   tex2d_half4       the same table stored as half floats (8 bytes an entry against 16): what a
+//                     half-float copy of the TF tables would fetch at
 //
 //   vx_gpu_texture_rate [--json FILE] [--size N] [--image W] [--step S] [--reps R] [--table T]
 //
 // Exit status: 0 measured; 2 bad arguments; 3 no usable GPU (a clear message, nothing measured);
 // 1 a CUDA error.
 
+#include <cuda_fp16.h>
 #include <cuda_runtime.h>
 
 #include <algorithm>
@@ -182,6 +185,15 @@ __global__ void fillTable(float4* t, int n) {
     if (i >= n * n) return;
     const float a = float(i % n) / float(n), b = float(i / n) / float(n);
     t[i] = make_float4(a, b, 0.5f * (a + b), 0.25f * a * b);
+}
+
+/// The float4 table as half floats, for the tex2d_half4 pattern.
+__global__ void tableToHalf(const float4* t, ushort4* h, int n) {
+    const int i = int(blockIdx.x * blockDim.x + threadIdx.x);
+    if (i >= n * n) return;
+    const float4 e = t[i];
+    h[i] = make_ushort4(__half_as_ushort(__float2half_rn(e.x)), __half_as_ushort(__float2half_rn(e.y)),
+                        __half_as_ushort(__float2half_rn(e.z)), __half_as_ushort(__float2half_rn(e.w)));
 }
 
 // ---- host ---------------------------------------------------------------------------------------
@@ -390,18 +402,32 @@ int run(int argc, char** argv) {
     VX_BENCH_CHECK(cudaMemcpy2DToArray(
         tableArray, 0, 0, tableLinear, std::size_t(table) * sizeof(float4),
         std::size_t(table) * sizeof(float4), std::size_t(table), cudaMemcpyDeviceToDevice));
-    cudaTextureObject_t tex2 = 0;
-    {
+    auto tableTexture = [](cudaArray_t a) {
         cudaResourceDesc res{};
         res.resType = cudaResourceTypeArray;
-        res.res.array.array = tableArray;
+        res.res.array.array = a;
         cudaTextureDesc td{};
         td.addressMode[0] = td.addressMode[1] = cudaAddressModeClamp;
         td.filterMode = cudaFilterModeLinear;
         td.readMode = cudaReadModeElementType;
         td.normalizedCoords = 0;
-        VX_BENCH_CHECK(cudaCreateTextureObject(&tex2, &res, &td, nullptr));
-    }
+        cudaTextureObject_t t = 0;
+        VX_BENCH_CHECK(cudaCreateTextureObject(&t, &res, &td, nullptr));
+        return t;
+    };
+    const cudaTextureObject_t tex2 = tableTexture(tableArray);
+    // The same table as half floats.
+    ushort4* tableHalfLinear = nullptr;
+    VX_BENCH_CHECK(cudaMalloc(&tableHalfLinear, std::size_t(table) * table * sizeof(ushort4)));
+    tableToHalf<<<(table * table + 255) / 256, 256>>>(tableLinear, tableHalfLinear, table);
+    VX_BENCH_CHECK(cudaGetLastError());
+    cudaArray_t tableHalfArray = nullptr;
+    const cudaChannelFormatDesc chHalf4 = cudaCreateChannelDescHalf4();
+    VX_BENCH_CHECK(cudaMallocArray(&tableHalfArray, &chHalf4, std::size_t(table), std::size_t(table)));
+    VX_BENCH_CHECK(cudaMemcpy2DToArray(
+        tableHalfArray, 0, 0, tableHalfLinear, std::size_t(table) * sizeof(ushort4),
+        std::size_t(table) * sizeof(ushort4), std::size_t(table), cudaMemcpyDeviceToDevice));
+    const cudaTextureObject_t tex2Half = tableTexture(tableHalfArray);
 
     float* out = nullptr;
     unsigned long long* counter = nullptr;
@@ -437,6 +463,8 @@ int run(int argc, char** argv) {
                                       height, step, b[0], b[1], reps, out, counter, e0, e1));
             results.push_back(measure("tex2d_float4", vs, Tex2DPair{tex2, g, shift}, n, width,
                                       height, step, b[0], b[1], reps, out, counter, e0, e1));
+            results.push_back(measure("tex2d_half4", vs, Tex2DPair{tex2Half, g, shift}, n, width,
+                                      height, step, b[0], b[1], reps, out, counter, e0, e1));
         }
     }
 
@@ -449,7 +477,7 @@ int run(int argc, char** argv) {
     }
     // Best per pattern (over views and block shapes) and per (pattern, view).
     const char* patterns[] = {"tex3d_trilinear", "tex3d_point", "global_nearest",
-                              "global_trilinear", "tex2d_float4"};
+                              "global_trilinear", "tex2d_float4", "tex2d_half4"};
     auto rate = [](const Result& r) { return double(r.fetches) / (r.medianMs * 1e-3); };
     std::printf("\nbest over block shapes (fetches/s):\n");
     for (const char* p : patterns) {
@@ -484,7 +512,7 @@ int run(int argc, char** argv) {
                      "\"address\": \"clamp\"},\n",
                      n, n, n);
         std::fprintf(f,
-                     "  \"table\": {\"dims\": [%d, %d], \"type\": \"float4\", \"filter\": "
+                     "  \"table\": {\"dims\": [%d, %d], \"type\": \"float4 (tex2d_half4: half4)\", \"filter\": "
                      "\"linear\", \"address\": "
                      "\"clamp\"},\n",
                      table, table);
@@ -526,8 +554,11 @@ int run(int argc, char** argv) {
     cudaDestroyTextureObject(texLinear);
     cudaDestroyTextureObject(texPoint);
     cudaDestroyTextureObject(tex2);
+    cudaDestroyTextureObject(tex2Half);
     cudaFreeArray(array);
     cudaFreeArray(tableArray);
+    cudaFreeArray(tableHalfArray);
+    cudaFree(tableHalfLinear);
     cudaFree(linear);
     cudaFree(tableLinear);
     cudaFree(out);
