@@ -6,7 +6,9 @@
 # Writes $OUT/profile.txt (and the raw CSV, $OUT/profile.csv). From the repository root:
 #   run(command="bash scripts/device/profile.sh", carry=[".device"], timeout_s=300)
 # Knobs: PRESETS (default "internal native"), SCHEMES ("fused breadth-first"), SIZE (512x512),
-# EXTRA (more bench options, e.g. "--cull-transparent off").
+# EXTRA (more bench options, e.g. "--cull-transparent off"); SOURCE=1 adds, per preset and scheme,
+# the integration kernel's warp-state sampling per CUDA source line (the library is built with
+# -lineinfo): $OUT/source_<preset>_<scheme>.csv, its hottest lines in profile.txt.
 set -uo pipefail
 OUT=${OUT:-/tmp/out}
 PRESETS=${PRESETS:-internal native}
@@ -57,6 +59,37 @@ i = head.index("ID")
 for r in body:
     print(f"{r[i]:>3} {r[k][:40]:40s} {r[n]:80s} {r[v]:>14} {r[u]}")
 PY
+    if [ -n "${SOURCE:-}" ]; then
+      echo "== $p, $s: warp stalls per source line, the integration kernel"
+      rep="$work/src_${p}_${s}"
+      timeout 150 ncu --section SourceCounters --section WarpStateStats --section Occupancy \
+        --section LaunchStats --import-source yes -k 'regex:integrate|renderFrames' --launch-skip 2 \
+        --launch-count 1 -f -o "$rep" \
+        "$vx/bin/voxcast" bench "$t512" --backend cuda --sampler hardware --gradient volume --shade --preintegrate \
+        --step 0.5 --size "$SIZE" --views 2 --warmup 1 --batch 1 --gpu-skip "$s" --tf "$vx/presets/$p.json" "${extra[@]}" \
+        >"$work/src_${p}_${s}.out" 2>&1
+      echo "ncu exit status: $?"; tail -2 "$work/src_${p}_${s}.out"
+      ncu -i "$rep.ncu-rep" --page details --print-units base 2>&1 | grep -E -i "occupancy|warp cycles|active warps|eligible|issued|registers|waves|block limit|stall" | head -40
+      ncu -i "$rep.ncu-rep" --page source --csv --print-source cuda >"$OUT/source_${p}_${s}.csv" 2>&1
+      python3 - "$OUT/source_${p}_${s}.csv" <<'PY' || true
+import csv, sys
+rows = list(csv.reader(open(sys.argv[1])))
+head = next((i for i, r in enumerate(rows) if any("Warp Stall Sampling" in c for c in r)), None)
+if head is None:
+    print("no source-level samples:", " | ".join(",".join(r) for r in rows[:3])[:400]); sys.exit()
+h = rows[head]
+col = next(i for i, c in enumerate(h) if c.startswith("Warp Stall Sampling (All"))
+src = next((i for i, c in enumerate(h) if c == "Source"), 1)
+body = [r for r in rows[head + 1:] if len(r) > col]
+def num(x):
+    try: return float(x.replace(",", ""))
+    except ValueError: return 0.0
+total = sum(num(r[col]) for r in body) or 1.0
+print(f"{len(body)} lines, {total:.0f} warp-stall samples; the 25 hottest:")
+for r in sorted(body, key=lambda r: -num(r[col]))[:25]:
+    print(f"{100 * num(r[col]) / total:5.1f} %  {r[0]:>5}  {r[src].strip()[:110]}")
+PY
+    fi
   done
 done
 echo "== done $(date -u +%FT%TZ)"
