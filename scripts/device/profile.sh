@@ -34,6 +34,14 @@ metrics=(
   smsp__average_warps_issue_stalled_no_instruction_per_issue_active.ratio
   smsp__issue_active.avg.pct_of_peak_sustained_active smsp__inst_executed.sum
   smsp__average_warps_issue_stalled_lg_throughput_per_issue_active.ratio
+  smsp__average_warps_issue_stalled_tex_throttle_per_issue_active.ratio
+  smsp__average_warps_issue_stalled_short_scoreboard_per_issue_active.ratio
+  smsp__average_warps_issue_stalled_wait_per_issue_active.ratio
+  smsp__average_warps_issue_stalled_barrier_per_issue_active.ratio
+  smsp__average_warps_issue_stalled_mio_throttle_per_issue_active.ratio
+  smsp__average_warps_issue_stalled_math_pipe_throttle_per_issue_active.ratio
+  smsp__average_warps_issue_stalled_not_selected_per_issue_active.ratio
+  smsp__warps_eligible.avg.per_cycle_active launch__waves_per_multiprocessor
 )
 metric_list=$(IFS=,; echo "${metrics[*]}")
 for p in $PRESETS; do
