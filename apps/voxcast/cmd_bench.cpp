@@ -43,6 +43,7 @@ struct BenchArgs {
     std::vector<std::string> blockShape{"tile"};  ///< CUDA ray kernels' blocks
     std::vector<std::string> readBack{"mapped"};  ///< CUDA: how the images reach host memory
     std::vector<int> pieceRound{8};  ///< CUDA rays in pieces: samples between looks at the pieces in front (0: none)
+    std::vector<std::string> dependentLaunch{"off"};  ///< CUDA breadth-first kernels started while the previous ends
     std::vector<int> raySegments{1};  ///< CUDA breadth-first integration: pieces per ray (0: by frames)
     /// RenderOptions::cullTransparentValues to measure ("on", "off"; the CPU orbit takes the first)
     std::vector<std::string> cullTransparent{"on"};
@@ -301,6 +302,7 @@ json peerCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene>
     renderer.setRaySegments(a.raySegments.front());
     renderer.setBlockShape(blockShapeNamed(a.blockShape.front()));
     renderer.setPieceRound(a.pieceRound.front());
+    renderer.setDependentLaunch(a.dependentLaunch.front() == "on");
     json scenesOut = json::array();
     std::vector<float> frame;
     Image8 montage;
@@ -400,6 +402,7 @@ json peerCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene>
                 {"sampleBatching", a.sampleBatching.front()}, {"raySegments", a.raySegments.front()},
                 {"blockShape", a.blockShape.front()}, {"cullTransparent", a.cullTransparent.front()},
                 {"readBack", a.readBack}, {"pieceRound", a.pieceRound.front()},
+                {"dependentLaunch", a.dependentLaunch.front()},
                 {"image", "in place (finishBatchInPlace); copyOut and totalWithCopy: a copy into a vector after it"},
                 {"frame", "VTK world: voxel (i, j, k) at (i·sx, j·sy, k·sz)"}, {"scenes", scenesOut},
                 {"montage", {{"cols", cols}, {"rows", rows}, {"tf", scenes.front().tfName}, {"step", 0.5}, {"preintegrate", true}}}};
@@ -435,6 +438,7 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
         std::string blocks = "tile";
         std::string readBack = "mapped";
         int pieceRound = 8;
+        std::string dependentLaunch = "off";
     };
     std::vector<Variant> variants;
     for (const std::string& k : a.gpuSkip) {
@@ -452,7 +456,10 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
                                     for (const int pr : a.pieceRound) {
                                         // Rounds apply to rays in pieces only.
                                         if ((k == "fused" || r == 1) && pr != a.pieceRound.front()) continue;
-                                        variants.push_back({k, g, t, b, r, c, bs, rb, pr});
+                                        // Dependent launches, to the breadth-first kernels only.
+                                        for (const std::string& dl : a.dependentLaunch)
+                                            if (k != "fused" || dl == a.dependentLaunch.front())
+                                                variants.push_back({k, g, t, b, r, c, bs, rb, pr, dl});
                                     }
                     }
         }
@@ -460,7 +467,7 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
     if (variants.empty())
         variants.push_back({a.gpuSkip.front(), "on-the-fly", a.tileOrder.front(), a.sampleBatching.front(),
                             a.raySegments.front(), a.cullTransparent.front(), a.blockShape.front(), a.readBack.front(),
-                            a.pieceRound.front()});
+                            a.pieceRound.front(), a.dependentLaunch.front()});
     for (std::size_t si = 0; si < scenes.size() * variants.size(); ++si) {
         const Scene& s = scenes[si / variants.size()];
         const Variant& variant = variants[si % variants.size()];
@@ -472,6 +479,7 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
         renderer.setBlockShape(blockShapeNamed(variant.blocks));
         renderer.setReadBack(readBackNamed(variant.readBack));
         renderer.setPieceRound(variant.pieceRound);
+        renderer.setDependentLaunch(variant.dependentLaunch == "on");
         BenchArgs va = a;  // the variant's render options
         va.cullTransparent = {variant.cull};
         auto measure = [&](bool skip) {
@@ -504,7 +512,7 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
                    {"skipScheme", variant.skip}, {"gradient", variant.gradient}, {"tileOrder", variant.tiles},
                    {"sampleBatching", variant.batching}, {"raySegments", variant.segments},
                    {"cullTransparent", variant.cull}, {"blockShape", variant.blocks}, {"readBack", variant.readBack},
-                   {"pieceRound", variant.pieceRound}};
+                   {"pieceRound", variant.pieceRound}, {"dependentLaunch", variant.dependentLaunch}};
         entry["skip"] = measure(true);
         entry["noSkip"] = measure(false);
         entry["skipSpeedup"] = entry["noSkip"]["kernelMedianMs"].get<double>() / entry["skip"]["kernelMedianMs"].get<double>();
@@ -620,6 +628,10 @@ Command addBenchCommand(CLI::App& app) {
                     "CUDA rays in pieces: samples a piece integrates between looks at the pieces in front of it, "
                     "stopping once one has terminated, to measure (0: none, each piece to its own end)")
         ->capture_default_str();
+    cmd->add_option("--dependent-launch", a->dependentLaunch,
+                    "CUDA breadth-first kernels, each started while the one before it ends (Hopper's programmatic "
+                    "dependent launch), to measure: off, on (on: the skip passes' time is not measured)")
+        ->capture_default_str();
     cmd->add_option("--cull-transparent", a->cullTransparent,
                     "Classify samples where the TF's alpha is 0 without table reads: on, off (CUDA: each is "
                     "measured; CPU: the first)")
@@ -647,6 +659,7 @@ Command addBenchCommand(CLI::App& app) {
         requireNames(a->cullTransparent, kOnOffNames, "--cull-transparent");
         requireNames(a->blockShape, kBlockShapeNames, "--block-shape");
         requireNames(a->readBack, kReadBackNames, "--read-back");
+        requireNames(a->dependentLaunch, kOnOffNames, "--dependent-launch");
         for (const int pr : a->pieceRound)
             if (!validPieceRound(pr))
                 throw std::invalid_argument("--piece-round takes 0 … 4096 samples, not " + std::to_string(pr));

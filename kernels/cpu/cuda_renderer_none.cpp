@@ -30,5 +30,6 @@ void CudaRenderer::setSampleBatching(SampleBatching) {}
 void CudaRenderer::setBlockShape(GpuBlockShape) {}
 void CudaRenderer::setRaySegments(int) {}
 void CudaRenderer::setPieceRound(int) {}
+void CudaRenderer::setDependentLaunch(bool) {}
 
 }  // namespace vx

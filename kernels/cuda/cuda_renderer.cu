@@ -92,6 +92,22 @@ __device__ inline void writePixel(void* out, std::int64_t pixel, const float* rg
     }
 }
 
+/// Programmatic dependent launch (sm_90, PTX griddepcontrol; CudaRenderer::setDependentLaunch):
+/// a kernel launched with cudaLaunchAttributeProgrammaticStreamSerialization may start while the
+/// kernel before it on the stream is still running, once every block of that kernel has called
+/// allowNextKernel() (or ended); waitForPreviousKernel() holds it until that kernel has finished
+/// and its writes are visible. Both do nothing in a launch without the attribute.
+__device__ __forceinline__ void allowNextKernel() {
+#if defined(__CUDA_ARCH__) && __CUDA_ARCH__ >= 900
+    asm volatile("griddepcontrol.launch_dependents;" ::: "memory");
+#endif
+}
+__device__ __forceinline__ void waitForPreviousKernel() {
+#if defined(__CUDA_ARCH__) && __CUDA_ARCH__ >= 900
+    asm volatile("griddepcontrol.wait;" ::: "memory");
+#endif
+}
+
 /// Adds a block's sample counts to counters[0..1], one atomic per warp (every thread calls it).
 __device__ inline void addCounts(const PixelStats& ps, unsigned long long* counters) {
     if (counters == nullptr) return;
@@ -144,8 +160,12 @@ template <class Real>
 __global__ void __launch_bounds__(kTileThreads, kRayThreadsPerSm / kTileThreads)
     tightenKernel(const FrameParams* __restrict__ frames, int level, TileMap tiles,
                   RayInterval<Real>* intervals, SampleRuns* runs) {
+    // Every block lets the next pass launch at once; the previous pass's intervals are read
+    // (and this pixel's overwritten) only after it has finished.
+    allowNextKernel();
     PassRay r;
     if (!passRay(frames, tiles, r)) return;
+    waitForPreviousKernel();
     RayInterval<Real> iv = intervals[r.pixel];
     tightenPass(r.x, r.y, *r.fp, level, iv, runs != nullptr ? &runs[r.pixel] : nullptr);
     intervals[r.pixel] = iv;
@@ -157,8 +177,10 @@ template <class Real>
 __global__ void __launch_bounds__(kTileThreads, kRayThreadsPerSm / kTileThreads)
     runsKernel(const FrameParams* __restrict__ frames, TileMap tiles,
                const RayInterval<Real>* __restrict__ intervals, SampleRuns* runs) {
+    allowNextKernel();
     PassRay r;
     if (!passRay(frames, tiles, r)) return;
+    waitForPreviousKernel();
     runsPass<Real>(r.x, r.y, *r.fp, r.fp->numSkipLevels > 1 ? &intervals[r.pixel] : nullptr, &runs[r.pixel]);
 }
 
@@ -180,6 +202,7 @@ __global__ void __launch_bounds__(kTileThreads* kSegments,
     tiles.pixel<kSegments>(x, y, segment);
     const bool inside = x < fp.width && y < fp.height;
     const std::int64_t pixel = std::int64_t(frame) * fp.width * fp.height + y * fp.width + x;
+    waitForPreviousKernel();  // the last pass's runs
     Piece piece = Piece::start(x, y, fp, sampler, inside ? &runs[pixel] : nullptr, segment, kSegments);
     if constexpr (kSegments == 1) {
         piece.advance(Piece::kWholePiece);
@@ -292,6 +315,7 @@ struct CudaRenderer::Impl {
     int pieceRound = FrameParams{}.pieceRound;  // setPieceRound
     GpuBlockShape blockShape = GpuBlockShape::Tile;
     int raySegments = 1;  // setRaySegments: 1, 2, 4, 8, or 0 (by the launch's rays)
+    bool dependentLaunch = false;  // setDependentLaunch
 
     /// Pieces per ray of the breadth-first integration pass for a launch of `rays` rays (frames ×
     /// pixels): up to one 512² frame's 256 Ki rays leave the SMs idle behind the longest rays, so
@@ -550,7 +574,7 @@ struct CudaRenderer::Impl {
         VX_CUDA_CHECK(cudaEventElapsedTime(&ms, stop, readBackDone));
         t.readBackMs = double(ms);
         t.skipPassMs = 0.0;
-        if (usedBreadthFirst) {
+        if (usedBreadthFirst && !dependentLaunch) {  // with dependent launches, not measured
             VX_CUDA_CHECK(cudaEventElapsedTime(&ms, start, skipDone));
             t.skipPassMs = double(ms);
         }
@@ -580,29 +604,49 @@ struct CudaRenderer::Impl {
                 // the runs scheme tightens on the coarse levels and walks the finest (runsPass).
                 const bool keepGaps = skipScheme == GpuSkipScheme::Runs;
                 const int last = first.numSkipLevels - 1;
+                // Each kernel after the first may start while the one before it ends (setDependentLaunch).
                 for (int l = 0; l < (keepGaps ? last : last + 1); ++l) {
-                    tightenKernel<Real><<<grid, block, 0, stream>>>(df, l, tiles, iv, !keepGaps && l == last ? runs : nullptr);
-                    VX_CUDA_CHECK_LAUNCH();
+                    launchKernel(tightenKernel<Real>, grid, block, l > 0, df, l, tiles, iv,
+                                 !keepGaps && l == last ? runs : nullptr);
                 }
-                if (keepGaps) {
-                    runsKernel<Real><<<grid, block, 0, stream>>>(df, tiles, iv, runs);
-                    VX_CUDA_CHECK_LAUNCH();
-                }
-                VX_CUDA_CHECK(cudaEventRecord(skipDone, stream));
+                if (keepGaps) launchKernel(runsKernel<Real>, grid, block, last > 0, df, tiles, iv, runs);
+                // An event between two kernels would keep the second from starting early.
+                if (!dependentLaunch) VX_CUDA_CHECK(cudaEventRecord(skipDone, stream));
                 const int segments = raySegmentsFor(std::int64_t(count) * first.width * first.height);
                 TileMap pieceTiles = tiles;
                 unsigned pieceGridX = 0;
                 const dim3 pieces = blocksFor(segments, pieceTiles, pieceGridX, tileCount);
                 const dim3 pieceGrid(pieceGridX, 1, unsigned(count));
+                auto integrate = [&](auto kernel) { launchKernel(kernel, pieceGrid, pieces, true, df, s, pieceTiles, runs, out, ctr); };
                 switch (segments) {
-                    case 1: integrateRunsKernel<Sampler, C, kRgba8, 1><<<pieceGrid, pieces, 0, stream>>>(df, s, pieceTiles, runs, out, ctr); break;
-                    case 2: integrateRunsKernel<Sampler, C, kRgba8, 2><<<pieceGrid, pieces, 0, stream>>>(df, s, pieceTiles, runs, out, ctr); break;
-                    case 4: integrateRunsKernel<Sampler, C, kRgba8, 4><<<pieceGrid, pieces, 0, stream>>>(df, s, pieceTiles, runs, out, ctr); break;
-                    default: integrateRunsKernel<Sampler, C, kRgba8, 8><<<pieceGrid, pieces, 0, stream>>>(df, s, pieceTiles, runs, out, ctr); break;
+                    case 1: integrate(integrateRunsKernel<Sampler, C, kRgba8, 1>); break;
+                    case 2: integrate(integrateRunsKernel<Sampler, C, kRgba8, 2>); break;
+                    case 4: integrate(integrateRunsKernel<Sampler, C, kRgba8, 4>); break;
+                    default: integrate(integrateRunsKernel<Sampler, C, kRgba8, 8>); break;
                 }
             }
         }
-        if (!usedBreadthFirst) renderFramesKernel<Sampler, C, kRgba8><<<grid, block, 0, stream>>>(df, s, tiles, out, ctr);
+        if (!usedBreadthFirst) {
+            renderFramesKernel<Sampler, C, kRgba8><<<grid, block, 0, stream>>>(df, s, tiles, out, ctr);
+            VX_CUDA_CHECK_LAUNCH();
+        }
+    }
+
+    /// Launches `kernel` on the renderer's stream; `afterKernel`: the launch before it on the
+    /// stream is one of this frame's kernels, so with dependentLaunch it may start while that one
+    /// ends (the kernel waits for it with waitForPreviousKernel before reading what it wrote).
+    template <class... Params, class... Args>
+    void launchKernel(void (*kernel)(Params...), dim3 grid, dim3 block, bool afterKernel, Args... args) {
+        cudaLaunchAttribute attribute{};
+        attribute.id = cudaLaunchAttributeProgrammaticStreamSerialization;
+        attribute.val.programmaticStreamSerializationAllowed = dependentLaunch && afterKernel ? 1 : 0;
+        cudaLaunchConfig_t config{};
+        config.gridDim = grid;
+        config.blockDim = block;
+        config.stream = stream;
+        config.attrs = &attribute;
+        config.numAttrs = 1;
+        VX_CUDA_CHECK(cudaLaunchKernelEx(&config, kernel, static_cast<Params>(args)...));
         VX_CUDA_CHECK_LAUNCH();
     }
 
@@ -786,6 +830,7 @@ void CudaRenderer::setPieceRound(int samples) {
     mImpl->pieceRound = samples;
 }
 void CudaRenderer::setBlockShape(GpuBlockShape shape) { mImpl->blockShape = shape; }
+void CudaRenderer::setDependentLaunch(bool on) { mImpl->dependentLaunch = on; }
 void CudaRenderer::setRaySegments(int segments) {
     if (!validRaySegments(segments))
         throw std::invalid_argument("ray segments: 1, 2, 4, 8, or 0 (by the launch's frame count), not " +

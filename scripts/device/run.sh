@@ -29,6 +29,28 @@ has() { [[ " $PHASES " == *" $1 "* ]]; }
 # along z to 512 slices (trilinear); and the four stand-in presets.
 torso512() { [ -f "$work/torso512.nrrd" ] || "$vx/bin/voxcast" convert "$torso" "$work/torso512.nrrd" --resample 512 512 512 2>&1 | tail -1; }
 tfs=(--tf "$vx/presets/internal.json" --tf "$vx/presets/muscle.json" --tf "$vx/presets/bones.json" --tf "$vx/presets/native.json")
+# server_ab NAME "VARIANTS" [GTEST_FILTER]: an A/B of the server's frames (breadth-first, hardware
+# sampler, gradient volume, pieces by the launch's rays; shaded, pre-integrated, step 0.5, 24 views)
+# over the bench options VARIANTS: 512² with the four presets in batches of 1, 8 and 32, and 1024²
+# with Internal and Bones in batches of 1 and 8 ($OUT/cuda_NAME_{512,1024}.json); then, given a
+# filter, compute-sanitizer memcheck on those GPU tests.
+server_ab() {
+  local name=$1 filter=${3:-} variants common
+  read -r -a variants <<< "$2"
+  torso512
+  common=(--backend cuda --views 24 --shade --preintegrate --step 0.5 --sampler hardware --gradient volume
+          --gpu-skip breadth-first --ray-segments 0 "${variants[@]}")
+  timeout 200 "$vx/bin/voxcast" bench "$work/torso512.nrrd" "${common[@]}" --size 512x512 \
+    "${tfs[@]}" --batch 1 8 32 --json "$OUT/cuda_${name}_512.json" 2>&1 | tail -1
+  timeout 120 "$vx/bin/voxcast" bench "$work/torso512.nrrd" "${common[@]}" --size 1024x1024 \
+    --tf "$vx/presets/internal.json" --tf "$vx/presets/bones.json" --batch 1 8 --json "$OUT/cuda_${name}_1024.json" 2>&1 | tail -1
+  if [ -n "$filter" ] && command -v compute-sanitizer >/dev/null; then
+    echo "== compute-sanitizer memcheck: $filter"
+    timeout 120 compute-sanitizer --tool memcheck --error-exitcode 9 "$vx/bin/vx_gpu_test" --gtest_color=no \
+      --gtest_filter="$filter" 2>&1 | tail -6
+    echo "memcheck exit status: ${PIPESTATUS[0]}"
+  fi
+}
 
 if has tests; then
   echo "== GPU tests"
@@ -174,19 +196,7 @@ fi
 # server's frames: breadth-first, hardware sampler, gradient volume, pieces by batch.
 if has batching; then
   echo "== one sample at a time against batched: torso resampled along z to 512 slices (trilinear), stand-in presets"
-  torso512
-  common=(--backend cuda --views 24 --shade --preintegrate --step 0.5 --sampler hardware --gradient volume
-          --gpu-skip breadth-first --ray-segments 0 --sample-batching single batched)
-  timeout 200 "$vx/bin/voxcast" bench "$work/torso512.nrrd" "${common[@]}" --size 512x512 \
-    "${tfs[@]}" --batch 1 8 32 --json "$OUT/cuda_batching_512.json" 2>&1 | tail -1
-  timeout 120 "$vx/bin/voxcast" bench "$work/torso512.nrrd" "${common[@]}" --size 1024x1024 \
-    --tf "$vx/presets/internal.json" --tf "$vx/presets/bones.json" --batch 1 8 --json "$OUT/cuda_batching_1024.json" 2>&1 | tail -1
-  if command -v compute-sanitizer >/dev/null; then
-    echo "== compute-sanitizer memcheck: sample batching (single, batched)"
-    timeout 120 compute-sanitizer --tool memcheck --error-exitcode 9 "$vx/bin/vx_gpu_test" --gtest_color=no \
-      --gtest_filter='CudaRenderer.SampleBatching*:CudaRenderer.CullingTransparent*' 2>&1 | tail -6
-    echo "memcheck exit status: ${PIPESTATUS[0]}"
-  fi
+  server_ab batching "--sample-batching single batched" 'CudaRenderer.SampleBatching*:CudaRenderer.CullingTransparent*'
 fi
 
 # The peer's whole frames and their parts (issue 5, thirteenth and fourteenth sessions): the VTK
@@ -220,19 +230,7 @@ fi
 
 if has readback; then
   echo "== read back after the launch against written into mapped host memory: torso resampled along z to 512 slices (trilinear), stand-in presets"
-  torso512
-  common=(--backend cuda --views 24 --shade --preintegrate --step 0.5 --sampler hardware --gradient volume
-          --gpu-skip breadth-first --ray-segments 0 --read-back copy mapped)
-  timeout 200 "$vx/bin/voxcast" bench "$work/torso512.nrrd" "${common[@]}" --size 512x512 \
-    "${tfs[@]}" --batch 1 8 32 --json "$OUT/cuda_readback_512.json" 2>&1 | tail -1
-  timeout 120 "$vx/bin/voxcast" bench "$work/torso512.nrrd" "${common[@]}" --size 1024x1024 \
-    --tf "$vx/presets/internal.json" --tf "$vx/presets/bones.json" --batch 1 8 --json "$OUT/cuda_readback_1024.json" 2>&1 | tail -1
-  if command -v compute-sanitizer >/dev/null; then
-    echo "== compute-sanitizer memcheck: the read-backs"
-    timeout 120 compute-sanitizer --tool memcheck --error-exitcode 9 "$vx/bin/vx_gpu_test" --gtest_color=no \
-      --gtest_filter='CudaRenderer.ReadBack*:CudaRenderer.Batch*' 2>&1 | tail -6
-    echo "memcheck exit status: ${PIPESTATUS[0]}"
-  fi
+  server_ab readback "--read-back copy mapped" 'CudaRenderer.ReadBack*:CudaRenderer.Batch*'
 fi
 
 # A lone frame's rays in 4 against 8 pieces (issue 5, tenth session): 512² and 1024², one frame
@@ -250,6 +248,13 @@ if has pieces; then
   timeout 120 "$vx/bin/voxcast" bench "$work/torso512.nrrd" "${common[@]}" --size 1024x1024 \
     --tf "$vx/presets/internal.json" --tf "$vx/presets/bones.json" --ray-segments 1 2 4 --piece-round 8 0 \
     --json "$OUT/cuda_pieces_1024.json" 2>&1 | tail -1
+fi
+
+# Fifteenth session: each breadth-first kernel started while the one before it ends (Hopper's
+# programmatic dependent launch) against one after the other, the server's frames.
+if has pdl; then
+  echo "== dependent launches: torso resampled along z to 512 slices (trilinear), stand-in presets"
+  server_ab pdl "--dependent-launch off on" 'CudaRenderer.DependentLaunches*'
 fi
 
 # The gradient's source for the server's frames (issue 5, eleventh session): six taps of the volume
@@ -283,7 +288,7 @@ if has segments; then
   fi
 fi
 
-if has bench || has ab || has runs || has cull || has batching || has pieces || has gradient; then
+if has bench || has ab || has runs || has cull || has batching || has pieces || has pdl || has gradient; then
   /usr/bin/env python3 - "$OUT" <<'PY'
 import json, glob, os, sys
 for f in sorted(glob.glob(os.path.join(sys.argv[1], "cuda_*.json"))):
@@ -291,7 +296,7 @@ for f in sorted(glob.glob(os.path.join(sys.argv[1], "cuda_*.json"))):
     for e in d.get("orbit", []):
         b = {x["frames"]: x for x in e["batches"]}
         sk = e["skip"]
-        print(f"{os.path.basename(f):24s} {os.path.basename(e['tf']):14s} {e.get('skipScheme',''):13s} {e.get('gradient',''):10s} {e.get('tileOrder',''):12s} {e.get('sampleBatching',''):7s} seg{e.get('raySegments',1)} cull-{e.get('cullTransparent','on'):3s} {e.get('blockShape','tile'):4s} "
+        print(f"{os.path.basename(f):24s} {os.path.basename(e['tf']):14s} {e.get('skipScheme',''):13s} {e.get('gradient',''):10s} {e.get('tileOrder',''):12s} {e.get('sampleBatching',''):7s} seg{e.get('raySegments',1)} pr{e.get('pieceRound',8)} dl-{e.get('dependentLaunch','off')} cull-{e.get('cullTransparent','on'):3s} {e.get('blockShape','tile'):4s} "
               f"kernel {sk['kernelMedianMs']:.3f} p95 {sk['kernelP95Ms']:.3f} total {sk['totalMedianMs']:.3f} "
               f"pass {sk.get('skipPassMedianMs', 0):.3f} taken {sk['samplesTakenPerFrame'] / 1e6:.1f}M | noskip {e['noSkip']['kernelMedianMs']:.3f} (x{e['skipSpeedup']:.2f}) | "
               + " ".join(f"B{k}: {v['kernelPerFrameMedianMs']:.3f}ms {v['framesPerSecond']:.0f}fps" for k, v in b.items())

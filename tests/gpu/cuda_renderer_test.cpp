@@ -336,6 +336,47 @@ TEST(CudaRenderer, TileOrderAndBlockShapeDoNotChangeTheImage) {
     gpu.setBlockShape(GpuBlockShape::Tile);
 }
 
+// Dependent launches let each breadth-first kernel start while the one before it ends; each waits
+// for what that one wrote, so the bits and the samples are those of launches one after the other,
+// over several frames a launch too (the read-back kept, so that poisoned device output shows).
+TEST(CudaRenderer, DependentLaunchesDoNotChangeTheImage) {
+    VX_REQUIRE_GPU();
+    const Volume v = test::makeCtLikeVolume({96, 100, 80});
+    CudaRenderer gpu(v);
+    gpu.setPoisonOutput(true);
+    gpu.setReadBack(GpuReadBack::Copy);
+    const GpuCase c{"", IntegrationMode::Composite, true, true, true, false, false};
+    const TransferFunction tf = tfFor(c.mode);
+    std::vector<RenderOptions> frames;
+    for (int k = 0; k < 3; ++k) frames.push_back(optionsFor(c, v, 100, 70, {50.0 * k + 10, 15, 1.2}));
+    for (GpuSkipScheme scheme : {GpuSkipScheme::BreadthFirst, GpuSkipScheme::Runs})
+        for (GpuSampler sampler : {GpuSampler::Software, GpuSampler::Hardware})
+            for (int segments : {1, 4}) {
+                gpu.setSkipScheme(scheme);
+                gpu.setRaySegments(segments);
+                std::vector<float> base, other;
+                std::vector<std::vector<std::uint8_t>> batchBase, batchOther;
+                RenderStats baseStats, otherStats;
+                GpuFrameTimes baseTimes, otherTimes;
+                gpu.setDependentLaunch(false);
+                gpu.render(frames[0], tf, base, sampler, &baseTimes, &baseStats);
+                gpu.renderBatch(frames, tf, batchBase, sampler);
+                gpu.setDependentLaunch(true);
+                gpu.render(frames[0], tf, other, sampler, &otherTimes, &otherStats);
+                gpu.renderBatch(frames, tf, batchOther, sampler);
+                const std::string name = "scheme " + std::to_string(int(scheme)) + " sampler " +
+                                         std::to_string(int(sampler)) + " pieces " + std::to_string(segments);
+                ASSERT_TRUE(allFinite(other)) << "unwritten (poisoned) pixels, " << name;
+                EXPECT_EQ(std::memcmp(base.data(), other.data(), base.size() * sizeof(float)), 0) << name;
+                EXPECT_EQ(batchBase, batchOther) << name;
+                EXPECT_EQ(baseStats.samplesTaken, otherStats.samplesTaken) << name;
+                EXPECT_EQ(baseStats.samplesSkipped, otherStats.samplesSkipped) << name;
+                EXPECT_GT(baseTimes.skipPassMs, 0.0) << name;
+                EXPECT_EQ(otherTimes.skipPassMs, 0.0) << name << ": not measured with dependent launches";
+            }
+    gpu.setDependentLaunch(false);
+}
+
 TEST(CudaRenderer, SampleBatchingDoesNotChangeTheImage) {
     VX_REQUIRE_GPU();
     const Volume v = test::makeCtLikeVolume({96, 100, 80});

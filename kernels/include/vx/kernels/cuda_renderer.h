@@ -169,6 +169,12 @@ public:
     /// stopping once one in front has terminated (FrameParams::pieceRound; default 8); 0: each
     /// piece runs to its own end. 0 … 4096 (validPieceRound), else std::invalid_argument.
     void setPieceRound(int samples);
+    /// Lets each breadth-first kernel after a frame's first start while the one before it ends
+    /// (Hopper's programmatic dependent launch): its blocks are placed, and the launch's latency
+    /// hidden, behind the previous pass's last blocks; each waits for that pass before reading
+    /// what it wrote, so the images are the same. GpuFrameTimes::skipPassMs is then not measured
+    /// (0): an event between the passes would keep them apart. Default off.
+    void setDependentLaunch(bool on);
 
     /// Sets the label volume for later composite frames, as CpuRenderer::setLabels: its segment
     /// indices go to the device as a linear copy (read nearest, 8 labels per sample, TfSegmented),
