@@ -317,14 +317,11 @@ struct CudaRenderer::Impl {
     int raySegments = 1;  // setRaySegments: 1, 2, 4, 8, or 0 (by the launch's rays)
     bool dependentLaunch = false;  // setDependentLaunch
 
-    /// Pieces per ray of the breadth-first integration pass for a launch of `rays` rays (frames ×
-    /// pixels): up to one 512² frame's 256 Ki rays leave the SMs idle behind the longest rays, so
-    /// 4 pieces; up to 768 Ki, 2; more (four 512² frames, one 1024² frame) fill the card with whole
-    /// rays — one 1024² frame: whole rays 22 % faster than 4 pieces (H200, fourteenth session).
-    int raySegmentsFor(std::int64_t rays) const {
-        if (raySegments > 0) return raySegments;
-        constexpr std::int64_t kLoneFrame = std::int64_t(512) * 512;
-        return rays <= kLoneFrame ? 4 : rays <= 3 * kLoneFrame ? 2 : 1;
+    bool launchEndsRaysSoon = false;  ///< a frame prepared since beginFrames has a TF that endsRaysSoon
+
+    /// Pieces per ray of the breadth-first integration pass for a launch of `rays` rays.
+    int segmentsForLaunch(std::int64_t rays) const {
+        return raySegments > 0 ? raySegments : raySegmentsFor(rays, launchEndsRaysSoon);
     }
     DeviceBuffer tileOrderBuffer;                  ///< the centre-first permutation of the tiles
     std::array<int, 2> tileOrderFor{0, 0};        ///< the frame size it was built for
@@ -401,6 +398,7 @@ struct CudaRenderer::Impl {
     /// on stay theirs until it is launched.
     void beginFrames() {
         prepareMs = 0.0;
+        launchEndsRaysSoon = false;
         framesBegan = slotClock;
     }
 
@@ -430,6 +428,7 @@ struct CudaRenderer::Impl {
         FrameParams fp = prepareFrameGeometry(*volume, o);
         fp.sampleBatching = sampleBatching;
         fp.pieceRound = pieceRound;
+        launchEndsRaysSoon = launchEndsRaysSoon || endsRaysSoon(tf, valueRange[0], valueRange[1], fp.ertThreshold);
         if (o.skip && pyramid.brickSizes() != o.brickSizes)
             pyramid.build(voxels.get<void>(), volume->type(), volume->dims, o.brickSizes);
         slot = &slotFor(tf);
@@ -612,7 +611,7 @@ struct CudaRenderer::Impl {
                 if (keepGaps) launchKernel(runsKernel<Real>, grid, block, last > 0, df, tiles, iv, runs);
                 // An event between two kernels would keep the second from starting early.
                 if (!dependentLaunch) VX_CUDA_CHECK(cudaEventRecord(skipDone, stream));
-                const int segments = raySegmentsFor(std::int64_t(count) * first.width * first.height);
+                const int segments = segmentsForLaunch(std::int64_t(count) * first.width * first.height);
                 TileMap pieceTiles = tiles;
                 unsigned pieceGridX = 0;
                 const dim3 pieces = blocksFor(segments, pieceTiles, pieceGridX, tileCount);

@@ -1,6 +1,8 @@
 // The CUDA backend against the CPU backend (issue 5): the same FrameParams, so with the software
 // sampler only float rounding differs; the hardware sampler's error is measured and bounded.
-// Every case skips, with a message, where no GPU is present (CI, this development machine).
+// Every case that renders skips, with a message, where no GPU is present (CI, this development
+// machine); the host-only choice of pieces (RaySegments) runs everywhere.
+#include <array>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -445,13 +447,17 @@ TEST(CudaRenderer, RaySegmentsKeepTheImageWithinTheirBound) {
                         << "segments " << segments << " ert " << ert << " shade " << c.shade << " float64 " << c.float64
                         << (scheme == GpuSkipScheme::Runs ? " runs" : " breadth-first");
                 }
-                // Segments 0 goes by the launch's rays: four of these small frames are fewer than one
-                // 512² frame's, so 4 pieces; one 1024² frame is more than three 512² frames', so
-                // whole rays, the same bits as segments 1.
+                // Segments 0 goes by the launch (raySegmentsFor): four of these small frames are
+                // fewer rays than one 512² frame's, so 4 pieces where the TF ends rays soon (with
+                // termination on) and 8 where not; one 1024² frame is more than three 512² frames',
+                // so whole rays, the same bits as segments 1.
                 if (c.float64) continue;
                 std::vector<RenderOptions> frames(4, o);
                 std::vector<std::vector<std::uint8_t>> fixed, automatic;
-                gpu.setRaySegments(4);
+                const std::array<double, 2> range = v.valueRange();
+                const bool soon = endsRaysSoon(tf, range[0], range[1], ert);
+                EXPECT_EQ(soon, ert < 1.0f) << "the layered CT TF reaches 0.9 per mm";
+                gpu.setRaySegments(raySegmentsFor(4 * 100 * 70, soon));
                 gpu.renderBatch(frames, tf, fixed, sampler);
                 gpu.setRaySegments(0);
                 gpu.renderBatch(frames, tf, automatic, sampler);
@@ -470,6 +476,34 @@ TEST(CudaRenderer, RaySegmentsKeepTheImageWithinTheirBound) {
     EXPECT_THROW(gpu.setRaySegments(3), std::invalid_argument);
     EXPECT_THROW(gpu.setPieceRound(-1), std::invalid_argument);
     EXPECT_THROW(gpu.setPieceRound(4097), std::invalid_argument);
+}
+
+// setRaySegments(0)'s choice (raySegmentsFor): a lone frame's rays in 4 pieces where its TF ends
+// them soon (bone, skin: the pieces behind a terminated one stop), in 8 where they stay
+// translucent; 2 up to three 512² frames' rays, whole rays beyond. Host only: runs without a GPU.
+TEST(RaySegments, ALoneFrameTakesFourPiecesWhereRaysEndSoonAndEightWhereTheyStayTranslucent) {
+    const double lo = -1024, hi = 3071;
+    EXPECT_FALSE(endsRaysSoon(test::constantTf(0.03), lo, hi, 0.99f)) << "151 mm to reach 0.99";
+    EXPECT_FALSE(endsRaysSoon(test::constantTf(0.08), lo, hi, 0.99f)) << "55 mm";
+    EXPECT_TRUE(endsRaysSoon(test::constantTf(0.95), lo, hi, 0.99f)) << "1.5 mm";
+    EXPECT_FALSE(endsRaysSoon(test::constantTf(0.95), lo, hi, 1.0f)) << "termination off";
+    EXPECT_FALSE(endsRaysSoon(test::constantTf(0.0), lo, hi, 0.99f)) << "nothing visible";
+    // 0.3 per unitDistance: 12.9 unitDistances to 0.99 — 12.9 mm at 1 mm, 6.5 mm at 0.5 mm.
+    const std::vector<TfPoint> grey{{lo, 0.3, 0.1, 0.1, 0.1}, {hi, 0.3, 0.1, 0.1, 0.1}};
+    EXPECT_FALSE(endsRaysSoon(TransferFunction(grey, 1.0), lo, hi, 0.99f));
+    EXPECT_TRUE(endsRaysSoon(TransferFunction(grey, 0.5), lo, hi, 0.99f));
+    // Opaque only above 1000: what decides is the most opaque value the volume holds.
+    const TransferFunction ramp({{0, 0, 0, 0, 0}, {999, 0, 0, 0, 0}, {1000, 0.95, 0.9, 0.9, 0.9}});
+    EXPECT_FALSE(endsRaysSoon(ramp, 0, 900, 0.99f));
+    EXPECT_TRUE(endsRaysSoon(ramp, 0, 1500, 0.99f));
+    constexpr std::int64_t lone = 512 * 512;
+    EXPECT_EQ(raySegmentsFor(lone, false), 8);
+    EXPECT_EQ(raySegmentsFor(lone, true), 4);
+    EXPECT_EQ(raySegmentsFor(160 * 144, false), 8);
+    EXPECT_EQ(raySegmentsFor(lone + 1, false), 2);
+    EXPECT_EQ(raySegmentsFor(3 * lone, true), 2);
+    EXPECT_EQ(raySegmentsFor(3 * lone + 1, true), 1);
+    EXPECT_EQ(raySegmentsFor(1024 * 1024, false), 1);
 }
 
 TEST(CudaRenderer, BatchEqualsSingleFramesAndWritesEveryPixel) {

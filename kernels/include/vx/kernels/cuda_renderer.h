@@ -16,6 +16,7 @@
 /// Each renderer launches on its own non-blocking CUDA stream: the launches of several renderers
 /// (series) on one GPU run side by side (submitBatch … finishBatch).
 
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -94,9 +95,37 @@ struct GpuBatchImages {
 /// The samples a round CudaRenderer::setPieceRound takes: 0 (no rounds) … 4096.
 inline bool validPieceRound(int samples) { return samples >= 0 && samples <= 4096; }
 
-/// The pieces per ray CudaRenderer::setRaySegments takes: 1, 2, 4, 8, or 0 (by the launch's rays).
+/// The pieces per ray CudaRenderer::setRaySegments takes: 1, 2, 4, 8, or 0 (by the launch, raySegmentsFor).
 inline bool validRaySegments(int segments) {
     return segments == 0 || segments == 1 || segments == 2 || segments == 4 || segments == 8;
+}
+
+/// A ray through `tf`'s most opaque value over volume values [lo, hi] reaches the early-termination
+/// threshold within this many millimetres for endsRaysSoon (at ERT 0.99: α ≥ 0.44 per mm).
+inline constexpr double kEndsRaysWithinMm = 8.0;
+
+/// Whether rays through `tf` tend to end by early termination (threshold `ert`; 1: off) within a
+/// few millimetres of what they first make visible — bone, skin — rather than cross the volume
+/// translucent: its most opaque value over [lo, hi] reaches `ert` within kEndsRaysWithinMm.
+inline bool endsRaysSoon(const TransferFunction& tf, double lo, double hi, float ert) {
+    if (!(ert < 1.0f)) return false;
+    const double a = tf.maxOpacity(lo, hi);
+    if (!(a > 0.0)) return false;
+    if (!(a < 1.0)) return true;
+    return tf.unitDistance() * std::log(1.0 - double(ert)) / std::log(1.0 - a) <= kEndsRaysWithinMm;
+}
+
+/// Pieces per ray of the breadth-first integration pass that setRaySegments(0) gives a launch of
+/// `rays` rays (frames × pixels), `endsSoon` when any of its frames' TFs endsRaysSoon. Up to one
+/// 512² frame's 256 Ki rays leave the SMs idle behind the longest rays: 4 pieces where rays end
+/// soon (the pieces behind a terminated one stop, FrameParams::pieceRound), 8 where they stay
+/// translucent (measured on the H100, fifteenth session: Internal and Muscle 9 % faster in 8
+/// than in 4, Bones the same, Native 10 % slower); up to 768 Ki, 2; more (four 512² frames,
+/// one 1024² frame) fill the card with whole rays (one 1024² frame: 10–22 % faster than 4 pieces).
+inline int raySegmentsFor(std::int64_t rays, bool endsSoon) {
+    constexpr std::int64_t kLoneFrame = std::int64_t(512) * 512;
+    if (rays <= kLoneFrame) return endsSoon ? 4 : 8;
+    return rays <= 3 * kLoneFrame ? 2 : 1;
 }
 
 class CudaRenderer {
@@ -159,8 +188,8 @@ public:
     void setBlockShape(GpuBlockShape shape);
     /// Cuts each ray of the breadth-first (and runs) integration pass into this many pieces (1, 2, 4 or 8),
     /// integrated by neighbouring threads and composited front to back at the end, so that a lone
-    /// frame's longest rays take a fraction of the time; 0: by the launch's rays, frames × pixels
-    /// (4 up to one 512² frame's, 2 up to three's, 1 for more, which fill the GPU without). Default 1. With early
+    /// frame's longest rays take a fraction of the time; 0: by the launch (raySegmentsFor: its
+    /// rays, and whether its TFs end rays soon). Default 1. With early
     /// ray termination on, a piece behind an opaque front integrates until it stops (below): the
     /// image moves by at most 1 − ert per channel (breadth_first.h, RunPiece). The fused walk
     /// ignores it.
