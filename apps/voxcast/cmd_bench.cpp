@@ -44,6 +44,7 @@ struct BenchArgs {
     std::vector<std::string> readBack{"mapped"};  ///< CUDA: how the images reach host memory
     std::vector<int> pieceRound{8};  ///< CUDA rays in pieces: samples between looks at the pieces in front (0: none)
     std::vector<std::string> dependentLaunch{"off"};  ///< CUDA breadth-first kernels started while the previous ends
+    std::vector<std::string> tablePrecision{"float"};  ///< CUDA hardware sampler's TF table textures
     std::vector<int> raySegments{1};  ///< CUDA breadth-first integration: pieces per ray (0: by frames)
     /// RenderOptions::cullTransparentValues to measure ("on", "off"; the CPU orbit takes the first)
     std::vector<std::string> cullTransparent{"on"};
@@ -64,6 +65,7 @@ const std::vector<std::string> kSampleBatchingNames{"single", "batched"};
 const std::vector<std::string> kOnOffNames{"on", "off"};
 const std::vector<std::string> kBlockShapeNames{"tile", "warp"};
 const std::vector<std::string> kReadBackNames{"copy", "mapped"};
+const std::vector<std::string> kTablePrecisionNames{"float", "half"};
 void requireNames(const std::vector<std::string>& given, const std::vector<std::string>& names,
                   const std::string& option) {
     for (const std::string& g : given) {
@@ -84,6 +86,9 @@ GpuTileOrder tileOrderNamed(const std::string& n) {
 }
 GpuBlockShape blockShapeNamed(const std::string& n) { return n == "warp" ? GpuBlockShape::Warp : GpuBlockShape::Tile; }
 GpuReadBack readBackNamed(const std::string& n) { return n == "mapped" ? GpuReadBack::Mapped : GpuReadBack::Copy; }
+GpuTablePrecision tablePrecisionNamed(const std::string& n) {
+    return n == "half" ? GpuTablePrecision::Half : GpuTablePrecision::Float;
+}
 SampleBatching sampleBatchingNamed(const std::string& n) {
     return n == "batched" ? SampleBatching::Batched : SampleBatching::Single;
 }
@@ -303,6 +308,7 @@ json peerCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene>
     renderer.setBlockShape(blockShapeNamed(a.blockShape.front()));
     renderer.setPieceRound(a.pieceRound.front());
     renderer.setDependentLaunch(a.dependentLaunch.front() == "on");
+    renderer.setTablePrecision(tablePrecisionNamed(a.tablePrecision.front()));
     json scenesOut = json::array();
     std::vector<float> frame;
     Image8 montage;
@@ -402,7 +408,7 @@ json peerCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene>
                 {"sampleBatching", a.sampleBatching.front()}, {"raySegments", a.raySegments.front()},
                 {"blockShape", a.blockShape.front()}, {"cullTransparent", a.cullTransparent.front()},
                 {"readBack", a.readBack}, {"pieceRound", a.pieceRound.front()},
-                {"dependentLaunch", a.dependentLaunch.front()},
+                {"dependentLaunch", a.dependentLaunch.front()}, {"tablePrecision", a.tablePrecision.front()},
                 {"image", "in place (finishBatchInPlace); copyOut and totalWithCopy: a copy into a vector after it"},
                 {"frame", "VTK world: voxel (i, j, k) at (i·sx, j·sy, k·sz)"}, {"scenes", scenesOut},
                 {"montage", {{"cols", cols}, {"rows", rows}, {"tf", scenes.front().tfName}, {"step", 0.5}, {"preintegrate", true}}}};
@@ -439,6 +445,7 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
         std::string readBack = "mapped";
         int pieceRound = 8;
         std::string dependentLaunch = "off";
+        std::string tablePrecision = "float";
     };
     std::vector<Variant> variants;
     for (const std::string& k : a.gpuSkip) {
@@ -456,10 +463,13 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
                                     for (const int pr : a.pieceRound) {
                                         // Rounds apply to rays in pieces only.
                                         if ((k == "fused" || r == 1) && pr != a.pieceRound.front()) continue;
-                                        // Dependent launches, to the breadth-first kernels only.
+                                        // Dependent launches, to the breadth-first kernels only;
+                                        // table textures, to the hardware sampler only.
                                         for (const std::string& dl : a.dependentLaunch)
-                                            if (k != "fused" || dl == a.dependentLaunch.front())
-                                                variants.push_back({k, g, t, b, r, c, bs, rb, pr, dl});
+                                            for (const std::string& tp : a.tablePrecision)
+                                                if ((k != "fused" || dl == a.dependentLaunch.front()) &&
+                                                    (sampler == GpuSampler::Hardware || tp == a.tablePrecision.front()))
+                                                    variants.push_back({k, g, t, b, r, c, bs, rb, pr, dl, tp});
                                     }
                     }
         }
@@ -467,7 +477,7 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
     if (variants.empty())
         variants.push_back({a.gpuSkip.front(), "on-the-fly", a.tileOrder.front(), a.sampleBatching.front(),
                             a.raySegments.front(), a.cullTransparent.front(), a.blockShape.front(), a.readBack.front(),
-                            a.pieceRound.front(), a.dependentLaunch.front()});
+                            a.pieceRound.front(), a.dependentLaunch.front(), a.tablePrecision.front()});
     for (std::size_t si = 0; si < scenes.size() * variants.size(); ++si) {
         const Scene& s = scenes[si / variants.size()];
         const Variant& variant = variants[si % variants.size()];
@@ -480,6 +490,7 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
         renderer.setReadBack(readBackNamed(variant.readBack));
         renderer.setPieceRound(variant.pieceRound);
         renderer.setDependentLaunch(variant.dependentLaunch == "on");
+        renderer.setTablePrecision(tablePrecisionNamed(variant.tablePrecision));
         BenchArgs va = a;  // the variant's render options
         va.cullTransparent = {variant.cull};
         auto measure = [&](bool skip) {
@@ -512,7 +523,8 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
                    {"skipScheme", variant.skip}, {"gradient", variant.gradient}, {"tileOrder", variant.tiles},
                    {"sampleBatching", variant.batching}, {"raySegments", variant.segments},
                    {"cullTransparent", variant.cull}, {"blockShape", variant.blocks}, {"readBack", variant.readBack},
-                   {"pieceRound", variant.pieceRound}, {"dependentLaunch", variant.dependentLaunch}};
+                   {"pieceRound", variant.pieceRound}, {"dependentLaunch", variant.dependentLaunch},
+                   {"tablePrecision", variant.tablePrecision}};
         entry["skip"] = measure(true);
         entry["noSkip"] = measure(false);
         entry["skipSpeedup"] = entry["noSkip"]["kernelMedianMs"].get<double>() / entry["skip"]["kernelMedianMs"].get<double>();
@@ -632,6 +644,9 @@ Command addBenchCommand(CLI::App& app) {
                     "CUDA breadth-first kernels, each started while the one before it ends (Hopper's programmatic "
                     "dependent launch), to measure: off, on (on: the skip passes' time is not measured)")
         ->capture_default_str();
+    cmd->add_option("--table-precision", a->tablePrecision,
+                    "CUDA hardware sampler's TF table textures to measure: float, half (half floats)")
+        ->capture_default_str();
     cmd->add_option("--cull-transparent", a->cullTransparent,
                     "Classify samples where the TF's alpha is 0 without table reads: on, off (CUDA: each is "
                     "measured; CPU: the first)")
@@ -660,6 +675,7 @@ Command addBenchCommand(CLI::App& app) {
         requireNames(a->blockShape, kBlockShapeNames, "--block-shape");
         requireNames(a->readBack, kReadBackNames, "--read-back");
         requireNames(a->dependentLaunch, kOnOffNames, "--dependent-launch");
+        requireNames(a->tablePrecision, kTablePrecisionNames, "--table-precision");
         for (const int pr : a->pieceRound)
             if (!validPieceRound(pr))
                 throw std::invalid_argument("--piece-round takes 0 … 4096 samples, not " + std::to_string(pr));

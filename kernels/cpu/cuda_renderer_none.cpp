@@ -31,5 +31,6 @@ void CudaRenderer::setBlockShape(GpuBlockShape) {}
 void CudaRenderer::setRaySegments(int) {}
 void CudaRenderer::setPieceRound(int) {}
 void CudaRenderer::setDependentLaunch(bool) {}
+void CudaRenderer::setTablePrecision(GpuTablePrecision) {}
 
 }  // namespace vx

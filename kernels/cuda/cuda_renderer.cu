@@ -316,6 +316,7 @@ struct CudaRenderer::Impl {
     GpuBlockShape blockShape = GpuBlockShape::Tile;
     int raySegments = 1;  // setRaySegments: 1, 2, 4, 8, or 0 (by the launch's rays)
     bool dependentLaunch = false;  // setDependentLaunch
+    GpuTablePrecision tablePrecision = GpuTablePrecision::Float;  // setTablePrecision
 
     bool launchEndsRaysSoon = false;  ///< a frame prepared since beginFrames has a TF that endsRaysSoon
 
@@ -509,12 +510,14 @@ struct CudaRenderer::Impl {
 
     /// With the hardware sampler the TF tables are read through filtered textures (tf_lut.h);
     /// refreshes the slot's texture copies when prepare() rebuilt its tables, and sets the handles.
-    static void useTableTextures(FrameParams& fp, GpuSampler sampler, TableSlot& slot) {
+    void useTableTextures(FrameParams& fp, GpuSampler sampler, TableSlot& slot) const {
         if (sampler != GpuSampler::Hardware) return;
         const std::uint64_t version = slot.tables.version();
-        if (slot.texturesVersion != version || slot.tex1dFor != fp.tf1d.rgba || slot.tex2dFor != fp.tf2d.rgba) {
-            slot.tex1d.update(fp.tf1d.rgba, fp.tf1d.n, 1);
-            if (fp.preintegrate) slot.tex2d.update(fp.tf2d.rgba, fp.tf2d.n, fp.tf2d.n);
+        const bool half = tablePrecision == GpuTablePrecision::Half;
+        if (slot.texturesVersion != version || slot.tex1dFor != fp.tf1d.rgba || slot.tex2dFor != fp.tf2d.rgba ||
+            slot.tex1d.half() != half || (fp.preintegrate && slot.tex2d.half() != half)) {
+            slot.tex1d.update(fp.tf1d.rgba, fp.tf1d.n, 1, half);
+            if (fp.preintegrate) slot.tex2d.update(fp.tf2d.rgba, fp.tf2d.n, fp.tf2d.n, half);
             slot.texturesVersion = version;
             slot.tex1dFor = fp.tf1d.rgba;
             slot.tex2dFor = fp.preintegrate ? fp.tf2d.rgba : nullptr;
@@ -830,6 +833,7 @@ void CudaRenderer::setPieceRound(int samples) {
 }
 void CudaRenderer::setBlockShape(GpuBlockShape shape) { mImpl->blockShape = shape; }
 void CudaRenderer::setDependentLaunch(bool on) { mImpl->dependentLaunch = on; }
+void CudaRenderer::setTablePrecision(GpuTablePrecision precision) { mImpl->tablePrecision = precision; }
 void CudaRenderer::setRaySegments(int segments) {
     if (!validRaySegments(segments))
         throw std::invalid_argument("ray segments: 1, 2, 4, 8, or 0 (by the launch's frame count), not " +

@@ -31,6 +31,15 @@ __global__ void gradientKernel(const T* __restrict__ v, int nx, int ny, int nz, 
     surf3Dwrite(h, out, x * int(sizeof(ushort4)), y, z);
 }
 
+/// The table's entries as half floats (round to nearest), for a half-float TableTexture.
+__global__ void toHalf4(const float4* __restrict__ in, ushort4* __restrict__ out, std::size_t count) {
+    const std::size_t i = std::size_t(blockIdx.x) * blockDim.x + threadIdx.x;
+    if (i >= count) return;
+    const float4 e = in[i];
+    out[i] = make_ushort4(__half_as_ushort(__float2half_rn(e.x)), __half_as_ushort(__float2half_rn(e.y)),
+                          __half_as_ushort(__float2half_rn(e.z)), __half_as_ushort(__float2half_rn(e.w)));
+}
+
 cudaTextureObject_t linearTexture(cudaArray_t array, int dims) {
     cudaResourceDesc res{};
     res.resType = cudaResourceTypeArray;
@@ -97,23 +106,37 @@ TableTexture::~TableTexture() { release(); }
 void TableTexture::release() {
     if (mTex) cudaDestroyTextureObject(mTex);
     if (mArray) cudaFreeArray(mArray);
+    if (mStaging) cudaFree(mStaging);
     mTex = 0;
     mArray = nullptr;
+    mStaging = nullptr;
     mN = mRows = 0;
+    mHalf = false;
 }
 
-void TableTexture::update(const Vec4f* table, int n, int rows) {
+void TableTexture::update(const Vec4f* table, int n, int rows, bool half) {
     static_assert(sizeof(Vec4f) == sizeof(float4));
-    if (n != mN || rows != mRows) {
+    const std::size_t count = std::size_t(n) * std::size_t(rows);
+    if (n != mN || rows != mRows || half != mHalf) {
         release();
-        const cudaChannelFormatDesc ch = cudaCreateChannelDesc<float4>();
+        const cudaChannelFormatDesc ch = half ? cudaCreateChannelDescHalf4() : cudaCreateChannelDesc<float4>();
         VX_CUDA_CHECK(cudaMallocArray(&mArray, &ch, std::size_t(n), rows > 1 ? std::size_t(rows) : 0));
+        if (half) VX_CUDA_CHECK(cudaMalloc(&mStaging, count * sizeof(ushort4)));
         mN = n;
         mRows = rows;
+        mHalf = half;
         mTex = linearTexture(mArray, rows > 1 ? 2 : 1);
     }
-    const std::size_t rowBytes = std::size_t(n) * sizeof(float4);
-    VX_CUDA_CHECK(cudaMemcpy2DToArray(mArray, 0, 0, table, rowBytes, rowBytes, std::size_t(rows),
+    const void* from = table;
+    std::size_t rowBytes = std::size_t(n) * sizeof(float4);
+    if (half) {  // on the legacy stream, as the copy below: converted before it is copied
+        toHalf4<<<unsigned((count + 255) / 256), 256>>>(reinterpret_cast<const float4*>(table),
+                                                        static_cast<ushort4*>(mStaging), count);
+        VX_CUDA_CHECK(cudaGetLastError());
+        from = mStaging;
+        rowBytes = std::size_t(n) * sizeof(ushort4);
+    }
+    VX_CUDA_CHECK(cudaMemcpy2DToArray(mArray, 0, 0, from, rowBytes, rowBytes, std::size_t(rows),
                                       cudaMemcpyDeviceToDevice));
 }
 

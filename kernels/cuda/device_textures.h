@@ -42,7 +42,10 @@ private:
 };
 
 /// A float4 table (n entries, or n × n) in a CUDA array with a linear-filtered texture,
-/// refreshed from a device table of the same shape whenever the table changes.
+/// refreshed from a device table of the same shape whenever the table changes; stored as float4,
+/// or as half floats (each entry rounded to 11 significant bits, 8 bytes: the texture unit fetches
+/// a half-float 2D table 2.5–3.9× faster on the H100, BENCHMARKS.md, fifteenth session). Reads
+/// return float4 either way.
 class TableTexture {
 public:
     TableTexture() = default;
@@ -50,16 +53,21 @@ public:
     TableTexture(const TableTexture&) = delete;
     TableTexture& operator=(const TableTexture&) = delete;
 
-    /// Copies `n` (rows == 1) or n × n (rows == n) float4 entries from device memory `table`.
-    void update(const Vec4f* table, int n, int rows);
+    /// Copies `n` (rows == 1) or n × n (rows == n) float4 entries from device memory `table`,
+    /// as half floats where `half`.
+    void update(const Vec4f* table, int n, int rows, bool half = false);
     cudaTextureObject_t texture() const { return mTex; }
+    bool half() const { return mHalf; }
+    /// 16 bytes an entry either way: float4 in the array, or half floats in the array and staged.
     std::uint64_t bytes() const { return std::uint64_t(mN) * std::uint64_t(mRows) * 16u; }
 
 private:
     void release();
     cudaArray_t mArray = nullptr;
     cudaTextureObject_t mTex = 0;
+    void* mStaging = nullptr;  ///< with half floats, the converted entries on their way into the array
     int mN = 0, mRows = 0;
+    bool mHalf = false;
 };
 
 }  // namespace vx

@@ -257,6 +257,12 @@ if has pdl; then
   server_ab pdl "--dependent-launch off on" 'CudaRenderer.DependentLaunches*'
 fi
 
+# Fifteenth session: the hardware sampler's TF table textures as float4 against half floats.
+if has tables; then
+  echo "== TF table textures, float4 against half floats: torso resampled along z to 512 slices (trilinear), stand-in presets"
+  server_ab tables "--table-precision float half" '*CudaParity.HardwareSampler*'
+fi
+
 # The gradient's source for the server's frames (issue 5, eleventh session): six taps of the volume
 # on the fly (the server's, no memory beyond the volume) against the gradient volume (8 B a voxel
 # more on the card), with the server's other settings: breadth-first, hardware sampler, culling on,
@@ -288,7 +294,7 @@ if has segments; then
   fi
 fi
 
-if has bench || has ab || has runs || has cull || has batching || has pieces || has pdl || has gradient; then
+if has bench || has ab || has runs || has cull || has batching || has pieces || has pdl || has tables || has gradient; then
   /usr/bin/env python3 - "$OUT" <<'PY'
 import json, glob, os, sys
 for f in sorted(glob.glob(os.path.join(sys.argv[1], "cuda_*.json"))):
@@ -296,7 +302,7 @@ for f in sorted(glob.glob(os.path.join(sys.argv[1], "cuda_*.json"))):
     for e in d.get("orbit", []):
         b = {x["frames"]: x for x in e["batches"]}
         sk = e["skip"]
-        print(f"{os.path.basename(f):24s} {os.path.basename(e['tf']):14s} {e.get('skipScheme',''):13s} {e.get('gradient',''):10s} {e.get('tileOrder',''):12s} {e.get('sampleBatching',''):7s} seg{e.get('raySegments',1)} pr{e.get('pieceRound',8)} dl-{e.get('dependentLaunch','off')} cull-{e.get('cullTransparent','on'):3s} {e.get('blockShape','tile'):4s} "
+        print(f"{os.path.basename(f):24s} {os.path.basename(e['tf']):14s} {e.get('skipScheme',''):13s} {e.get('gradient',''):10s} {e.get('tileOrder',''):12s} {e.get('sampleBatching',''):7s} seg{e.get('raySegments',1)} pr{e.get('pieceRound',8)} dl-{e.get('dependentLaunch','off')} tab-{e.get('tablePrecision','float')} cull-{e.get('cullTransparent','on'):3s} {e.get('blockShape','tile'):4s} "
               f"kernel {sk['kernelMedianMs']:.3f} p95 {sk['kernelP95Ms']:.3f} total {sk['totalMedianMs']:.3f} "
               f"pass {sk.get('skipPassMedianMs', 0):.3f} taken {sk['samplesTakenPerFrame'] / 1e6:.1f}M | noskip {e['noSkip']['kernelMedianMs']:.3f} (x{e['skipSpeedup']:.2f}) | "
               + " ".join(f"B{k}: {v['kernelPerFrameMedianMs']:.3f}ms {v['framesPerSecond']:.0f}fps" for k, v in b.items())

@@ -106,6 +106,8 @@ TEST_P(CudaParity, SoftwareSamplerMatchesTheCpuBackend) {
     EXPECT_EQ(gs.samplesSkipped, cs.samplesSkipped);
 }
 
+// With float4 and with half-float table textures (GpuTablePrecision); switching back to float4
+// gives its image to the bit (the textures are copied again).
 TEST_P(CudaParity, HardwareSamplerStaysWithinItsMeasuredBound) {
     VX_REQUIRE_GPU();
     const GpuCase c = GetParam();
@@ -116,15 +118,25 @@ TEST_P(CudaParity, HardwareSamplerStaysWithinItsMeasuredBound) {
     CudaRenderer gpu(v);
     gpu.setPoisonOutput(true);
     const RenderOptions o = optionsFor(c, v, 160, 144);
-    std::vector<float> host, device;
+    std::vector<float> host, floats, halves, again;
     cpu.render(o, tf, host);
-    gpu.render(o, tf, device, GpuSampler::Hardware);
-    ASSERT_TRUE(allFinite(device));
-    const float worst = test::maxAbsDiff(device, host);
-    const double mean = test::meanAbsDiff(device, host);
-    std::printf("[ gpu      ] %s hardware sampler: max |GPU - CPU| = %.3g, mean %.3g\n", c.name, double(worst), mean);
-    EXPECT_LE(worst, kHardwareMaxTolerance) << c.name;
-    EXPECT_LE(mean, kHardwareMeanTolerance) << c.name;
+    gpu.render(o, tf, floats, GpuSampler::Hardware);
+    gpu.setTablePrecision(GpuTablePrecision::Half);
+    gpu.render(o, tf, halves, GpuSampler::Hardware);
+    gpu.setTablePrecision(GpuTablePrecision::Float);
+    gpu.render(o, tf, again, GpuSampler::Hardware);
+    for (const auto& [name, device] : {std::pair{"float4", &floats}, std::pair{"half-float", &halves}}) {
+        ASSERT_TRUE(allFinite(*device)) << name;
+        const float worst = test::maxAbsDiff(*device, host);
+        const double mean = test::meanAbsDiff(*device, host);
+        std::printf("[ gpu      ] %s hardware sampler, %s tables: max |GPU - CPU| = %.3g, mean %.3g\n", c.name, name,
+                    double(worst), mean);
+        EXPECT_LE(worst, kHardwareMaxTolerance) << c.name << " " << name;
+        EXPECT_LE(mean, kHardwareMeanTolerance) << c.name << " " << name;
+    }
+    std::printf("[ gpu      ] %s half-float against float4 tables: max %.3g\n", c.name,
+                double(test::maxAbsDiff(halves, floats)));
+    EXPECT_EQ(std::memcmp(floats.data(), again.data(), floats.size() * sizeof(float)), 0) << c.name;
 }
 
 // The TR's breadth-first kernels and the runs scheme's against the same shared passes run on the

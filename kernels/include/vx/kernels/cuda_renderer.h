@@ -83,6 +83,11 @@ enum class GpuBlockShape { Tile, Warp };
 /// device output buffer). The images are the same either way.
 enum class GpuReadBack { Copy, Mapped };
 
+/// How the hardware sampler's texture copies of the TF tables (1D and pre-integrated) hold their
+/// entries: float4, or half floats (rounded to 11 significant bits; the texture unit fetches the
+/// 2D table 2.5–3.9× faster so). The software sampler reads the float tables either way.
+enum class GpuTablePrecision { Float, Half };
+
 /// A finished batch's RGBA8 images where the renderer keeps them, in its pinned host memory, frame
 /// after frame: valid until this renderer's next submitBatch, renderBatch or render.
 struct GpuBatchImages {
@@ -204,6 +209,9 @@ public:
     /// what it wrote, so the images are the same. GpuFrameTimes::skipPassMs is then not measured
     /// (0): an event between the passes would keep them apart. Default off.
     void setDependentLaunch(bool on);
+    /// Chooses the precision of the hardware sampler's TF table textures for later frames
+    /// (default Float; Half is measured by the benchmark and bounded by the parity tests).
+    void setTablePrecision(GpuTablePrecision precision);
 
     /// Sets the label volume for later composite frames, as CpuRenderer::setLabels: its segment
     /// indices go to the device as a linear copy (read nearest, 8 labels per sample, TfSegmented),
