@@ -45,7 +45,7 @@ struct BenchArgs {
     std::vector<int> pieceRound{8};  ///< CUDA rays in pieces: samples between looks at the pieces in front (0: none)
     std::vector<std::string> dependentLaunch{"off"};  ///< CUDA breadth-first kernels started while the previous ends
     std::vector<std::string> tablePrecision{"float"};  ///< CUDA hardware sampler's TF table textures
-    std::vector<int> raySegments{1};  ///< CUDA breadth-first integration: pieces per ray (0: by frames)
+    std::vector<int> raySegments{1};  ///< CUDA breadth-first integration: pieces per ray (0: by the launch)
     /// RenderOptions::cullTransparentValues to measure ("on", "off"; the CPU orbit takes the first)
     std::vector<std::string> cullTransparent{"on"};
     int device = 0;
@@ -626,8 +626,8 @@ Command addBenchCommand(CLI::App& app) {
                     "CUDA composite samples to measure: single (one at a time), batched (2 or 4 fetches in flight)")
         ->capture_default_str();
     cmd->add_option("--ray-segments", a->raySegments,
-                    "CUDA breadth-first integration: pieces per ray to measure, 1, 2, 4, 8 (0: by the launch's rays, "
-                    "4 up to one 512² frame's, 2 up to three's, 1 for more)")
+                    "CUDA breadth-first integration: pieces per ray to measure, 1, 2, 4, 8 (0: by the launch: up to "
+                    "one 512² frame's rays 4 where its TF ends rays soon and 8 where not, 2 up to three's, 1 for more)")
         ->capture_default_str();
     cmd->add_option("--block-shape", a->blockShape,
                     "CUDA ray kernels' blocks to measure: tile (an 8x8 tile a block), warp (one warp a block)")

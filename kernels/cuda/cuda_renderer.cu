@@ -314,7 +314,7 @@ struct CudaRenderer::Impl {
     SampleBatching sampleBatching = SampleBatching::Single;
     int pieceRound = FrameParams{}.pieceRound;  // setPieceRound
     GpuBlockShape blockShape = GpuBlockShape::Tile;
-    int raySegments = 1;  // setRaySegments: 1, 2, 4, 8, or 0 (by the launch's rays)
+    int raySegments = 1;  // setRaySegments: 1, 2, 4, 8, or 0 (by the launch, raySegmentsFor)
     bool dependentLaunch = false;  // setDependentLaunch
     GpuTablePrecision tablePrecision = GpuTablePrecision::Float;  // setTablePrecision
 
