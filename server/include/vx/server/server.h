@@ -48,8 +48,9 @@ struct ServerConfig {
     int jpegStripThreads = 4;
     /// CUDA devices: the skipping scheme and the pieces per ray of a lone frame
     /// (CudaRenderer::setSkipScheme / setRaySegments). Breadth-first with pieces chosen by the
-    /// launch's rays: measured fastest for one client and for batches of 8 (docs/BENCHMARKS.md, fifth
-    /// session; against the runs scheme, eighth session; by rays, not frames, fourteenth session).
+    /// launch (raySegmentsFor): measured fastest for one client and for batches of 8 (docs/BENCHMARKS.md,
+    /// fifth session; against the runs scheme, eighth session; by rays, not frames, fourteenth
+    /// session; a lone frame's by its TF, fifteenth session).
     GpuSkip gpuSkip = GpuSkip::BreadthFirst;
     int gpuRaySegments = 0;
     /// CUDA devices: the kernels write each frame straight into pinned host memory
