@@ -114,15 +114,13 @@ if has latency; then
   fi
 fi
 
-# The card's fetch rates alone (vx_gpu_texture_rate, ≈ 20 s; the bench phase runs it too).
-if has texrate; then
+# The card's fetch rates (vx_gpu_texture_rate, ≈ 20 s), alone or as the bench phase's first part.
+if has texrate || has bench; then
   echo "== the card's texture rate"
   "$vx/bin/vx_gpu_texture_rate" --image 512 --json "$OUT/texture_rate.json" 2>&1 | tail -9
 fi
 
 if has bench; then
-  echo "== the card's texture rate"
-  [ -x "$vx/bin/vx_gpu_texture_rate" ] && "$vx/bin/vx_gpu_texture_rate" --image 512 --json "$OUT/texture_rate.json" 2>&1 | tail -20
   echo "== CUDA benchmarks: torso resampled along z to 512 slices (trilinear), stand-in presets"
   torso512
   common=(--backend cuda --views 24 --shade --preintegrate --step 0.5)

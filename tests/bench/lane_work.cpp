@@ -36,27 +36,39 @@ struct Summary {
     std::vector<int> warpMax;
 };
 
-/// One frame's per-thread sample counts in `segments` pieces a ray (shaded, pre-integrated, as the
-/// benchmarks' frames), folded into the kernel's warps.
-Summary laneWork(const Volume& v, CpuRenderer& cpu, const TransferFunction& tf, double az, int size, int segments,
-                 bool stopBehind) {
+/// The frame of view `az` (shaded, pre-integrated, as the benchmarks' frames), its pieces taking
+/// rounds of `round` samples (FrameParams::pieceRound).
+FrameParams laneFrame(const Volume& v, CpuRenderer& cpu, const TransferFunction& tf, double az, int size, int round) {
     RenderOptions o;
     o.width = o.height = size;
     o.shade = o.preintegrate = true;
     o.projection = projectionForNamedView({az, 0, 1}, v.dims, v.indexToPatient, size, size);
     FrameParams fp = cpu.prepareFrame(o, tf);
-    fp.pieceRound = stopBehind ? FrameParams{}.pieceRound : 0;
+    fp.pieceRound = round;
     if (fp.numSkipLevels < 1) throw std::runtime_error("skipping is off: no breadth-first passes");
+    return fp;
+}
+
+/// The samples the TR's breadth-first passes leave pixel (px, py) to integrate.
+SampleRuns runsOf(int px, int py, const FrameParams& fp) {
+    RayInterval<float> iv;
+    SampleRuns runs;
+    const int last = fp.numSkipLevels - 1;
+    for (int l = 0; l < last; ++l) tightenPass(px, py, fp, l, iv);
+    tightenPass(px, py, fp, last, iv, &runs);
+    return runs;
+}
+
+/// One frame's per-thread sample counts in `segments` pieces a ray, folded into the kernel's warps.
+Summary laneWork(const Volume& v, CpuRenderer& cpu, const TransferFunction& tf, double az, int size, int segments,
+                 bool stopBehind) {
+    const FrameParams fp = laneFrame(v, cpu, tf, az, size, stopBehind ? FrameParams{}.pieceRound : 0);
     const VolumeView<std::int16_t> view{v.voxels<std::int16_t>().data(), v.dims[0], v.dims[1], v.dims[2]};
     const TrilinearSampler<std::int16_t, float> sampler{view};
     std::vector<int> cost(std::size_t(size) * size * segments, 0);
     for (int i = 0; i < size * size; ++i) {
         const int px = i % size, py = i / size;
-        RayInterval<float> iv;
-        SampleRuns runs;
-        const int last = fp.numSkipLevels - 1;
-        for (int l = 0; l < last; ++l) tightenPass(px, py, fp, l, iv);
-        tightenPass(px, py, fp, last, iv, &runs);
+        const SampleRuns runs = runsOf(px, py, fp);
         Vec4<float> c;
         PixelStats perPiece[kMaxRayPieces];
         integratePieces<TrilinearSampler<std::int16_t, float>, TfPreintegrated, BlinnPhongHeadlight, float>(
@@ -111,12 +123,7 @@ Summary laneWorkBalanced(const Volume& v, CpuRenderer& cpu, const TransferFuncti
                          int round) {
     using Sampler = TrilinearSampler<std::int16_t, float>;
     using Piece = RunPiece<Sampler, TfPreintegrated, BlinnPhongHeadlight, float>;
-    RenderOptions o;
-    o.width = o.height = size;
-    o.shade = o.preintegrate = true;
-    o.projection = projectionForNamedView({az, 0, 1}, v.dims, v.indexToPatient, size, size);
-    FrameParams fp = cpu.prepareFrame(o, tf);
-    fp.pieceRound = round;
+    const FrameParams fp = laneFrame(v, cpu, tf, az, size, round);
     const VolumeView<std::int16_t> view{v.voxels<std::int16_t>().data(), v.dims[0], v.dims[1], v.dims[2]};
     const Sampler sampler{view};
     Summary s;
@@ -125,16 +132,15 @@ Summary laneWorkBalanced(const Volume& v, CpuRenderer& cpu, const TransferFuncti
             SampleRuns runs[kTile];
             int samples[kTile], lanes[kTile];
             for (int r = 0; r < kTile; ++r) {
-                RayInterval<float> iv;
-                const int last = fp.numSkipLevels - 1;
-                for (int l = 0; l < last; ++l) tightenPass(x0 + r, py, fp, l, iv);
-                tightenPass(x0 + r, py, fp, last, iv, &runs[r]);
+                runs[r] = runsOf(x0 + r, py, fp);
                 samples[r] = 0;
                 for (int k = 0; k < runs[r].count; ++k) samples[r] += runs[r].end[k] - runs[r].begin[k];
             }
             shareLanes(samples, kTile, lanes);
             int longest = 0;
             for (int r = 0; r < kTile; ++r) {
+                // integratePieces's rounds, spelled out: a ray may get up to 25 lanes here, more
+                // than its kMaxRayPieces.
                 std::vector<Piece> pieces;
                 for (int k = 0; k < lanes[r]; ++k)
                     pieces.push_back(Piece::start(x0 + r, py, fp, sampler, &runs[r], k, lanes[r]));
