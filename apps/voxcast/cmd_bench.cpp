@@ -46,6 +46,8 @@ struct BenchArgs {
     std::vector<std::string> dependentLaunch{"off"};  ///< CUDA breadth-first kernels started while the previous ends
     std::vector<std::string> tablePrecision{"float"};  ///< CUDA hardware sampler's TF table textures
     std::vector<int> raySegments{1};  ///< CUDA breadth-first integration: pieces per ray (0: by the launch)
+    /// The skip pyramid's brick sizes to measure, each "fine,…,coarse" (CUDA: each is measured; CPU: the first)
+    std::vector<std::string> bricks{"8,64"};
     /// RenderOptions::cullTransparentValues to measure ("on", "off"; the CPU orbit takes the first)
     std::vector<std::string> cullTransparent{"on"};
     int device = 0;
@@ -91,6 +93,27 @@ GpuTablePrecision tablePrecisionNamed(const std::string& n) {
 }
 SampleBatching sampleBatchingNamed(const std::string& n) {
     return n == "batched" ? SampleBatching::Batched : SampleBatching::Single;
+}
+
+/// The brick sizes of "8,64" (fine to coarse); std::invalid_argument where it is not a list of
+/// whole numbers (the renderer checks the sizes themselves: validateRenderOptions).
+std::vector<int> brickSizesNamed(const std::string& list) {
+    std::vector<int> sizes;
+    std::stringstream in(list);
+    std::string item;
+    while (std::getline(in, item, ',')) {
+        std::size_t used = 0;
+        int b = 0;
+        try {
+            b = std::stoi(item, &used);
+        } catch (const std::exception&) {
+            used = 0;
+        }
+        if (used == 0 || used != item.size())
+            throw std::invalid_argument("--bricks takes brick sizes as fine,…,coarse (e.g. 8,64), not '" + list + "'");
+        sizes.push_back(b);
+    }
+    return sizes;
 }
 
 /// Wall-clock milliseconds since `t0`.
@@ -169,6 +192,7 @@ RenderOptions orbitOptions(const BenchArgs& a, const Volume& volume, Integration
     o.ertThreshold = a.ert;
     o.skip = a.skip;
     o.cullTransparentValues = a.cullTransparent.front() == "on";
+    o.brickSizes = brickSizesNamed(a.bricks.front());
     o.shade = shade && mode == IntegrationMode::Composite;
     o.preintegrate = a.preintegrate && mode == IntegrationMode::Composite;
     return o;
@@ -446,38 +470,62 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
         int pieceRound = 8;
         std::string dependentLaunch = "off";
         std::string tablePrecision = "float";
+        std::string bricks = "8,64";
     };
-    std::vector<Variant> variants;
-    for (const std::string& k : a.gpuSkip) {
-        for (const std::string& g : a.gradient) {
-            // The software sampler always differentiates on the fly.
-            if (sampler == GpuSampler::Software && g != "on-the-fly") continue;
-            for (const std::string& t : a.tileOrder)
-                for (const std::string& b : a.sampleBatching)
-                    for (const int r : a.raySegments) {
-                        // Pieces of rays apply to the breadth-first (and runs) integration pass only.
-                        if (k == "fused" && r != a.raySegments.front()) continue;
-                        for (const std::string& c : a.cullTransparent)
-                            for (const std::string& bs : a.blockShape)
-                                for (const std::string& rb : a.readBack)
-                                    for (const int pr : a.pieceRound) {
-                                        // Rounds apply to rays in pieces only.
-                                        if ((k == "fused" || r == 1) && pr != a.pieceRound.front()) continue;
-                                        // Dependent launches, to the breadth-first kernels only;
-                                        // table textures, to the hardware sampler only.
-                                        for (const std::string& dl : a.dependentLaunch)
-                                            for (const std::string& tp : a.tablePrecision)
-                                                if ((k != "fused" || dl == a.dependentLaunch.front()) &&
-                                                    (sampler == GpuSampler::Hardware || tp == a.tablePrecision.front()))
-                                                    variants.push_back({k, g, t, b, r, c, bs, rb, pr, dl, tp});
-                                    }
-                    }
-        }
+    // Every combination of the options' values (the first option outermost), then those that
+    // apply: a value other than an option's first only where that option acts.
+    std::vector<Variant> variants{Variant{}};
+    auto vary = [&variants](const auto& values, auto set) {
+        std::vector<Variant> more;
+        for (const Variant& v : variants)
+            for (const auto& x : values) {
+                Variant each = v;
+                set(each, x);
+                more.push_back(each);
+            }
+        variants = std::move(more);
+    };
+    vary(a.gpuSkip, [](Variant& v, const std::string& x) { v.skip = x; });
+    vary(a.gradient, [](Variant& v, const std::string& x) { v.gradient = x; });
+    vary(a.tileOrder, [](Variant& v, const std::string& x) { v.tiles = x; });
+    vary(a.sampleBatching, [](Variant& v, const std::string& x) { v.batching = x; });
+    vary(a.raySegments, [](Variant& v, int x) { v.segments = x; });
+    vary(a.cullTransparent, [](Variant& v, const std::string& x) { v.cull = x; });
+    vary(a.blockShape, [](Variant& v, const std::string& x) { v.blocks = x; });
+    vary(a.readBack, [](Variant& v, const std::string& x) { v.readBack = x; });
+    vary(a.pieceRound, [](Variant& v, int x) { v.pieceRound = x; });
+    vary(a.dependentLaunch, [](Variant& v, const std::string& x) { v.dependentLaunch = x; });
+    vary(a.tablePrecision, [](Variant& v, const std::string& x) { v.tablePrecision = x; });
+    vary(a.bricks, [](Variant& v, const std::string& x) { v.bricks = x; });
+    const auto doesNotApply = [&](const Variant& v) {
+        const bool fused = v.skip == "fused";
+        // The software sampler always differentiates on the fly.
+        if (sampler == GpuSampler::Software && v.gradient != "on-the-fly") return true;
+        // Pieces of rays apply to the breadth-first (and runs) integration pass only; rounds, to
+        // rays in pieces only; dependent launches, to the breadth-first kernels only.
+        if (fused && v.segments != a.raySegments.front()) return true;
+        if ((fused || v.segments == 1) && v.pieceRound != a.pieceRound.front()) return true;
+        if (fused && v.dependentLaunch != a.dependentLaunch.front()) return true;
+        // Table textures, to the hardware sampler only.
+        return sampler != GpuSampler::Hardware && v.tablePrecision != a.tablePrecision.front();
+    };
+    variants.erase(std::remove_if(variants.begin(), variants.end(), doesNotApply), variants.end());
+    if (variants.empty()) {  // the software sampler asked for the gradient volume only
+        Variant v;
+        v.skip = a.gpuSkip.front();
+        v.gradient = "on-the-fly";
+        v.tiles = a.tileOrder.front();
+        v.batching = a.sampleBatching.front();
+        v.segments = a.raySegments.front();
+        v.cull = a.cullTransparent.front();
+        v.blocks = a.blockShape.front();
+        v.readBack = a.readBack.front();
+        v.pieceRound = a.pieceRound.front();
+        v.dependentLaunch = a.dependentLaunch.front();
+        v.tablePrecision = a.tablePrecision.front();
+        v.bricks = a.bricks.front();
+        variants.push_back(v);
     }
-    if (variants.empty())
-        variants.push_back({a.gpuSkip.front(), "on-the-fly", a.tileOrder.front(), a.sampleBatching.front(),
-                            a.raySegments.front(), a.cullTransparent.front(), a.blockShape.front(), a.readBack.front(),
-                            a.pieceRound.front(), a.dependentLaunch.front(), a.tablePrecision.front()});
     for (std::size_t si = 0; si < scenes.size() * variants.size(); ++si) {
         const Scene& s = scenes[si / variants.size()];
         const Variant& variant = variants[si % variants.size()];
@@ -493,6 +541,7 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
         renderer.setTablePrecision(tablePrecisionNamed(variant.tablePrecision));
         BenchArgs va = a;  // the variant's render options
         va.cullTransparent = {variant.cull};
+        va.bricks = {variant.bricks};
         auto measure = [&](bool skip) {
             BenchArgs b = va;
             b.skip = skip;
@@ -524,7 +573,7 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
                    {"sampleBatching", variant.batching}, {"raySegments", variant.segments},
                    {"cullTransparent", variant.cull}, {"blockShape", variant.blocks}, {"readBack", variant.readBack},
                    {"pieceRound", variant.pieceRound}, {"dependentLaunch", variant.dependentLaunch},
-                   {"tablePrecision", variant.tablePrecision}};
+                   {"tablePrecision", variant.tablePrecision}, {"bricks", brickSizesNamed(variant.bricks)}};
         entry["skip"] = measure(true);
         entry["noSkip"] = measure(false);
         entry["skipSpeedup"] = entry["noSkip"]["kernelMedianMs"].get<double>() / entry["skip"]["kernelMedianMs"].get<double>();
@@ -647,6 +696,10 @@ Command addBenchCommand(CLI::App& app) {
     cmd->add_option("--table-precision", a->tablePrecision,
                     "CUDA hardware sampler's TF table textures to measure: float, half (half floats)")
         ->capture_default_str();
+    cmd->add_option("--bricks", a->bricks,
+                    "The skip pyramid's brick sizes, voxels, fine to coarse, to measure: e.g. 8,64 4,16,64 (CUDA: "
+                    "each is measured; CPU: the first)")
+        ->capture_default_str();
     cmd->add_option("--cull-transparent", a->cullTransparent,
                     "Classify samples where the TF's alpha is 0 without table reads: on, off (CUDA: each is "
                     "measured; CPU: the first)")
@@ -676,6 +729,12 @@ Command addBenchCommand(CLI::App& app) {
         requireNames(a->readBack, kReadBackNames, "--read-back");
         requireNames(a->dependentLaunch, kOnOffNames, "--dependent-launch");
         requireNames(a->tablePrecision, kTablePrecisionNames, "--table-precision");
+        for (const std::string& b : a->bricks) {
+            RenderOptions o;
+            o.width = o.height = 1;
+            o.brickSizes = brickSizesNamed(b);
+            validateRenderOptions(o);  // the sizes' own rules, before the volume loads
+        }
         for (const int pr : a->pieceRound)
             if (!validPieceRound(pr))
                 throw std::invalid_argument("--piece-round takes 0 … 4096 samples, not " + std::to_string(pr));
