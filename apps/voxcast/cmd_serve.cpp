@@ -25,6 +25,7 @@ struct ServeArgs {
     std::string gpuSkip = "breadth-first";
     int raySegments = 0;
     bool gpuMappedImages = true;
+    bool gpuHalfTables = true;
     int gpuMaxBatch = 8;
     int gpuConcurrentSeries = 4;
     int gpuTfsPerLaunch = 4;
@@ -70,6 +71,9 @@ Command addServeCommand(CLI::App& app) {
     cmd->add_flag("--gpu-mapped-images,!--no-gpu-mapped-images", a->gpuMappedImages,
                   "CUDA devices: the kernels write each frame straight into pinned host memory, instead of a "
                   "read-back after the launch [default: on]");
+    cmd->add_flag("--gpu-half-tables,!--no-gpu-half-tables", a->gpuHalfTables,
+                  "CUDA devices, hardware sampler: the TF tables as half-float textures, faster to fetch than "
+                  "float ones, within 0.003 of their image [default: on]");
     cmd->add_option("--gpu-max-batch", a->gpuMaxBatch,
                     "CUDA devices: the most queued frames of one series and configuration per launch, 1 … 64")
         ->capture_default_str();
@@ -103,6 +107,7 @@ Command addServeCommand(CLI::App& app) {
         cfg.gpuSkip = server::parseGpuSkip(a->gpuSkip);
         cfg.gpuRaySegments = a->raySegments;
         cfg.gpuMappedImages = a->gpuMappedImages;
+        cfg.gpuHalfTables = a->gpuHalfTables;
         cfg.gpuMaxBatch = a->gpuMaxBatch;
         cfg.gpuConcurrentSeries = a->gpuConcurrentSeries;
         cfg.gpuTfsPerLaunch = a->gpuTfsPerLaunch;

@@ -35,7 +35,8 @@
 #                     (default "d1:1:2:20 conv:0.0625:0:1 | d2:2:2:20 d0.5:0.5:2:10 | d0.25:0.25:1:6")
 #   VX_PEER_MS1       VTK's assumed ms per frame at 1 voxel before one is measured (default 45)
 #   VX_PEER_OURS      our renderer's options (default the server's: "--gpu-skip breadth-first
-#                     --gradient volume --ray-segments 0"; the gradient volume serves the hardware sampler only)
+#                     --gradient volume --ray-segments 0 --table-precision half"; the gradient volume
+#                     and the half-float tables serve the hardware sampler only)
 #   VX_PEER_TAR_MAX   bytes the tarball may have before VTK's PNGs are left out (default 16000000)
 #   VX, VX_TORSO512, VX_TORSO, VTK_PACK (default .vtkpack), VTK_SITE (default /tmp/vtk-site)
 set -uo pipefail
@@ -52,7 +53,7 @@ views=${VX_PEER_VIEWS:-4}
 size=${VX_PEER_SIZE:-512}
 runs=${VX_PEER_RUNS:-d1:1:2:20 conv:0.0625:0:1 | d2:2:2:20 d0.5:0.5:2:10 | d0.25:0.25:1:6}
 ms1_default=${VX_PEER_MS1:-45}
-read -r -a ours_opts <<< "${VX_PEER_OURS:---gpu-skip breadth-first --gradient volume --ray-segments 0}"
+read -r -a ours_opts <<< "${VX_PEER_OURS:---gpu-skip breadth-first --gradient volume --ray-segments 0 --table-precision half}"
 tar_max=${VX_PEER_TAR_MAX:-16000000}
 pack=${VTK_PACK:-$root/.vtkpack}
 site=${VTK_SITE:-/tmp/vtk-site}

@@ -129,6 +129,7 @@ int main(int argc, char** argv) {
                          {"sampler", sampler},
                          {"gpuSkip", gpuSkip},
                          {"raySegments", raySegments}, {"gpuMappedImages", mappedImages},
+                         {"gpuHalfTables", vx::server::ServerConfig{}.gpuHalfTables},
                          {"frames", frames},
                          {"meanEncodedBytes", frames ? double(bytes) / frames : 0.0},
                          {"ms",

@@ -272,6 +272,7 @@ void deviceLoop(zmq::context_t& ctx, DeviceWorkerConfig& cfg) {
                                                                                       : GpuSkipScheme::Fused);
                         r->cuda->setRaySegments(cfg.gpuRaySegments);
                         r->cuda->setReadBack(cfg.gpuMappedImages ? GpuReadBack::Mapped : GpuReadBack::Copy);
+                        r->cuda->setTablePrecision(cfg.gpuHalfTables ? GpuTablePrecision::Half : GpuTablePrecision::Float);
                         if (loaded.labels) r->cuda->setLabels(*loaded.labels);
                         // What it holds now, or what it will hold once its TF tables are built.
                         r->bytes = std::max(r->cuda->deviceBytes(),

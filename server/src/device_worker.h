@@ -27,6 +27,7 @@ struct DeviceWorkerConfig {
     GpuSkip gpuSkip = GpuSkip::BreadthFirst;  ///< ServerConfig::gpuSkip
     int gpuRaySegments = 0;       ///< ServerConfig::gpuRaySegments
     bool gpuMappedImages = true;  ///< ServerConfig::gpuMappedImages
+    bool gpuHalfTables = true;    ///< ServerConfig::gpuHalfTables
     std::function<void(const std::string&)> log;
 };
 

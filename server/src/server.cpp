@@ -1171,6 +1171,7 @@ Server::Server(ServerConfig config) : mImpl(std::make_unique<Impl>()) {
         w.gpuSkip = cfg.gpuSkip;
         w.gpuRaySegments = cfg.gpuRaySegments;
         w.gpuMappedImages = cfg.gpuMappedImages;
+        w.gpuHalfTables = cfg.gpuHalfTables;
         w.log = s.log;
         workers.push_back(std::move(w));
     }

@@ -57,6 +57,11 @@ struct ServerConfig {
     /// (CudaRenderer::setReadBack(GpuReadBack::Mapped)) instead of a read-back after the launch:
     /// the same kernel time, no read-back (docs/BENCHMARKS.md, fourteenth session).
     bool gpuMappedImages = true;
+    /// CUDA devices: the hardware sampler's TF tables as half-float textures
+    /// (CudaRenderer::setTablePrecision(GpuTablePrecision::Half)): fetched 2.5–3.9× faster than
+    /// float4, 1–5 % off a frame, within 0.0028 of the float tables' image (docs/BENCHMARKS.md,
+    /// sixteenth session; CudaParity.HardwareSamplerStaysWithinItsMeasuredBound).
+    bool gpuHalfTables = true;
     /// CUDA devices: the most queued frames of one series and configuration rendered in one launch
     /// (1 … 64). More frames per launch cost less each (docs/BENCHMARKS.md: 8 against 32 per
     /// launch) but hold the first frame of the launch back for the whole launch.
