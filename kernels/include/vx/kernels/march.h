@@ -108,13 +108,9 @@ struct CompositeMarcher {
             prevJ = j;
             prevV = v;
         }
-        Vec4<Real> src = classifySample<Tf>(*fp, prev, v, p);
+        const Vec4<Real> src = source(j, prev, v, p);
         if (!(src.w > Real(0))) return false;
         countVisible(visible);
-        // Correcting before shading is the same product (shading scales the colour and adds a
-        // specular term ∝ α, both linear in the correction's factor α'/α).
-        src = Tf::correct(src, exponent);
-        src = Shade::apply(src, *sample, shadingPoint(j, p), shade);
         Composite::blend(acc, src);
         return Composite::done(acc, fp->ertThreshold);
     }
@@ -141,11 +137,23 @@ struct CompositeMarcher {
 
     /// Source colour of sample j (at `p`; previous value `prev` for pre-integration): zero where
     /// the table says transparent, else corrected and shaded. Blending a zero source changes nothing.
+    /// Correcting before shading is the same product (shading scales the colour and adds a
+    /// specular term ∝ α, both linear in the correction's factor α'/α).
     VX_HOSTDEV VX_ALWAYS_INLINE Vec4<Real> source(int j, Real prev, Real v, const Vec3<Real>& p) const {
-        Vec4<Real> src = classifySample<Tf>(*fp, prev, v, p);
-        if (!(src.w > Real(0))) return Vec4<Real>{};
-        src = Tf::correct(src, exponent);
-        return Shade::apply(src, *sample, shadingPoint(j, p), shade);
+        if constexpr (Shade::kShaded && !Tf::kSegmented) {
+            // A sample that the TF's zero ranges do not cull is nearly always visible, so its
+            // gradient is fetched beside its table entry rather than after it: one fetch latency
+            // less on each visible sample's chain; a culled sample fetches neither.
+            if (Tf::culls(*fp, prev, v)) return Vec4<Real>{};
+            const Vec3<Real> gi = Shade::gradient(*sample, shadingPoint(j, p));
+            const Vec4<Real> src = classifySample<Tf>(*fp, prev, v, p);
+            if (!(src.w > Real(0))) return Vec4<Real>{};
+            return Shade::apply(Tf::correct(src, exponent), gi, shade);
+        } else {
+            const Vec4<Real> src = classifySample<Tf>(*fp, prev, v, p);
+            if (!(src.w > Real(0))) return Vec4<Real>{};
+            return Shade::apply(Tf::correct(src, exponent), Shade::gradient(*sample, shadingPoint(j, p)), shade);
+        }
     }
 
     /// Samples per batch (processBatch): more where each sample's chain is short (unshaded).
@@ -179,6 +187,10 @@ struct CompositeMarcher {
             const Real prev = !Tf::kPreintegrated ? v[k] : (k == 0 ? prev0 : v[k - 1]);
             src[k] = source(j + k, prev, v[k], p[k]);
         }
+        // Unrolled on the device: src[k] indexed by a loop counter would put the batch in local memory.
+#if defined(__CUDA_ARCH__)
+#pragma unroll
+#endif
         for (int k = 0; k < N; ++k) {
             ++taken;
             if (src[k].w > Real(0)) countVisible(visible);

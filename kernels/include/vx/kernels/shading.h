@@ -17,11 +17,17 @@ struct ShadeContext {
     Vec3<Real> gradRow[3];
 };
 
+/// A shading model has gradient() (the index-space gradient at a point: the sampler's fetches)
+/// and apply() (a colour lit with that gradient); the marcher calls them apart so that a sample's
+/// gradient fetches can be in flight beside its table read (CompositeMarcher::process).
 struct NoShading {
     static constexpr bool kShaded = false;
     template <class Sampler, class Real>
-    VX_HOSTDEV static Vec4<Real> apply(const Vec4<Real>& c, const Sampler&, const Vec3<Real>&,
-                                       const ShadeContext<Real>&) {
+    VX_HOSTDEV static Vec3<Real> gradient(const Sampler&, const Vec3<Real>&) {
+        return Vec3<Real>{};
+    }
+    template <class Real>
+    VX_HOSTDEV static Vec4<Real> apply(const Vec4<Real>& c, const Vec3<Real>&, const ShadeContext<Real>&) {
         return c;
     }
 };
@@ -43,17 +49,16 @@ struct BlinnPhongHeadlight {
     /// tissue boundaries have tens to hundreds of HU/mm; noise in soft tissue ~10.
     static constexpr double kFadeGradient = 4.0;
 
+    /// The index-space gradient at p: 6-point central differences, δ = 1 voxel (TR §3); a
+    /// sampler that can share the taps' work (TrilinearSampler::centralDifference, the gradient
+    /// volume's one fetch) does, any other takes six samples.
     template <class Sampler, class Real>
-    VX_HOSTDEV VX_ALWAYS_INLINE static Vec4<Real> apply(const Vec4<Real>& c, const Sampler& sample,
-                                       const Vec3<Real>& p, const ShadeContext<Real>& ctx) {
-        // 6-point central differences, δ = 1 voxel (TR §3); a sampler that can share the taps'
-        // work (TrilinearSampler::centralDifference) does, any other takes six samples.
-        Vec3<Real> gi;
+    VX_HOSTDEV VX_ALWAYS_INLINE static Vec3<Real> gradient(const Sampler& sample, const Vec3<Real>& p) {
         if constexpr (requires { sample.centralDifference(p); }) {
-            gi = sample.centralDifference(p);
+            return sample.centralDifference(p);
         } else {
             const Real h = Real(0.5);
-            gi = Vec3<Real>{
+            return Vec3<Real>{
                 (sample(Vec3<Real>(p.x + 1, p.y, p.z)) - sample(Vec3<Real>(p.x - 1, p.y, p.z))) *
                     h,
                 (sample(Vec3<Real>(p.x, p.y + 1, p.z)) - sample(Vec3<Real>(p.x, p.y - 1, p.z))) *
@@ -61,6 +66,12 @@ struct BlinnPhongHeadlight {
                 (sample(Vec3<Real>(p.x, p.y, p.z + 1)) - sample(Vec3<Real>(p.x, p.y, p.z - 1))) *
                     h};
         }
+    }
+
+    /// `c` lit with the index-space gradient `gi` (gradient()).
+    template <class Real>
+    VX_HOSTDEV VX_ALWAYS_INLINE static Vec4<Real> apply(const Vec4<Real>& c, const Vec3<Real>& gi,
+                                                        const ShadeContext<Real>& ctx) {
         const Vec3<Real> g{dot(ctx.gradRow[0], gi), dot(ctx.gradRow[1], gi),
                            dot(ctx.gradRow[2], gi)};
         const Real len = length(g);
