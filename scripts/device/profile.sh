@@ -8,7 +8,9 @@
 # Knobs: PRESETS (default "internal native"), SCHEMES ("fused breadth-first"), SIZE (512x512),
 # EXTRA (more bench options, e.g. "--cull-transparent off"); SOURCE=1 adds, per preset and scheme,
 # the integration kernel's warp-state sampling per CUDA source line (the library is built with
-# -lineinfo): $OUT/source_<preset>_<scheme>.csv, its hottest lines in profile.txt.
+# -lineinfo): $OUT/source_<preset>_<scheme>.csv, its hottest lines in profile.txt; SOURCE=sass, per
+# machine instruction instead (any build: no -lineinfo needed; the addresses are those of
+# cuobjdump -sass on the bundle's libvx_kernels_cuda.so).
 set -uo pipefail
 OUT=${OUT:-/tmp/out}
 PRESETS=${PRESETS:-internal native}
@@ -78,7 +80,8 @@ PY
         >"$work/src_${p}_${s}.out" 2>&1
       echo "ncu exit status: $?"; tail -2 "$work/src_${p}_${s}.out"
       ncu -i "$rep.ncu-rep" --page details --print-units base 2>&1 | grep -E -i "occupancy|warp cycles|active warps|eligible|issued|registers|waves|block limit|stall" | head -40
-      ncu -i "$rep.ncu-rep" --page source --csv --print-source cuda >"$OUT/source_${p}_${s}.csv" 2>&1
+      view=cuda; [ "$SOURCE" = sass ] && view=sass
+      ncu -i "$rep.ncu-rep" --page source --csv --print-source "$view" >"$OUT/source_${p}_${s}.csv" 2>&1
       python3 - "$OUT/source_${p}_${s}.csv" <<'PY' || true
 import csv, sys
 rows = list(csv.reader(open(sys.argv[1])))
@@ -88,14 +91,15 @@ if head is None:
 h = rows[head]
 col = next(i for i, c in enumerate(h) if c.startswith("Warp Stall Sampling (All"))
 src = next((i for i, c in enumerate(h) if c == "Source"), 1)
+addr = next((i for i, c in enumerate(h) if c == "Address"), 0)
 body = [r for r in rows[head + 1:] if len(r) > col]
 def num(x):
     try: return float(x.replace(",", ""))
     except ValueError: return 0.0
 total = sum(num(r[col]) for r in body) or 1.0
-print(f"{len(body)} lines, {total:.0f} warp-stall samples; the 25 hottest:")
-for r in sorted(body, key=lambda r: -num(r[col]))[:25]:
-    print(f"{100 * num(r[col]) / total:5.1f} %  {r[0]:>5}  {r[src].strip()[:110]}")
+print(f"{len(body)} lines, {total:.0f} warp-stall samples; the 40 hottest:")
+for r in sorted(body, key=lambda r: -num(r[col]))[:40]:
+    print(f"{100 * num(r[col]) / total:5.1f} %  {r[addr]:>8}  {r[src].strip()[:110]}")
 PY
     fi
   done
