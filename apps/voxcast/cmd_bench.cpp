@@ -39,7 +39,7 @@ struct BenchArgs {
     std::vector<std::string> gpuSkip{"fused"};       ///< CUDA skipping schemes to measure
     std::vector<std::string> gradient{"on-the-fly"};  ///< CUDA gradient sources (hardware sampler)
     std::vector<std::string> tileOrder{"row-major"};  ///< CUDA tile orders
-    std::vector<std::string> sampleBatching{"single"};  ///< CUDA composite sample evaluation
+    std::vector<std::string> sampleBatching{"batched"};  ///< CUDA composite sample evaluation
     std::vector<std::string> blockShape{"tile"};  ///< CUDA ray kernels' blocks
     std::vector<std::string> readBack{"mapped"};  ///< CUDA: how the images reach host memory
     std::vector<int> pieceRound{8};  ///< CUDA rays in pieces: samples between looks at the pieces in front (0: none)

@@ -311,7 +311,7 @@ struct CudaRenderer::Impl {
     std::optional<InFlight> inFlight;
     GpuSkipScheme skipScheme = GpuSkipScheme::Fused;
     GpuTileOrder tileOrder = GpuTileOrder::RowMajor;
-    SampleBatching sampleBatching = SampleBatching::Single;
+    SampleBatching sampleBatching = SampleBatching::Batched;  // setSampleBatching
     int pieceRound = FrameParams{}.pieceRound;  // setPieceRound
     GpuBlockShape blockShape = GpuBlockShape::Tile;
     int raySegments = 1;  // setRaySegments: 1, 2, 4, 8, or 0 (by the launch, raySegmentsFor)

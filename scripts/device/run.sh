@@ -71,12 +71,12 @@ if has tests; then
   if [ -x "$vx/bin/vx_stress_gpu_test" ] && [ -z "${QUICK:-}" ]; then
     echo "== the stability suite on the GPU, breadth-first skipping"
     VOXCAST_STRESS_SKIP_SCHEME=breadth-first "$vx/bin/vx_stress_gpu_test" --gtest_color=no --gtest_brief=1 2>&1 | tail -15
-    echo "== the stability suite on the GPU, batched samples, breadth-first"
-    VOXCAST_STRESS_SAMPLE_BATCHING=batched VOXCAST_STRESS_SKIP_SCHEME=breadth-first "$vx/bin/vx_stress_gpu_test" --gtest_color=no --gtest_brief=1 2>&1 | tail -6
+    echo "== the stability suite on the GPU, single samples, breadth-first"
+    VOXCAST_STRESS_SAMPLE_BATCHING=single VOXCAST_STRESS_SKIP_SCHEME=breadth-first "$vx/bin/vx_stress_gpu_test" --gtest_color=no --gtest_brief=1 2>&1 | tail -6
   fi
   if [ -x "$vx/bin/vx_stress_gpu_test" ]; then
-    echo "== the stability suite on the GPU, batched samples, fused"
-    timeout 120 env VOXCAST_STRESS_SAMPLE_BATCHING=batched "$vx/bin/vx_stress_gpu_test" --gtest_color=no --gtest_brief=1 2>&1 | tail -6
+    echo "== the stability suite on the GPU, single samples, fused"
+    timeout 120 env VOXCAST_STRESS_SAMPLE_BATCHING=single "$vx/bin/vx_stress_gpu_test" --gtest_color=no --gtest_brief=1 2>&1 | tail -6
   fi
   if [ -n "${QUICK:-}" ]; then :
   elif [ -x "$vx/bin/vx_stress_random" ]; then
@@ -165,8 +165,8 @@ if has runs; then
   if [ -x "$vx/bin/vx_stress_gpu_test" ]; then
     echo "== the stability suite on the GPU, runs"
     timeout 120 env VOXCAST_STRESS_SKIP_SCHEME=runs "$vx/bin/vx_stress_gpu_test" --gtest_color=no --gtest_brief=1 2>&1 | tail -6
-    echo "== the stability suite on the GPU, batched samples, runs"
-    timeout 120 env VOXCAST_STRESS_SAMPLE_BATCHING=batched VOXCAST_STRESS_SKIP_SCHEME=runs "$vx/bin/vx_stress_gpu_test" \
+    echo "== the stability suite on the GPU, single samples, runs"
+    timeout 120 env VOXCAST_STRESS_SAMPLE_BATCHING=single VOXCAST_STRESS_SKIP_SCHEME=runs "$vx/bin/vx_stress_gpu_test" \
       --gtest_color=no --gtest_brief=1 2>&1 | tail -6
   fi
   if command -v compute-sanitizer >/dev/null; then
@@ -239,12 +239,12 @@ fi
 # per launch, the server's frames.
 # Fourteenth session: pieces that look every 8, 16 or 32 samples whether a piece in front of them
 # has terminated, and stop, against pieces that run to their ends (--piece-round 0); and at 1024²
-# whole rays against 2 and 4 pieces.
+# whole rays against 2 and 4 pieces. Sixteenth session: the server's half-float tables.
 if has pieces; then
   echo "== a lone frame's rays whole and in pieces, stopping behind a terminated piece and not: torso resampled along z to 512 slices (trilinear), stand-in presets"
   torso512
   common=(--backend cuda --views 24 --shade --preintegrate --step 0.5 --sampler hardware --gradient volume --gpu-skip breadth-first
-          --batch 1)
+          --table-precision half --batch 1)
   timeout 200 "$vx/bin/voxcast" bench "$work/torso512.nrrd" "${common[@]}" --size 512x512 \
     "${tfs[@]}" --ray-segments 1 4 8 --piece-round 8 16 32 0 --json "$OUT/cuda_pieces_512.json" 2>&1 | tail -1
   timeout 120 "$vx/bin/voxcast" bench "$work/torso512.nrrd" "${common[@]}" --size 1024x1024 \

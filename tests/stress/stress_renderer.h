@@ -64,10 +64,11 @@ inline GpuSkipScheme stressSkipScheme() {
     if (e && !std::strcmp(e, "runs")) return GpuSkipScheme::Runs;
     return GpuSkipScheme::Fused;
 }
-/// VOXCAST_STRESS_SAMPLE_BATCHING=batched: composite samples in batches (SampleBatching).
+/// VOXCAST_STRESS_SAMPLE_BATCHING=single: composite samples one at a time (SampleBatching);
+/// otherwise in batches, the CUDA renderer's default.
 inline SampleBatching stressSampleBatching() {
     const char* e = std::getenv("VOXCAST_STRESS_SAMPLE_BATCHING");
-    return e && !std::strcmp(e, "batched") ? SampleBatching::Batched : SampleBatching::Single;
+    return e && !std::strcmp(e, "single") ? SampleBatching::Single : SampleBatching::Batched;
 }
 #endif
 
@@ -79,7 +80,7 @@ inline std::string backendDescription(Backend b) {
            (stressSkipScheme() == GpuSkipScheme::BreadthFirst ? "breadth-first"
             : stressSkipScheme() == GpuSkipScheme::Runs       ? "runs"
                                                                : "fused") +
-           (stressSampleBatching() == SampleBatching::Batched ? "; batched samples)" : ")");
+           (stressSampleBatching() == SampleBatching::Single ? "; single samples)" : ")");
 #else
     return "cuda (not built)";
 #endif

@@ -187,7 +187,8 @@ public:
     /// Chooses the tile order for later frames (default RowMajor).
     void setTileOrder(GpuTileOrder order);
     /// Chooses how rays evaluate their composite samples for later frames (frame_params.h,
-    /// SampleBatching; default Single).
+    /// SampleBatching; default Batched: 2–9 % faster than Single on every preset, one frame or
+    /// many, docs/BENCHMARKS.md, sixteenth session).
     void setSampleBatching(SampleBatching batching);
     /// Chooses the ray kernels' block shape for later frames (default Tile).
     void setBlockShape(GpuBlockShape shape);
