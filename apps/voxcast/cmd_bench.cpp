@@ -7,6 +7,7 @@
 #include <fstream>
 #include <iostream>
 #include <numeric>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -39,7 +40,7 @@ struct BenchArgs {
     std::vector<std::string> gpuSkip{"fused"};       ///< CUDA skipping schemes to measure
     std::vector<std::string> gradient{"on-the-fly"};  ///< CUDA gradient sources (hardware sampler)
     std::vector<std::string> tileOrder{"row-major"};  ///< CUDA tile orders
-    std::vector<std::string> sampleBatching{"batched"};  ///< CUDA composite sample evaluation
+    std::vector<std::string> sampleBatching{"auto"};  ///< CUDA composite sample evaluation
     std::vector<std::string> blockShape{"tile"};  ///< CUDA ray kernels' blocks
     std::vector<std::string> readBack{"mapped"};  ///< CUDA: how the images reach host memory
     std::vector<int> pieceRound{8};  ///< CUDA rays in pieces: samples between looks at the pieces in front (0: none)
@@ -63,7 +64,7 @@ struct BenchArgs {
 const std::vector<std::string> kSkipSchemeNames{"fused", "breadth-first", "runs"};
 const std::vector<std::string> kGradientNames{"on-the-fly", "volume"};
 const std::vector<std::string> kTileOrderNames{"row-major", "centre-first"};
-const std::vector<std::string> kSampleBatchingNames{"single", "batched"};
+const std::vector<std::string> kSampleBatchingNames{"single", "batched", "auto"};
 const std::vector<std::string> kOnOffNames{"on", "off"};
 const std::vector<std::string> kBlockShapeNames{"tile", "warp"};
 const std::vector<std::string> kReadBackNames{"copy", "mapped"};
@@ -91,7 +92,9 @@ GpuReadBack readBackNamed(const std::string& n) { return n == "mapped" ? GpuRead
 GpuTablePrecision tablePrecisionNamed(const std::string& n) {
     return n == "half" ? GpuTablePrecision::Half : GpuTablePrecision::Float;
 }
-SampleBatching sampleBatchingNamed(const std::string& n) {
+/// "auto": the renderer's choice by the frame (sampleBatchingFor).
+std::optional<SampleBatching> sampleBatchingNamed(const std::string& n) {
+    if (n == "auto") return std::nullopt;
     return n == "batched" ? SampleBatching::Batched : SampleBatching::Single;
 }
 
@@ -672,7 +675,8 @@ Command addBenchCommand(CLI::App& app) {
     cmd->add_option("--tile-order", a->tileOrder, "CUDA tile orders to measure: row-major, centre-first")
         ->capture_default_str();
     cmd->add_option("--sample-batching", a->sampleBatching,
-                    "CUDA composite samples to measure: single (one at a time), batched (2 or 4 fetches in flight)")
+                    "CUDA composite samples to measure: single (one at a time), batched (2 or 4 fetches in flight), "
+                    "auto (batched with the hardware sampler outside the fused walk, else single)")
         ->capture_default_str();
     cmd->add_option("--ray-segments", a->raySegments,
                     "CUDA breadth-first integration: pieces per ray to measure, 1, 2, 4, 8 (0: by the launch: up to "

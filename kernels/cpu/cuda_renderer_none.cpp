@@ -26,7 +26,7 @@ void CudaRenderer::setReadBack(GpuReadBack) {}
 void CudaRenderer::setSkipScheme(GpuSkipScheme) {}
 void CudaRenderer::setGradient(GpuGradient) {}
 void CudaRenderer::setTileOrder(GpuTileOrder) {}
-void CudaRenderer::setSampleBatching(SampleBatching) {}
+void CudaRenderer::setSampleBatching(std::optional<SampleBatching>) {}
 void CudaRenderer::setBlockShape(GpuBlockShape) {}
 void CudaRenderer::setRaySegments(int) {}
 void CudaRenderer::setPieceRound(int) {}

@@ -311,7 +311,7 @@ struct CudaRenderer::Impl {
     std::optional<InFlight> inFlight;
     GpuSkipScheme skipScheme = GpuSkipScheme::Fused;
     GpuTileOrder tileOrder = GpuTileOrder::RowMajor;
-    SampleBatching sampleBatching = SampleBatching::Batched;  // setSampleBatching
+    std::optional<SampleBatching> sampleBatching;  // setSampleBatching; none: sampleBatchingFor
     int pieceRound = FrameParams{}.pieceRound;  // setPieceRound
     GpuBlockShape blockShape = GpuBlockShape::Tile;
     int raySegments = 1;  // setRaySegments: 1, 2, 4, 8, or 0 (by the launch, raySegmentsFor)
@@ -427,7 +427,6 @@ struct CudaRenderer::Impl {
     FrameParams prepare(const RenderOptions& o, const TransferFunction& tf, TableSlot*& slot) {
         const auto t0 = Clock::now();
         FrameParams fp = prepareFrameGeometry(*volume, o);
-        fp.sampleBatching = sampleBatching;
         fp.pieceRound = pieceRound;
         launchEndsRaysSoon = launchEndsRaysSoon || endsRaysSoon(tf, valueRange[0], valueRange[1], fp.ertThreshold);
         if (o.skip && pyramid.brickSizes() != o.brickSizes)
@@ -560,9 +559,12 @@ struct CudaRenderer::Impl {
         return dim3(unsigned(kTileX * segments), unsigned(rows), 1);
     }
 
-    /// Everything a frame needs on the device besides prepare()'s tables: the texture copies of
-    /// its slot's tables and, for shaded frames that use it, the gradient volume (built once).
+    /// Everything a frame needs on the device besides prepare()'s tables: its way of evaluating
+    /// samples for this sampler, the texture copies of its slot's tables and, for shaded frames
+    /// that use it, the gradient volume (built once).
     void ready(FrameParams& fp, GpuSampler sampler, TableSlot& slot) {
+        fp.sampleBatching = sampleBatching ? *sampleBatching
+                                           : sampleBatchingFor(sampler, skipScheme == GpuSkipScheme::Fused && fp.numSkipLevels > 0);
         useTableTextures(fp, sampler, slot);
         if (sampler == GpuSampler::Hardware && fp.shade && gradientSource == GpuGradient::Volume && !gradient.built())
             gradient.build(voxels.get<void>(), volume->type(), volume->dims, valueRange);
@@ -825,7 +827,7 @@ void CudaRenderer::setReadBack(GpuReadBack readBack) { mImpl->readBack = readBac
 void CudaRenderer::setSkipScheme(GpuSkipScheme scheme) { mImpl->skipScheme = scheme; }
 void CudaRenderer::setGradient(GpuGradient gradient) { mImpl->gradientSource = gradient; }
 void CudaRenderer::setTileOrder(GpuTileOrder order) { mImpl->tileOrder = order; }
-void CudaRenderer::setSampleBatching(SampleBatching batching) { mImpl->sampleBatching = batching; }
+void CudaRenderer::setSampleBatching(std::optional<SampleBatching> batching) { mImpl->sampleBatching = batching; }
 void CudaRenderer::setPieceRound(int samples) {
     if (!validPieceRound(samples))
         throw std::invalid_argument("piece round: 0 … 4096 samples, not " + std::to_string(samples));

@@ -71,12 +71,12 @@ if has tests; then
   if [ -x "$vx/bin/vx_stress_gpu_test" ] && [ -z "${QUICK:-}" ]; then
     echo "== the stability suite on the GPU, breadth-first skipping"
     VOXCAST_STRESS_SKIP_SCHEME=breadth-first "$vx/bin/vx_stress_gpu_test" --gtest_color=no --gtest_brief=1 2>&1 | tail -15
-    echo "== the stability suite on the GPU, single samples, breadth-first"
-    VOXCAST_STRESS_SAMPLE_BATCHING=single VOXCAST_STRESS_SKIP_SCHEME=breadth-first "$vx/bin/vx_stress_gpu_test" --gtest_color=no --gtest_brief=1 2>&1 | tail -6
+    echo "== the stability suite on the GPU, batched samples, breadth-first"
+    VOXCAST_STRESS_SAMPLE_BATCHING=batched VOXCAST_STRESS_SKIP_SCHEME=breadth-first "$vx/bin/vx_stress_gpu_test" --gtest_color=no --gtest_brief=1 2>&1 | tail -6
   fi
   if [ -x "$vx/bin/vx_stress_gpu_test" ]; then
-    echo "== the stability suite on the GPU, single samples, fused"
-    timeout 120 env VOXCAST_STRESS_SAMPLE_BATCHING=single "$vx/bin/vx_stress_gpu_test" --gtest_color=no --gtest_brief=1 2>&1 | tail -6
+    echo "== the stability suite on the GPU, batched samples, fused"
+    timeout 120 env VOXCAST_STRESS_SAMPLE_BATCHING=batched "$vx/bin/vx_stress_gpu_test" --gtest_color=no --gtest_brief=1 2>&1 | tail -6
   fi
   if [ -n "${QUICK:-}" ]; then :
   elif [ -x "$vx/bin/vx_stress_random" ]; then
@@ -165,8 +165,8 @@ if has runs; then
   if [ -x "$vx/bin/vx_stress_gpu_test" ]; then
     echo "== the stability suite on the GPU, runs"
     timeout 120 env VOXCAST_STRESS_SKIP_SCHEME=runs "$vx/bin/vx_stress_gpu_test" --gtest_color=no --gtest_brief=1 2>&1 | tail -6
-    echo "== the stability suite on the GPU, single samples, runs"
-    timeout 120 env VOXCAST_STRESS_SAMPLE_BATCHING=single VOXCAST_STRESS_SKIP_SCHEME=runs "$vx/bin/vx_stress_gpu_test" \
+    echo "== the stability suite on the GPU, batched samples, runs"
+    timeout 120 env VOXCAST_STRESS_SAMPLE_BATCHING=batched VOXCAST_STRESS_SKIP_SCHEME=runs "$vx/bin/vx_stress_gpu_test" \
       --gtest_color=no --gtest_brief=1 2>&1 | tail -6
   fi
   if command -v compute-sanitizer >/dev/null; then

@@ -518,6 +518,16 @@ TEST(RaySegments, ALoneFrameTakesFourPiecesWhereRaysEndSoonAndEightWhereTheyStay
     EXPECT_EQ(raySegmentsFor(1024 * 1024, false), 1);
 }
 
+// setSampleBatching(std::nullopt)'s choice (sampleBatchingFor): batches with the hardware sampler
+// outside the fused walk, one sample at a time in it and with the software sampler, as measured.
+// Host only: runs without a GPU.
+TEST(SampleBatching, BatchesGoWhereTheyWereMeasuredToPay) {
+    EXPECT_EQ(sampleBatchingFor(GpuSampler::Hardware, false), SampleBatching::Batched);
+    EXPECT_EQ(sampleBatchingFor(GpuSampler::Hardware, true), SampleBatching::Single);
+    EXPECT_EQ(sampleBatchingFor(GpuSampler::Software, false), SampleBatching::Single);
+    EXPECT_EQ(sampleBatchingFor(GpuSampler::Software, true), SampleBatching::Single);
+}
+
 TEST(CudaRenderer, BatchEqualsSingleFramesAndWritesEveryPixel) {
     VX_REQUIRE_GPU();
     const Volume v = test::makeCtLikeVolume({96, 100, 80});

@@ -11,7 +11,8 @@
 // distance from the software sampler is reported as a measurement. Exit status 0: no failure; 1:
 // some scene failed; 2: bad arguments; 3: the backend cannot run here (no GPU, built without CUDA).
 // VOXCAST_STRESS_SKIP_SCHEME=breadth-first selects the CUDA backend's breadth-first skipping,
-// VOXCAST_STRESS_SAMPLE_BATCHING=single its composite samples one at a time (default: batched).
+// VOXCAST_STRESS_SAMPLE_BATCHING=single or batched its composite samples one at a time or in
+// batches (default: the renderer's choice).
 
 #include <chrono>
 #include <cstdio>

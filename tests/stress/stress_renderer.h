@@ -23,6 +23,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -64,11 +65,13 @@ inline GpuSkipScheme stressSkipScheme() {
     if (e && !std::strcmp(e, "runs")) return GpuSkipScheme::Runs;
     return GpuSkipScheme::Fused;
 }
-/// VOXCAST_STRESS_SAMPLE_BATCHING=single: composite samples one at a time (SampleBatching);
-/// otherwise in batches, the CUDA renderer's default.
-inline SampleBatching stressSampleBatching() {
+/// VOXCAST_STRESS_SAMPLE_BATCHING=single or batched: composite samples one at a time or in
+/// batches (SampleBatching); otherwise the CUDA renderer's choice (sampleBatchingFor).
+inline std::optional<SampleBatching> stressSampleBatching() {
     const char* e = std::getenv("VOXCAST_STRESS_SAMPLE_BATCHING");
-    return e && !std::strcmp(e, "single") ? SampleBatching::Single : SampleBatching::Batched;
+    if (e && !std::strcmp(e, "single")) return SampleBatching::Single;
+    if (e && !std::strcmp(e, "batched")) return SampleBatching::Batched;
+    return std::nullopt;
 }
 #endif
 
@@ -80,7 +83,7 @@ inline std::string backendDescription(Backend b) {
            (stressSkipScheme() == GpuSkipScheme::BreadthFirst ? "breadth-first"
             : stressSkipScheme() == GpuSkipScheme::Runs       ? "runs"
                                                                : "fused") +
-           (stressSampleBatching() == SampleBatching::Single ? "; single samples)" : ")");
+           (!stressSampleBatching() ? ")" : *stressSampleBatching() == SampleBatching::Single ? "; single samples)" : "; batched samples)");
 #else
     return "cuda (not built)";
 #endif

@@ -19,6 +19,7 @@
 #include <cmath>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "vx/kernels/cpu_renderer.h"
@@ -133,6 +134,17 @@ inline int raySegmentsFor(std::int64_t rays, bool endsSoon) {
     return rays <= 3 * kLoneFrame ? 2 : 1;
 }
 
+/// setSampleBatching(std::nullopt)'s choice for a frame: batches where they were measured to pay
+/// (on the H100, sixteenth session), the hardware sampler's rays without a brick walk in their
+/// sampling loop — breadth-first and runs integration (2–9 % faster than one sample at a time on
+/// every preset, one frame or many), frames without skipping (11–20 %); one at a time for the
+/// hardware sampler's fused walk (`fusedWalk`: the fused scheme with skipping on; batches cost
+/// 4–10 % there) and for the software sampler (its eight loads a sample, twice in flight, cost
+/// 3–40 %).
+inline SampleBatching sampleBatchingFor(GpuSampler sampler, bool fusedWalk) {
+    return sampler == GpuSampler::Hardware && !fusedWalk ? SampleBatching::Batched : SampleBatching::Single;
+}
+
 class CudaRenderer {
 public:
     /// Uploads `volume` to GPU `device`. The volume must outlive the renderer. Throws
@@ -187,9 +199,9 @@ public:
     /// Chooses the tile order for later frames (default RowMajor).
     void setTileOrder(GpuTileOrder order);
     /// Chooses how rays evaluate their composite samples for later frames (frame_params.h,
-    /// SampleBatching; default Batched: 2–9 % faster than Single on every preset, one frame or
-    /// many, docs/BENCHMARKS.md, sixteenth session).
-    void setSampleBatching(SampleBatching batching);
+    /// SampleBatching); std::nullopt, the default: by the frame's sampler and walk
+    /// (sampleBatchingFor).
+    void setSampleBatching(std::optional<SampleBatching> batching);
     /// Chooses the ray kernels' block shape for later frames (default Tile).
     void setBlockShape(GpuBlockShape shape);
     /// Cuts each ray of the breadth-first (and runs) integration pass into this many pieces (1, 2, 4 or 8),

@@ -25,11 +25,11 @@ enum class IntegrationMode : int {
 /// How a ray evaluates its composite samples (CompositeMarcher::processRun): one at a time, or in
 /// batches of 2 (shaded) or 4 whose fetches and table reads are in flight together. The samples,
 /// their order and every bit of the image are the same either way. Batches keep more of a ray's
-/// fetches in flight, the more so along culled stretches; on the GPU they pay once the batch
-/// lives in registers (sixteenth session: 2–9 % faster on every preset and batch size; with the
-/// batch in local memory they had been up to 44 % slower). (A third way, culled stretches looked
-/// ahead 4 samples at a time, was measured 1.7–5× slower on the GPU and removed:
-/// docs/BENCHMARKS.md, thirteenth session.)
+/// fetches in flight, the more so along culled stretches; on the GPU they pay with the hardware
+/// sampler once the batch lives in registers, except in the fused walk (sampleBatchingFor,
+/// sixteenth session; with the batch in local memory they had been up to 44 % slower). (A third
+/// way, culled stretches looked ahead 4 samples at a time, was measured 1.7–5× slower on the GPU
+/// and removed: docs/BENCHMARKS.md, thirteenth session.)
 enum class SampleBatching : std::uint8_t { Single, Batched };
 
 /// The most pyramid levels a frame can carry.
@@ -111,8 +111,8 @@ struct FrameParams {
     int jitterSize = 0;
 
     /// How composite samples are evaluated: Batched is the CPU's (out-of-order cores overlap the
-    /// batch's chains) and the CUDA renderer's default; it sets its renderer's choice. The same
-    /// image either way.
+    /// batch's chains); the CUDA backend sets its renderer's choice (by default sampleBatchingFor).
+    /// The same image either way.
     SampleBatching sampleBatching = SampleBatching::Batched;
 
     /// Rays integrated in pieces (breadth_first.h, RunPiece): the samples a piece integrates
