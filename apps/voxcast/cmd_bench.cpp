@@ -500,6 +500,7 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
     vary(a.dependentLaunch, [](Variant& v, const std::string& x) { v.dependentLaunch = x; });
     vary(a.tablePrecision, [](Variant& v, const std::string& x) { v.tablePrecision = x; });
     vary(a.bricks, [](Variant& v, const std::string& x) { v.bricks = x; });
+    Variant firsts = variants.front();  // every option's first value
     const auto doesNotApply = [&](const Variant& v) {
         const bool fused = v.skip == "fused";
         // The software sampler always differentiates on the fly.
@@ -514,20 +515,8 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
     };
     variants.erase(std::remove_if(variants.begin(), variants.end(), doesNotApply), variants.end());
     if (variants.empty()) {  // the software sampler asked for the gradient volume only
-        Variant v;
-        v.skip = a.gpuSkip.front();
-        v.gradient = "on-the-fly";
-        v.tiles = a.tileOrder.front();
-        v.batching = a.sampleBatching.front();
-        v.segments = a.raySegments.front();
-        v.cull = a.cullTransparent.front();
-        v.blocks = a.blockShape.front();
-        v.readBack = a.readBack.front();
-        v.pieceRound = a.pieceRound.front();
-        v.dependentLaunch = a.dependentLaunch.front();
-        v.tablePrecision = a.tablePrecision.front();
-        v.bricks = a.bricks.front();
-        variants.push_back(v);
+        firsts.gradient = "on-the-fly";
+        variants.push_back(firsts);
     }
     for (std::size_t si = 0; si < scenes.size() * variants.size(); ++si) {
         const Scene& s = scenes[si / variants.size()];
@@ -737,7 +726,11 @@ Command addBenchCommand(CLI::App& app) {
             RenderOptions o;
             o.width = o.height = 1;
             o.brickSizes = brickSizesNamed(b);
-            validateRenderOptions(o);  // the sizes' own rules, before the volume loads
+            try {
+                validateRenderOptions(o);  // the sizes' own rules, before the volume loads
+            } catch (const std::invalid_argument& e) {
+                throw std::invalid_argument("--bricks " + b + ": " + e.what());
+            }
         }
         for (const int pr : a->pieceRound)
             if (!validPieceRound(pr))
