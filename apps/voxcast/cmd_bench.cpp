@@ -45,6 +45,7 @@ struct BenchArgs {
     std::vector<std::string> readBack{"mapped"};  ///< CUDA: how the images reach host memory
     std::vector<int> pieceRound{8};  ///< CUDA rays in pieces: samples between looks at the pieces in front (0: none)
     std::vector<std::string> dependentLaunch{"off"};  ///< CUDA breadth-first kernels started while the previous ends
+    std::vector<std::string> skipPasses{"per-level"};  ///< CUDA breadth-first skip passes: how they are launched
     std::vector<std::string> tablePrecision{"float"};  ///< CUDA hardware sampler's TF table textures
     std::vector<int> raySegments{1};  ///< CUDA breadth-first integration: pieces per ray (0: by the launch)
     /// The skip pyramid's brick sizes to measure, each "fine,…,coarse" (CUDA: each is measured; CPU: the first)
@@ -58,6 +59,7 @@ struct BenchArgs {
     double elevation = 0;
     float step = 0.5f, ert = 0.99f;
     bool skip = true, shade = true, preintegrate = true, sweep = false, bothShading = false;
+    bool batchesNoSkip = false;  ///< CUDA: also time each batch with skipping off (its skip speed-up)
 };
 
 // The CUDA variants' names on the command line (checked before anything loads).
@@ -66,6 +68,7 @@ const std::vector<std::string> kGradientNames{"on-the-fly", "volume"};
 const std::vector<std::string> kTileOrderNames{"row-major", "centre-first"};
 const std::vector<std::string> kSampleBatchingNames{"single", "batched", "auto"};
 const std::vector<std::string> kOnOffNames{"on", "off"};
+const std::vector<std::string> kSkipPassesNames{"per-level", "one-kernel", "in-integration"};
 const std::vector<std::string> kBlockShapeNames{"tile", "warp"};
 const std::vector<std::string> kReadBackNames{"copy", "mapped"};
 const std::vector<std::string> kTablePrecisionNames{"float", "half"};
@@ -82,6 +85,9 @@ void requireNames(const std::vector<std::string>& given, const std::vector<std::
 }
 GpuSkipScheme skipSchemeNamed(const std::string& n) {
     return n == "runs" ? GpuSkipScheme::Runs : n == "breadth-first" ? GpuSkipScheme::BreadthFirst : GpuSkipScheme::Fused;
+}
+GpuSkipPasses skipPassesNamed(const std::string& n) {
+    return n == "one-kernel" ? GpuSkipPasses::OneKernel : n == "in-integration" ? GpuSkipPasses::InIntegration : GpuSkipPasses::PerLevel;
 }
 GpuGradient gradientNamed(const std::string& n) { return n == "volume" ? GpuGradient::Volume : GpuGradient::OnTheFly; }
 GpuTileOrder tileOrderNamed(const std::string& n) {
@@ -335,6 +341,7 @@ json peerCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene>
     renderer.setBlockShape(blockShapeNamed(a.blockShape.front()));
     renderer.setPieceRound(a.pieceRound.front());
     renderer.setDependentLaunch(a.dependentLaunch.front() == "on");
+    renderer.setSkipPasses(skipPassesNamed(a.skipPasses.front()));
     renderer.setTablePrecision(tablePrecisionNamed(a.tablePrecision.front()));
     json scenesOut = json::array();
     std::vector<float> frame;
@@ -435,7 +442,8 @@ json peerCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene>
                 {"sampleBatching", a.sampleBatching.front()}, {"raySegments", a.raySegments.front()},
                 {"blockShape", a.blockShape.front()}, {"cullTransparent", a.cullTransparent.front()},
                 {"readBack", a.readBack}, {"pieceRound", a.pieceRound.front()},
-                {"dependentLaunch", a.dependentLaunch.front()}, {"tablePrecision", a.tablePrecision.front()},
+                {"dependentLaunch", a.dependentLaunch.front()}, {"skipPasses", a.skipPasses.front()},
+                {"tablePrecision", a.tablePrecision.front()},
                 {"image", "in place (finishBatchInPlace); copyOut and totalWithCopy: a copy into a vector after it"},
                 {"frame", "VTK world: voxel (i, j, k) at (i·sx, j·sy, k·sz)"}, {"scenes", scenesOut},
                 {"montage", {{"cols", cols}, {"rows", rows}, {"tf", scenes.front().tfName}, {"step", 0.5}, {"preintegrate", true}}}};
@@ -472,6 +480,7 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
         std::string readBack = "mapped";
         int pieceRound = 8;
         std::string dependentLaunch = "off";
+        std::string skipPasses = "per-level";
         std::string tablePrecision = "float";
         std::string bricks = "8,64";
     };
@@ -498,6 +507,7 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
     vary(a.readBack, [](Variant& v, const std::string& x) { v.readBack = x; });
     vary(a.pieceRound, [](Variant& v, int x) { v.pieceRound = x; });
     vary(a.dependentLaunch, [](Variant& v, const std::string& x) { v.dependentLaunch = x; });
+    vary(a.skipPasses, [](Variant& v, const std::string& x) { v.skipPasses = x; });
     vary(a.tablePrecision, [](Variant& v, const std::string& x) { v.tablePrecision = x; });
     vary(a.bricks, [](Variant& v, const std::string& x) { v.bricks = x; });
     Variant firsts = variants.front();  // every option's first value
@@ -506,10 +516,12 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
         // The software sampler always differentiates on the fly.
         if (sampler == GpuSampler::Software && v.gradient != "on-the-fly") return true;
         // Pieces of rays apply to the breadth-first (and runs) integration pass only; rounds, to
-        // rays in pieces only; dependent launches, to the breadth-first kernels only.
+        // rays in pieces only; dependent launches and how the skip passes run, to the breadth-first
+        // kernels only.
         if (fused && v.segments != a.raySegments.front()) return true;
         if ((fused || v.segments == 1) && v.pieceRound != a.pieceRound.front()) return true;
         if (fused && v.dependentLaunch != a.dependentLaunch.front()) return true;
+        if (fused && v.skipPasses != a.skipPasses.front()) return true;
         // Table textures, to the hardware sampler only.
         return sampler != GpuSampler::Hardware && v.tablePrecision != a.tablePrecision.front();
     };
@@ -530,6 +542,7 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
         renderer.setReadBack(readBackNamed(variant.readBack));
         renderer.setPieceRound(variant.pieceRound);
         renderer.setDependentLaunch(variant.dependentLaunch == "on");
+        renderer.setSkipPasses(skipPassesNamed(variant.skipPasses));
         renderer.setTablePrecision(tablePrecisionNamed(variant.tablePrecision));
         BenchArgs va = a;  // the variant's render options
         va.cullTransparent = {variant.cull};
@@ -565,6 +578,7 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
                    {"sampleBatching", variant.batching}, {"raySegments", variant.segments},
                    {"cullTransparent", variant.cull}, {"blockShape", variant.blocks}, {"readBack", variant.readBack},
                    {"pieceRound", variant.pieceRound}, {"dependentLaunch", variant.dependentLaunch},
+                   {"skipPasses", variant.skipPasses},
                    {"tablePrecision", variant.tablePrecision}, {"bricks", brickSizesNamed(variant.bricks)}};
         entry["skip"] = measure(true);
         entry["noSkip"] = measure(false);
@@ -573,19 +587,32 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
         for (int B : a.batches) {
             if (B < 1 || B > 256) throw std::invalid_argument("--batch sizes must be within 1…256");
             std::vector<std::vector<std::uint8_t>> rgba8;
+            // Kernel ms per frame (median) and frames per second of B frames a launch.
+            auto timeBatches = [&](bool skip, std::vector<double>& perFrame, std::vector<double>& fps) {
+                BenchArgs b = va;
+                b.skip = skip;
+                for (int rep = 0; rep < std::max(3, a.views / B); ++rep) {
+                    std::vector<RenderOptions> frames;
+                    for (int k = 0; k < B; ++k)
+                        frames.push_back(orbitOptions(b, volume, mode, s.shade, 360.0 * ((rep * B + k) % a.views) / a.views, w, h));
+                    GpuFrameTimes t;
+                    renderer.renderBatch(frames, s.tf, rgba8, sampler, &t);
+                    if (rep == 0) continue;  // warm-up
+                    perFrame.push_back(t.kernelMs / B);
+                    fps.push_back(1000.0 * B / t.totalMs);
+                }
+            };
             std::vector<double> perFrame, fps;
-            for (int rep = 0; rep < std::max(3, a.views / B); ++rep) {
-                std::vector<RenderOptions> frames;
-                for (int k = 0; k < B; ++k)
-                    frames.push_back(orbitOptions(va, volume, mode, s.shade, 360.0 * ((rep * B + k) % a.views) / a.views, w, h));
-                GpuFrameTimes t;
-                renderer.renderBatch(frames, s.tf, rgba8, sampler, &t);
-                if (rep == 0) continue;  // warm-up
-                perFrame.push_back(t.kernelMs / B);
-                fps.push_back(1000.0 * B / t.totalMs);
+            timeBatches(va.skip, perFrame, fps);
+            json batch{{"frames", B}, {"kernelPerFrameMedianMs", quantile(perFrame, 0.5)},
+                       {"framesPerSecond", quantile(fps, 0.5)}};
+            if (a.batchesNoSkip && va.skip) {
+                std::vector<double> noSkipPerFrame, noSkipFps;
+                timeBatches(false, noSkipPerFrame, noSkipFps);
+                batch["noSkipKernelPerFrameMedianMs"] = quantile(noSkipPerFrame, 0.5);
+                batch["skipSpeedup"] = quantile(noSkipPerFrame, 0.5) / quantile(perFrame, 0.5);
             }
-            batches.push_back({{"frames", B}, {"kernelPerFrameMedianMs", quantile(perFrame, 0.5)},
-                               {"framesPerSecond", quantile(fps, 0.5)}});
+            batches.push_back(batch);
         }
         entry["batches"] = batches;
         // A TF edit: the next frame's host preparation and uploads, beyond an unchanged frame's.
@@ -656,6 +683,8 @@ Command addBenchCommand(CLI::App& app) {
     cmd->add_option("--device", a->device, "CUDA device index")->capture_default_str();
     cmd->add_option("--batch", a->batches, "CUDA: frames per launch to measure (frames per second per GPU)")
         ->capture_default_str();
+    cmd->add_flag("--batches-no-skip", a->batchesNoSkip,
+                  "CUDA: also time each batch with skipping off, for the skip speed-up at that batch size");
     cmd->add_option("--gpu-skip", a->gpuSkip, "CUDA skipping schemes to measure: fused, breadth-first (TR §4.2), runs (its passes keeping the gaps)")
         ->capture_default_str();
     cmd->add_option("--gradient", a->gradient,
@@ -685,6 +714,11 @@ Command addBenchCommand(CLI::App& app) {
     cmd->add_option("--dependent-launch", a->dependentLaunch,
                     "CUDA breadth-first kernels, each started while the one before it ends (Hopper's programmatic "
                     "dependent launch), to measure: off, on (on: the skip passes' time is not measured)")
+        ->capture_default_str();
+    cmd->add_option("--skip-passes", a->skipPasses,
+                    "CUDA breadth-first (and runs) skip passes to measure: per-level (the TR's, a kernel a pyramid "
+                    "level), one-kernel (every level in one kernel), in-integration (run by the integration "
+                    "kernel itself; the passes' time is then not measured)")
         ->capture_default_str();
     cmd->add_option("--table-precision", a->tablePrecision,
                     "CUDA hardware sampler's TF table textures to measure: float, half (half floats)")
@@ -721,6 +755,7 @@ Command addBenchCommand(CLI::App& app) {
         requireNames(a->blockShape, kBlockShapeNames, "--block-shape");
         requireNames(a->readBack, kReadBackNames, "--read-back");
         requireNames(a->dependentLaunch, kOnOffNames, "--dependent-launch");
+        requireNames(a->skipPasses, kSkipPassesNames, "--skip-passes");
         requireNames(a->tablePrecision, kTablePrecisionNames, "--table-precision");
         for (const std::string& b : a->bricks) {
             RenderOptions o;

@@ -171,6 +171,19 @@ __global__ void __launch_bounds__(kTileThreads, kRayThreadsPerSm / kTileThreads)
     intervals[r.pixel] = iv;
 }
 
+/// Every skip pass of the breadth-first or runs scheme in one launch (breadth_first.h,
+/// skipPasses; GpuSkipPasses::OneKernel): each thread sets up its ray once and takes it through
+/// every level, its interval in registers, writing only its runs.
+template <class Real>
+__global__ void __launch_bounds__(kTileThreads, kRayThreadsPerSm / kTileThreads)
+    skipPassesKernel(const FrameParams* __restrict__ frames, TileMap tiles, bool keepGaps, SampleRuns* runs) {
+    allowNextKernel();
+    PassRay r;
+    if (!passRay(frames, tiles, r)) return;
+    waitForPreviousKernel();  // the runs of the launch before, which this one overwrites
+    skipPasses<Real>(r.x, r.y, *r.fp, keepGaps, &runs[r.pixel]);
+}
+
 /// The runs scheme's last pass (breadth_first.h, runsPass): the finest level walked over what the
 /// coarse passes left (with one level, over the clipped rays), each ray's samples kept as runs.
 template <class Real>
@@ -184,26 +197,49 @@ __global__ void __launch_bounds__(kTileThreads, kRayThreadsPerSm / kTileThreads)
     runsPass<Real>(r.x, r.y, *r.fp, r.fp->numSkipLevels > 1 ? &intervals[r.pixel] : nullptr, &runs[r.pixel]);
 }
 
+/// skipPasses as a call of its own: inlined, its registers would join the integration loop's
+/// (more spills in the loop, ptxas -v).
+template <class Real>
+__device__ __noinline__ void ownSkipPasses(int x, int y, const FrameParams& fp, bool keepGaps, SampleRuns* runs) {
+    skipPasses<Real>(x, y, fp, keepGaps, runs);
+}
+
+/// Where the integration kernel finds its rays' runs: written by the skip kernels before it, or
+/// (GpuSkipPasses::InIntegration) made by its own skip passes, the TR's or the runs scheme's.
+enum class RunsFrom : int { SkipKernels, OwnPasses, OwnRunsPasses };
+
 /// Breadth-first skipping: the integration pass over the runs the passes left (composite only),
 /// each ray in kSegments pieces on neighbouring lanes (RunPiece, breadth_first.h), round by round
 /// as integratePieces runs them on the host: after each round (FrameParams::pieceRound samples)
 /// one ballot tells every lane whether a piece in front of its own, on the same ray, has
-/// terminated, and if so it stops.
+/// terminated, and if so it stops. With its own passes, each ray's first lane runs them into the
+/// block's shared memory (a ray's lanes are one warp's), and its pieces read the runs there.
 template <class Sampler, class Config, bool kRgba8, int kSegments>
 __global__ void __launch_bounds__(kTileThreads* kSegments,
                                   kRayThreadsPerSm / (kTileThreads * kSegments))
     integrateRunsKernel(const FrameParams* __restrict__ frames, Sampler sampler, TileMap tiles,
-                        const SampleRuns* __restrict__ runs, void* out, unsigned long long* counters) {
+                        const SampleRuns* __restrict__ runs, RunsFrom from, void* out,
+                        unsigned long long* counters) {
     using Real = typename Config::Real;
     using Piece = RunPiece<Sampler, typename Config::Tf, typename Config::Shade, Real>;
+    __shared__ SampleRuns ownRuns[kTileThreads];  // one per ray of the block
     const int frame = int(blockIdx.z);
     const FrameParams& fp = frames[frame];
     int x, y, segment;
     tiles.pixel<kSegments>(x, y, segment);
     const bool inside = x < fp.width && y < fp.height;
     const std::int64_t pixel = std::int64_t(frame) * fp.width * fp.height + y * fp.width + x;
-    waitForPreviousKernel();  // the last pass's runs
-    Piece piece = Piece::start(x, y, fp, sampler, inside ? &runs[pixel] : nullptr, segment, kSegments);
+    const SampleRuns* rayRuns = nullptr;
+    if (from == RunsFrom::SkipKernels) {
+        waitForPreviousKernel();  // the last pass's runs
+        if (inside) rayRuns = &runs[pixel];
+    } else {
+        SampleRuns* mine = &ownRuns[int(threadIdx.y) * kTileX + int(threadIdx.x) / kSegments];
+        if (inside && segment == 0) ownSkipPasses<Real>(x, y, fp, from == RunsFrom::OwnRunsPasses, mine);
+        __syncwarp();
+        if (inside) rayRuns = mine;
+    }
+    Piece piece = Piece::start(x, y, fp, sampler, rayRuns, segment, kSegments);
     if constexpr (kSegments == 1) {
         piece.advance(Piece::kWholePiece);
     } else {
@@ -316,6 +352,7 @@ struct CudaRenderer::Impl {
     GpuBlockShape blockShape = GpuBlockShape::Tile;
     int raySegments = 1;  // setRaySegments: 1, 2, 4, 8, or 0 (by the launch, raySegmentsFor)
     bool dependentLaunch = false;  // setDependentLaunch
+    GpuSkipPasses skipPasses = GpuSkipPasses::PerLevel;  // setSkipPasses
     GpuTablePrecision tablePrecision = GpuTablePrecision::Float;  // setTablePrecision
 
     bool launchEndsRaysSoon = false;  ///< a frame prepared since beginFrames has a TF that endsRaysSoon
@@ -327,6 +364,7 @@ struct CudaRenderer::Impl {
     DeviceBuffer tileOrderBuffer;                  ///< the centre-first permutation of the tiles
     std::array<int, 2> tileOrderFor{0, 0};        ///< the frame size it was built for
     bool usedBreadthFirst = false;  ///< the last launch ran the breadth-first passes
+    bool skipPassesTimed = false;   ///< ... in kernels of their own, timed up to skipDone
     DeviceBuffer intervals;         ///< RayInterval per pixel per frame (breadth-first)
     DeviceBuffer sampleRuns;        ///< SampleRuns per pixel per frame (breadth-first)
     GpuGradient gradientSource = GpuGradient::OnTheFly;
@@ -578,7 +616,7 @@ struct CudaRenderer::Impl {
         VX_CUDA_CHECK(cudaEventElapsedTime(&ms, stop, readBackDone));
         t.readBackMs = double(ms);
         t.skipPassMs = 0.0;
-        if (usedBreadthFirst && !dependentLaunch) {  // with dependent launches, not measured
+        if (skipPassesTimed) {
             VX_CUDA_CHECK(cudaEventElapsedTime(&ms, start, skipDone));
             t.skipPassMs = double(ms);
         }
@@ -596,32 +634,48 @@ struct CudaRenderer::Impl {
         const dim3 grid(gridX, 1, unsigned(count));
         const FrameParams* df = frames.get<FrameParams>();
         usedBreadthFirst = false;
+        skipPassesTimed = false;
         if constexpr (C::Mode::kComposite) {  // the scalar modes' skipping rules follow the running value
             if (skipScheme != GpuSkipScheme::Fused && first.numSkipLevels > 0) {
                 usedBreadthFirst = true;
                 const std::size_t rays = std::size_t(first.width) * std::size_t(first.height) * std::size_t(count);
-                intervals.resize(sizeof(RayInterval<Real>) * rays);
-                sampleRuns.resize(sizeof(SampleRuns) * rays);
-                auto* iv = intervals.get<RayInterval<Real>>();
-                auto* runs = sampleRuns.get<SampleRuns>();
                 // The TR's scheme tightens on every level, the last pass writing one run a ray;
                 // the runs scheme tightens on the coarse levels and walks the finest (runsPass).
                 const bool keepGaps = skipScheme == GpuSkipScheme::Runs;
-                const int last = first.numSkipLevels - 1;
-                // Each kernel after the first may start while the one before it ends (setDependentLaunch).
-                for (int l = 0; l < (keepGaps ? last : last + 1); ++l) {
-                    launchKernel(tightenKernel<Real>, grid, block, l > 0, df, l, tiles, iv,
-                                 !keepGaps && l == last ? runs : nullptr);
+                const bool ownPasses = skipPasses == GpuSkipPasses::InIntegration;
+                const RunsFrom from = !ownPasses ? RunsFrom::SkipKernels
+                                      : keepGaps ? RunsFrom::OwnRunsPasses
+                                                 : RunsFrom::OwnPasses;
+                SampleRuns* runs = nullptr;  // in global memory, unless the integration kernel makes them
+                if (!ownPasses) {
+                    sampleRuns.resize(sizeof(SampleRuns) * rays);
+                    runs = sampleRuns.get<SampleRuns>();
                 }
-                if (keepGaps) launchKernel(runsKernel<Real>, grid, block, last > 0, df, tiles, iv, runs);
-                // An event between two kernels would keep the second from starting early.
-                if (!dependentLaunch) VX_CUDA_CHECK(cudaEventRecord(skipDone, stream));
+                if (skipPasses == GpuSkipPasses::OneKernel) {
+                    launchKernel(skipPassesKernel<Real>, grid, block, false, df, tiles, keepGaps, runs);
+                } else if (skipPasses == GpuSkipPasses::PerLevel) {
+                    intervals.resize(sizeof(RayInterval<Real>) * rays);
+                    auto* iv = intervals.get<RayInterval<Real>>();
+                    const int last = first.numSkipLevels - 1;
+                    // Each kernel after the first may start while the one before it ends (setDependentLaunch).
+                    for (int l = 0; l < (keepGaps ? last : last + 1); ++l) {
+                        launchKernel(tightenKernel<Real>, grid, block, l > 0, df, l, tiles, iv,
+                                     !keepGaps && l == last ? runs : nullptr);
+                    }
+                    if (keepGaps) launchKernel(runsKernel<Real>, grid, block, last > 0, df, tiles, iv, runs);
+                }
+                // An event between two kernels would keep the second from starting early: with
+                // dependent launches the passes are not timed.
+                skipPassesTimed = !ownPasses && !dependentLaunch;
+                if (skipPassesTimed) VX_CUDA_CHECK(cudaEventRecord(skipDone, stream));
                 const int segments = segmentsForLaunch(std::int64_t(count) * first.width * first.height);
                 TileMap pieceTiles = tiles;
                 unsigned pieceGridX = 0;
                 const dim3 pieces = blocksFor(segments, pieceTiles, pieceGridX, tileCount);
                 const dim3 pieceGrid(pieceGridX, 1, unsigned(count));
-                auto integrate = [&](auto kernel) { launchKernel(kernel, pieceGrid, pieces, true, df, s, pieceTiles, runs, out, ctr); };
+                auto integrate = [&](auto kernel) {
+                    launchKernel(kernel, pieceGrid, pieces, !ownPasses, df, s, pieceTiles, runs, from, out, ctr);
+                };
                 switch (segments) {
                     case 1: integrate(integrateRunsKernel<Sampler, C, kRgba8, 1>); break;
                     case 2: integrate(integrateRunsKernel<Sampler, C, kRgba8, 2>); break;
@@ -835,10 +889,11 @@ void CudaRenderer::setPieceRound(int samples) {
 }
 void CudaRenderer::setBlockShape(GpuBlockShape shape) { mImpl->blockShape = shape; }
 void CudaRenderer::setDependentLaunch(bool on) { mImpl->dependentLaunch = on; }
+void CudaRenderer::setSkipPasses(GpuSkipPasses passes) { mImpl->skipPasses = passes; }
 void CudaRenderer::setTablePrecision(GpuTablePrecision precision) { mImpl->tablePrecision = precision; }
 void CudaRenderer::setRaySegments(int segments) {
     if (!validRaySegments(segments))
-        throw std::invalid_argument("ray segments: 1, 2, 4, 8, or 0 (by the launch's frame count), not " +
+        throw std::invalid_argument("ray segments: 1, 2, 4, 8, or 0 (by the launch: its rays and TFs), not " +
                                     std::to_string(segments));
     mImpl->raySegments = segments;
 }

@@ -51,11 +51,8 @@ FrameParams laneFrame(const Volume& v, CpuRenderer& cpu, const TransferFunction&
 
 /// The samples the TR's breadth-first passes leave pixel (px, py) to integrate.
 SampleRuns runsOf(int px, int py, const FrameParams& fp) {
-    RayInterval<float> iv;
     SampleRuns runs;
-    const int last = fp.numSkipLevels - 1;
-    for (int l = 0; l < last; ++l) tightenPass(px, py, fp, l, iv);
-    tightenPass(px, py, fp, last, iv, &runs);
+    skipPasses<float>(px, py, fp, false, &runs);
     return runs;
 }
 

@@ -391,6 +391,68 @@ TEST(CudaRenderer, DependentLaunchesDoNotChangeTheImage) {
     gpu.setDependentLaunch(false);
 }
 
+// However the skip passes run — a kernel a level (the TR's), every level in one kernel
+// (skipPasses), or in the integration kernel itself — they make the same runs, so the same bits
+// and samples: with one, two and three levels, pieces, batches, and dependent launches on.
+TEST(CudaRenderer, SkipPassesRunAnyWayGiveTheSameImage) {
+    VX_REQUIRE_GPU();
+    const Volume v = test::makeCtLikeVolume({96, 100, 80});
+    CudaRenderer gpu(v);
+    gpu.setPoisonOutput(true);
+    gpu.setReadBack(GpuReadBack::Copy);
+    const GpuCase c{"", IntegrationMode::Composite, true, true, true, false, false};
+    const TransferFunction tf = tfFor(c.mode);
+    for (const std::vector<int>& bricks : {std::vector<int>{8}, std::vector<int>{8, 64}, std::vector<int>{4, 16, 64}}) {
+        std::vector<RenderOptions> frames;
+        for (int k = 0; k < 3; ++k) {
+            frames.push_back(optionsFor(c, v, 100, 70, {50.0 * k + 10, 15, 1.2}));
+            frames.back().brickSizes = bricks;
+        }
+        for (GpuSkipScheme scheme : {GpuSkipScheme::BreadthFirst, GpuSkipScheme::Runs})
+            for (GpuSampler sampler : {GpuSampler::Software, GpuSampler::Hardware})
+                for (int segments : {1, 4})
+                    for (bool dependent : {false, true}) {
+                        gpu.setSkipScheme(scheme);
+                        gpu.setRaySegments(segments);
+                        gpu.setDependentLaunch(dependent);
+                        std::vector<float> base;
+                        std::vector<std::vector<std::uint8_t>> batchBase;
+                        RenderStats baseStats;
+                        gpu.setSkipPasses(GpuSkipPasses::PerLevel);
+                        gpu.render(frames[0], tf, base, sampler, nullptr, &baseStats);
+                        gpu.renderBatch(frames, tf, batchBase, sampler);
+                        const std::string name = "levels " + std::to_string(bricks.size()) + " scheme " +
+                                                 std::to_string(int(scheme)) + " sampler " + std::to_string(int(sampler)) +
+                                                 " pieces " + std::to_string(segments) + " dependent " +
+                                                 std::to_string(int(dependent));
+                        EXPECT_GT(baseStats.samplesSkipped, 0u) << name << ": the case skips nothing";
+                        for (GpuSkipPasses passes : {GpuSkipPasses::OneKernel, GpuSkipPasses::InIntegration}) {
+                            const std::string named = name + " passes " + std::to_string(int(passes));
+                            std::vector<float> other;
+                            std::vector<std::vector<std::uint8_t>> batchOther;
+                            RenderStats otherStats;
+                            GpuFrameTimes times;
+                            gpu.setSkipPasses(passes);
+                            gpu.render(frames[0], tf, other, sampler, &times, &otherStats);
+                            gpu.renderBatch(frames, tf, batchOther, sampler);
+                            ASSERT_TRUE(allFinite(other)) << "unwritten (poisoned) pixels, " << named;
+                            EXPECT_EQ(std::memcmp(base.data(), other.data(), base.size() * sizeof(float)), 0) << named;
+                            EXPECT_EQ(batchBase, batchOther) << named;
+                            EXPECT_EQ(baseStats.samplesTaken, otherStats.samplesTaken) << named;
+                            EXPECT_EQ(baseStats.samplesSkipped, otherStats.samplesSkipped) << named;
+                            if (passes == GpuSkipPasses::OneKernel && !dependent) {
+                                EXPECT_GT(times.skipPassMs, 0.0) << named;
+                            }
+                            if (passes == GpuSkipPasses::InIntegration) {
+                                EXPECT_EQ(times.skipPassMs, 0.0) << named;
+                            }
+                        }
+                    }
+    }
+    gpu.setSkipPasses(GpuSkipPasses::PerLevel);
+    gpu.setDependentLaunch(false);
+}
+
 TEST(CudaRenderer, SampleBatchingDoesNotChangeTheImage) {
     VX_REQUIRE_GPU();
     const Volume v = test::makeCtLikeVolume({96, 100, 80});

@@ -73,6 +73,14 @@ inline std::optional<SampleBatching> stressSampleBatching() {
     if (e && !std::strcmp(e, "batched")) return SampleBatching::Batched;
     return std::nullopt;
 }
+/// VOXCAST_STRESS_SKIP_PASSES=one-kernel or in-integration: how the breadth-first (and runs)
+/// skip passes run (GpuSkipPasses); otherwise the TR's kernel a level.
+inline GpuSkipPasses stressSkipPasses() {
+    const char* e = std::getenv("VOXCAST_STRESS_SKIP_PASSES");
+    if (e && !std::strcmp(e, "one-kernel")) return GpuSkipPasses::OneKernel;
+    if (e && !std::strcmp(e, "in-integration")) return GpuSkipPasses::InIntegration;
+    return GpuSkipPasses::PerLevel;
+}
 #endif
 
 /// A line naming the backend (and, on the GPU, the sampler and skipping scheme) for logs.
@@ -83,6 +91,9 @@ inline std::string backendDescription(Backend b) {
            (stressSkipScheme() == GpuSkipScheme::BreadthFirst ? "breadth-first"
             : stressSkipScheme() == GpuSkipScheme::Runs       ? "runs"
                                                                : "fused") +
+           (stressSkipPasses() == GpuSkipPasses::OneKernel       ? "; passes in one kernel"
+            : stressSkipPasses() == GpuSkipPasses::InIntegration ? "; passes in the integration kernel"
+                                                                 : "") +
            (!stressSampleBatching() ? ")" : *stressSampleBatching() == SampleBatching::Single ? "; single samples)" : "; batched samples)");
 #else
     return "cuda (not built)";
@@ -136,6 +147,7 @@ public:
         mGpu->setPoisonOutput(true);
         mGpu->setSkipScheme(stressSkipScheme());
         mGpu->setSampleBatching(stressSampleBatching());
+        mGpu->setSkipPasses(stressSkipPasses());
 #else
         throw std::runtime_error("the stress suite was built without the CUDA backend");
 #endif

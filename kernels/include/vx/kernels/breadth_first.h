@@ -54,9 +54,8 @@ VX_HOSTDEV inline RayInterval<Real> clippedInterval(const RaySetup<Real>& s) {
 /// from the clipped ray; later passes tighten what the previous one left. `runs` (the last pass
 /// of the TR's scheme): also writes the samples of the tightened interval, as one run.
 template <class Real>
-VX_HOSTDEV inline void tightenPass(int px, int py, const FrameParams& fp, int level,
+VX_HOSTDEV inline void tightenPass(const RaySetup<Real>& s, const FrameParams& fp, int level,
                                    RayInterval<Real>& iv, SampleRuns* runs = nullptr) {
-    const RaySetup<Real> s = setupRay<Real>(px, py, fp);
     if (level == 0) iv = clippedInterval(s);
     if (iv.state == RayInterval<Real>::kOpen &&
         !tightenInterval(s.ray, fp.skipLevels[level], iv.t0, iv.t1, s.grid.step, s.exponent,
@@ -79,6 +78,13 @@ VX_HOSTDEV inline void tightenPass(int px, int py, const FrameParams& fp, int le
     }
 }
 
+/// tightenPass for pixel (px, py), its ray set up here (one pass a launch).
+template <class Real>
+VX_HOSTDEV inline void tightenPass(int px, int py, const FrameParams& fp, int level,
+                                   RayInterval<Real>& iv, SampleRuns* runs = nullptr) {
+    tightenPass(setupRay<Real>(px, py, fp), fp, level, iv, runs);
+}
+
 // ---- Runs: breadth-first passes whose last one keeps the gaps ----------------------------------
 //
 // The TR's passes leave one interval per ray, from its first to its last non-transparent brick of
@@ -96,9 +102,8 @@ VX_HOSTDEV inline void tightenPass(int px, int py, const FrameParams& fp, int le
 /// passes left in `coarse` (null with one level: the clipped interval), as marchRay's fused walk
 /// walks it, writing the samples it takes to `runs`.
 template <class Real>
-VX_HOSTDEV inline void runsPass(int px, int py, const FrameParams& fp, const RayInterval<Real>* coarse,
+VX_HOSTDEV inline void runsPass(const RaySetup<Real>& s, const FrameParams& fp, const RayInterval<Real>* coarse,
                                 SampleRuns* runs) {
-    const RaySetup<Real> s = setupRay<Real>(px, py, fp);
     const RayInterval<Real> iv = coarse != nullptr ? *coarse : clippedInterval(s);
     int n = 0;  // runs written; the current one is [b, e), open while e > b
     int b = 0, e = 0;
@@ -180,6 +185,30 @@ VX_HOSTDEV inline void runsPass(int px, int py, const FrameParams& fp, const Ray
         ++n;
     }
     runs->count = n;
+}
+
+/// runsPass for pixel (px, py), its ray set up here (one pass a launch).
+template <class Real>
+VX_HOSTDEV inline void runsPass(int px, int py, const FrameParams& fp, const RayInterval<Real>* coarse,
+                                SampleRuns* runs) {
+    runsPass(setupRay<Real>(px, py, fp), fp, coarse, runs);
+}
+
+/// Every skip pass of pixel (px, py) in turn, the ray set up once: the coarse levels tightened,
+/// then the finest tightened (the TR's scheme, `keepGaps` false) or walked for its runs (the runs
+/// scheme), the ray's samples written to `runs`. The same intervals and runs as the passes run
+/// one launch a level (GpuSkipPasses: the CUDA backend can run this in one kernel instead).
+template <class Real>
+VX_HOSTDEV inline void skipPasses(int px, int py, const FrameParams& fp, bool keepGaps, SampleRuns* runs) {
+    const RaySetup<Real> s = setupRay<Real>(px, py, fp);
+    RayInterval<Real> iv;
+    const int last = fp.numSkipLevels - 1;
+    for (int l = 0; l < last; ++l) tightenPass(s, fp, l, iv);
+    if (keepGaps) {
+        runsPass(s, fp, last > 0 ? &iv : nullptr, runs);
+    } else {
+        tightenPass(s, fp, last, iv, runs);
+    }
 }
 
 /// The most pieces a ray is cut into (CudaRenderer::setRaySegments).
@@ -356,15 +385,8 @@ VX_HOSTDEV inline PixelStats renderPixelBreadthFirst(int i, const FrameParams& f
     } else {
         if (fp.numSkipLevels == 0) return renderPixel<Sampler, Tf, Mode, Shade, Real>(i, fp, sample, rgba);
         const int px = i % fp.width, py = i / fp.width;
-        RayInterval<Real> iv;
         SampleRuns sr;
-        const int last = fp.numSkipLevels - 1;
-        for (int l = 0; l < last; ++l) tightenPass(px, py, fp, l, iv);
-        if (runs) {
-            runsPass(px, py, fp, last > 0 ? &iv : nullptr, &sr);
-        } else {
-            tightenPass(px, py, fp, last, iv, &sr);
-        }
+        skipPasses<Real>(px, py, fp, runs, &sr);
         if (runCount) *runCount = sr.count;
         Vec4<Real> whole;
         const PixelStats stats = integratePieces<Sampler, Tf, Shade, Real>(px, py, fp, sample, &sr, segments, whole);

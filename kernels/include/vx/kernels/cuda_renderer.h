@@ -59,6 +59,16 @@ struct GpuFrameTimes {
 /// which is faster.
 enum class GpuSkipScheme { Fused, BreadthFirst, Runs };
 
+/// How the breadth-first (and runs) scheme's skip passes run. PerLevel (TR §4.2): a kernel a
+/// pyramid level over every ray, then the integration kernel. OneKernel: one kernel, each thread
+/// taking its ray through every level in turn (breadth_first.h, skipPasses): a launch and a ray
+/// set-up a level fewer, no interval written and read back between levels. InIntegration: no
+/// skip kernel; each ray's first thread in the integration kernel runs skipPasses into the block's
+/// shared memory and the ray's pieces integrate from there: no barrier between the passes and the
+/// integration of a frame, and no runs in global memory (GpuFrameTimes::skipPassMs is then 0:
+/// the passes are no kernel of their own).
+enum class GpuSkipPasses { PerLevel, OneKernel, InIntegration };
+
 /// Where shading's gradient comes from with the hardware sampler: six texture taps per sample
 /// (central differences on the fly), or one fetch from a precomputed gradient volume (the per-voxel
 /// central differences, interpolated by the texture unit: the same gradient, since trilinear
@@ -222,6 +232,9 @@ public:
     /// what it wrote, so the images are the same. GpuFrameTimes::skipPassMs is then not measured
     /// (0): an event between the passes would keep them apart. Default off.
     void setDependentLaunch(bool on);
+    /// Chooses how the breadth-first (and runs) scheme's skip passes are launched for later frames
+    /// (GpuSkipPasses; default PerLevel, the TR's). The same runs either way, so the same images.
+    void setSkipPasses(GpuSkipPasses passes);
     /// Chooses the precision of the hardware sampler's TF table textures for later frames
     /// (default Float; Half is measured by the benchmark and bounded by the parity tests).
     void setTablePrecision(GpuTablePrecision precision);
