@@ -43,9 +43,9 @@ struct BenchArgs {
     std::vector<std::string> sampleBatching{"auto"};  ///< CUDA composite sample evaluation
     std::vector<std::string> blockShape{"tile"};  ///< CUDA ray kernels' blocks
     std::vector<std::string> readBack{"mapped"};  ///< CUDA: how the images reach host memory
-    std::vector<int> pieceRound{8};  ///< CUDA rays in pieces: samples between looks at the pieces in front (0: none)
+    std::vector<int> pieceRound{FrameParams{}.pieceRound};  ///< CUDA rays in pieces: samples between looks at the pieces in front (0: none)
     std::vector<std::string> dependentLaunch{"off"};  ///< CUDA breadth-first kernels started while the previous ends
-    std::vector<std::string> skipPasses{"per-level"};  ///< CUDA breadth-first skip passes: how they are launched
+    std::vector<std::string> skipPasses{"auto"};  ///< CUDA breadth-first skip passes: how they are launched
     std::vector<std::string> tablePrecision{"float"};  ///< CUDA hardware sampler's TF table textures
     std::vector<int> raySegments{1};  ///< CUDA breadth-first integration: pieces per ray (0: by the launch)
     /// The skip pyramid's brick sizes to measure, each "fine,…,coarse" (CUDA: each is measured; CPU: the first)
@@ -68,7 +68,7 @@ const std::vector<std::string> kGradientNames{"on-the-fly", "volume"};
 const std::vector<std::string> kTileOrderNames{"row-major", "centre-first"};
 const std::vector<std::string> kSampleBatchingNames{"single", "batched", "auto"};
 const std::vector<std::string> kOnOffNames{"on", "off"};
-const std::vector<std::string> kSkipPassesNames{"per-level", "one-kernel", "in-integration"};
+const std::vector<std::string> kSkipPassesNames{"auto", "per-level", "one-kernel", "in-integration"};
 const std::vector<std::string> kBlockShapeNames{"tile", "warp"};
 const std::vector<std::string> kReadBackNames{"copy", "mapped"};
 const std::vector<std::string> kTablePrecisionNames{"float", "half"};
@@ -86,7 +86,9 @@ void requireNames(const std::vector<std::string>& given, const std::vector<std::
 GpuSkipScheme skipSchemeNamed(const std::string& n) {
     return n == "runs" ? GpuSkipScheme::Runs : n == "breadth-first" ? GpuSkipScheme::BreadthFirst : GpuSkipScheme::Fused;
 }
-GpuSkipPasses skipPassesNamed(const std::string& n) {
+/// "auto": the renderer's choice by the launch (skipPassesFor).
+std::optional<GpuSkipPasses> skipPassesNamed(const std::string& n) {
+    if (n == "auto") return std::nullopt;
     return n == "one-kernel" ? GpuSkipPasses::OneKernel : n == "in-integration" ? GpuSkipPasses::InIntegration : GpuSkipPasses::PerLevel;
 }
 GpuGradient gradientNamed(const std::string& n) { return n == "volume" ? GpuGradient::Volume : GpuGradient::OnTheFly; }
@@ -478,9 +480,9 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
         std::string cull = "on";
         std::string blocks = "tile";
         std::string readBack = "mapped";
-        int pieceRound = 8;
+        int pieceRound = FrameParams{}.pieceRound;
         std::string dependentLaunch = "off";
-        std::string skipPasses = "per-level";
+        std::string skipPasses = "auto";
         std::string tablePrecision = "float";
         std::string bricks = "8,64";
     };
@@ -716,9 +718,9 @@ Command addBenchCommand(CLI::App& app) {
                     "dependent launch), to measure: off, on (on: the skip passes' time is not measured)")
         ->capture_default_str();
     cmd->add_option("--skip-passes", a->skipPasses,
-                    "CUDA breadth-first (and runs) skip passes to measure: per-level (the TR's, a kernel a pyramid "
-                    "level), one-kernel (every level in one kernel), in-integration (run by the integration "
-                    "kernel itself; the passes' time is then not measured)")
+                    "CUDA breadth-first (and runs) skip passes to measure: auto (by the launch's pieces), per-level "
+                    "(the TR's, a kernel a pyramid level), one-kernel (every level in one kernel), in-integration "
+                    "(run by the integration kernel itself; the passes' time is then not measured)")
         ->capture_default_str();
     cmd->add_option("--table-precision", a->tablePrecision,
                     "CUDA hardware sampler's TF table textures to measure: float, half (half floats)")

@@ -31,7 +31,7 @@ void CudaRenderer::setBlockShape(GpuBlockShape) {}
 void CudaRenderer::setRaySegments(int) {}
 void CudaRenderer::setPieceRound(int) {}
 void CudaRenderer::setDependentLaunch(bool) {}
-void CudaRenderer::setSkipPasses(GpuSkipPasses) {}
+void CudaRenderer::setSkipPasses(std::optional<GpuSkipPasses>) {}
 void CudaRenderer::setTablePrecision(GpuTablePrecision) {}
 
 }  // namespace vx

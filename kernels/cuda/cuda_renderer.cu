@@ -352,7 +352,7 @@ struct CudaRenderer::Impl {
     GpuBlockShape blockShape = GpuBlockShape::Tile;
     int raySegments = 1;  // setRaySegments: 1, 2, 4, 8, or 0 (by the launch, raySegmentsFor)
     bool dependentLaunch = false;  // setDependentLaunch
-    GpuSkipPasses skipPasses = GpuSkipPasses::PerLevel;  // setSkipPasses
+    std::optional<GpuSkipPasses> skipPasses;  // setSkipPasses; none: skipPassesFor
     GpuTablePrecision tablePrecision = GpuTablePrecision::Float;  // setTablePrecision
 
     bool launchEndsRaysSoon = false;  ///< a frame prepared since beginFrames has a TF that endsRaysSoon
@@ -642,7 +642,9 @@ struct CudaRenderer::Impl {
                 // The TR's scheme tightens on every level, the last pass writing one run a ray;
                 // the runs scheme tightens on the coarse levels and walks the finest (runsPass).
                 const bool keepGaps = skipScheme == GpuSkipScheme::Runs;
-                const bool ownPasses = skipPasses == GpuSkipPasses::InIntegration;
+                const int segments = segmentsForLaunch(std::int64_t(count) * first.width * first.height);
+                const GpuSkipPasses passes = skipPasses ? *skipPasses : skipPassesFor(segments);
+                const bool ownPasses = passes == GpuSkipPasses::InIntegration;
                 const RunsFrom from = !ownPasses ? RunsFrom::SkipKernels
                                       : keepGaps ? RunsFrom::OwnRunsPasses
                                                  : RunsFrom::OwnPasses;
@@ -651,9 +653,9 @@ struct CudaRenderer::Impl {
                     sampleRuns.resize(sizeof(SampleRuns) * rays);
                     runs = sampleRuns.get<SampleRuns>();
                 }
-                if (skipPasses == GpuSkipPasses::OneKernel) {
+                if (passes == GpuSkipPasses::OneKernel) {
                     launchKernel(skipPassesKernel<Real>, grid, block, false, df, tiles, keepGaps, runs);
-                } else if (skipPasses == GpuSkipPasses::PerLevel) {
+                } else if (passes == GpuSkipPasses::PerLevel) {
                     intervals.resize(sizeof(RayInterval<Real>) * rays);
                     auto* iv = intervals.get<RayInterval<Real>>();
                     const int last = first.numSkipLevels - 1;
@@ -668,7 +670,6 @@ struct CudaRenderer::Impl {
                 // dependent launches the passes are not timed.
                 skipPassesTimed = !ownPasses && !dependentLaunch;
                 if (skipPassesTimed) VX_CUDA_CHECK(cudaEventRecord(skipDone, stream));
-                const int segments = segmentsForLaunch(std::int64_t(count) * first.width * first.height);
                 TileMap pieceTiles = tiles;
                 unsigned pieceGridX = 0;
                 const dim3 pieces = blocksFor(segments, pieceTiles, pieceGridX, tileCount);
@@ -889,7 +890,7 @@ void CudaRenderer::setPieceRound(int samples) {
 }
 void CudaRenderer::setBlockShape(GpuBlockShape shape) { mImpl->blockShape = shape; }
 void CudaRenderer::setDependentLaunch(bool on) { mImpl->dependentLaunch = on; }
-void CudaRenderer::setSkipPasses(GpuSkipPasses passes) { mImpl->skipPasses = passes; }
+void CudaRenderer::setSkipPasses(std::optional<GpuSkipPasses> passes) { mImpl->skipPasses = passes; }
 void CudaRenderer::setTablePrecision(GpuTablePrecision precision) { mImpl->tablePrecision = precision; }
 void CudaRenderer::setRaySegments(int segments) {
     if (!validRaySegments(segments))

@@ -269,10 +269,11 @@ fi
 
 # Seventeenth session: how the breadth-first skip passes run (the TR's kernel a level, every
 # level in one kernel, or in the integration kernel itself), each with piece rounds of 8 and 32,
-# the server's frames.
+# the server's frames (SKIPPASSES_VARIANTS: other bench options instead), then the stability suite
+# with each way.
 if has skippasses; then
   echo "== skip passes per level, in one kernel, in the integration kernel: torso resampled along z to 512 slices (trilinear), stand-in presets"
-  server_ab skippasses "--skip-passes per-level one-kernel in-integration --piece-round 8 32" 'CudaRenderer.SkipPasses*'
+  server_ab skippasses "${SKIPPASSES_VARIANTS:---skip-passes per-level one-kernel in-integration --piece-round 8 32}" 'CudaRenderer.SkipPasses*'
   for passes in one-kernel in-integration; do
     for scheme in breadth-first runs; do
       echo "== the stability suite on the GPU, $scheme, skip passes $passes"

@@ -157,7 +157,8 @@ std::uint64_t estimateDeviceBytes(const DeviceSpec& spec, ScalarType type, std::
     // host copy count there). A GPU renderer keeps the tables of 2 · kMaxTfsPerBatch TFs, each
     // ≈ 8.2 MiB (the 512² pre-integrated table and its texture, the 1D table and its texture)
     // plus its classification, a byte and a float per 8³ brick (≤ voxelBytes / 128 with both levels).
-    // Its per-launch buffers (52 B a ray of a breadth-first launch, and the frames' output where it
+    // Its per-launch buffers (up to 52 B a ray of a breadth-first launch, none where the integration
+    // kernel runs the skip passes, and the frames' output where it
     // is read back rather than mapped, gpuMappedImages) depend on
     // the frames asked for, not the series: the device reports them as they grow (Ready::grown).
     const std::uint64_t tables = std::uint64_t(1) << 20;

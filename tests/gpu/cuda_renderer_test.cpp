@@ -158,43 +158,55 @@ TEST_P(CudaParity, BreadthFirstSkippingMatchesTheSharedPasses) {
     gpu.render(o, tf, fused, GpuSampler::Software, nullptr, &fusedStats);
     for (const GpuSkipScheme scheme : {GpuSkipScheme::BreadthFirst, GpuSkipScheme::Runs}) {
         // Whole rays, and rays in 4 and 8 pieces that stop behind a terminated piece round by
-        // round: the lanes' ballots give the host's rounds (integratePieces), sample for sample.
+        // round: the lanes' ballots give the host's rounds (integratePieces), sample for sample;
+        // the skip passes a kernel a level, in one kernel, and in the integration kernel.
         for (const int segments : {1, 4, 8}) {
-            const bool runs = scheme == GpuSkipScheme::Runs;
-            const std::string name = std::string(runs ? "runs" : "breadth-first") + ", pieces " + std::to_string(segments);
-            gpu.setSkipScheme(scheme);
-            gpu.setRaySegments(segments);
-            std::vector<float> host, device;
-            const RenderStats hs = test::renderBreadthFirst(v, cpu.prepareFrame(o, tf), o.float64, host, segments, runs);
-            RenderStats gs;
-            GpuFrameTimes t;
-            gpu.render(o, tf, device, GpuSampler::Software, &t, &gs);
-            ASSERT_TRUE(allFinite(device)) << name << ": unwritten (poisoned) or non-finite pixels";
-            const float worst = test::maxAbsDiff(device, host);
-            std::printf("[ gpu      ] %s %s: max |GPU - host passes| = %.3g, |GPU - skip off| = %.3g, "
-                        "|GPU - fused| = %.3g, skip passes %.3f of %.3f ms, samples %llu (fused %llu)\n",
-                        c.name, name.c_str(), double(worst), double(test::maxAbsDiff(device, off)),
-                        double(test::maxAbsDiff(device, fused)), t.skipPassMs, t.kernelMs,
-                        static_cast<unsigned long long>(gs.samplesTaken),
-                        static_cast<unsigned long long>(fusedStats.samplesTaken));
-            const float tolerance = c.float64 ? kSoftwareDoubleTolerance : kSoftwareFloatTolerance;
-            EXPECT_LE(worst, tolerance) << c.name << " " << name;
-            EXPECT_EQ(gs.samplesTaken, hs.samplesTaken) << name;
-            EXPECT_EQ(gs.samplesSkipped, hs.samplesSkipped) << name;
-            if (segments > 1) continue;  // pieces move the image by up to 1 − ert (RaySegments test)
-            EXPECT_LE(test::maxAbsDiff(device, off), 1.0f / 255.0f) << c.name << " " << name;
-            // The runs scheme takes the fused walk's samples (this volume leaves no ray more gaps than
-            // runs: breadth_first_test.cpp), so its image is the fused walk's up to the device's rounding.
-            if (runs && c.mode == IntegrationMode::Composite) {
-                EXPECT_LE(test::maxAbsDiff(device, fused), tolerance) << c.name;
-                EXPECT_EQ(gs.samplesTaken, fusedStats.samplesTaken) << c.name;
-            }
-            if (o.skip && c.mode == IntegrationMode::Composite) {
-                EXPECT_GT(gs.samplesSkipped, 0u);
-                EXPECT_GT(t.skipPassMs, 0.0);
+            for (const GpuSkipPasses passes :
+                 {GpuSkipPasses::PerLevel, GpuSkipPasses::OneKernel, GpuSkipPasses::InIntegration}) {
+                const bool runs = scheme == GpuSkipScheme::Runs;
+                const std::string name = std::string(runs ? "runs" : "breadth-first") + ", pieces " + std::to_string(segments) +
+                                         ", passes " + std::to_string(int(passes));
+                gpu.setSkipScheme(scheme);
+                gpu.setRaySegments(segments);
+                gpu.setSkipPasses(passes);
+                std::vector<float> host, device;
+                const RenderStats hs = test::renderBreadthFirst(v, cpu.prepareFrame(o, tf), o.float64, host, segments, runs);
+                RenderStats gs;
+                GpuFrameTimes t;
+                gpu.render(o, tf, device, GpuSampler::Software, &t, &gs);
+                ASSERT_TRUE(allFinite(device)) << name << ": unwritten (poisoned) or non-finite pixels";
+                const float worst = test::maxAbsDiff(device, host);
+                std::printf("[ gpu      ] %s %s: max |GPU - host passes| = %.3g, |GPU - skip off| = %.3g, "
+                            "|GPU - fused| = %.3g, skip passes %.3f of %.3f ms, samples %llu (fused %llu)\n",
+                            c.name, name.c_str(), double(worst), double(test::maxAbsDiff(device, off)),
+                            double(test::maxAbsDiff(device, fused)), t.skipPassMs, t.kernelMs,
+                            static_cast<unsigned long long>(gs.samplesTaken),
+                            static_cast<unsigned long long>(fusedStats.samplesTaken));
+                const float tolerance = c.float64 ? kSoftwareDoubleTolerance : kSoftwareFloatTolerance;
+                EXPECT_LE(worst, tolerance) << c.name << " " << name;
+                EXPECT_EQ(gs.samplesTaken, hs.samplesTaken) << name;
+                EXPECT_EQ(gs.samplesSkipped, hs.samplesSkipped) << name;
+                if (segments > 1) continue;  // pieces move the image by up to 1 − ert (RaySegments test)
+                EXPECT_LE(test::maxAbsDiff(device, off), 1.0f / 255.0f) << c.name << " " << name;
+                // The runs scheme takes the fused walk's samples (this volume leaves no ray more gaps than
+                // runs: breadth_first_test.cpp), so its image is the fused walk's up to the device's rounding.
+                if (runs && c.mode == IntegrationMode::Composite) {
+                    EXPECT_LE(test::maxAbsDiff(device, fused), tolerance) << c.name;
+                    EXPECT_EQ(gs.samplesTaken, fusedStats.samplesTaken) << c.name;
+                }
+                if (o.skip && c.mode == IntegrationMode::Composite) {
+                    EXPECT_GT(gs.samplesSkipped, 0u);
+                    // Timed where the passes are kernels of their own.
+                    if (passes == GpuSkipPasses::InIntegration) {
+                        EXPECT_EQ(t.skipPassMs, 0.0) << name;
+                    } else {
+                        EXPECT_GT(t.skipPassMs, 0.0) << name;
+                    }
+                }
             }
         }
     }
+    gpu.setSkipPasses(std::nullopt);
 }
 
 TEST_P(CudaParity, GradientVolumeStaysWithinTheHardwareBound) {
@@ -363,6 +375,7 @@ TEST(CudaRenderer, DependentLaunchesDoNotChangeTheImage) {
     const TransferFunction tf = tfFor(c.mode);
     std::vector<RenderOptions> frames;
     for (int k = 0; k < 3; ++k) frames.push_back(optionsFor(c, v, 100, 70, {50.0 * k + 10, 15, 1.2}));
+    gpu.setSkipPasses(GpuSkipPasses::PerLevel);  // the TR's kernels, which dependent launches chain
     for (GpuSkipScheme scheme : {GpuSkipScheme::BreadthFirst, GpuSkipScheme::Runs})
         for (GpuSampler sampler : {GpuSampler::Software, GpuSampler::Hardware})
             for (int segments : {1, 4}) {
@@ -392,8 +405,9 @@ TEST(CudaRenderer, DependentLaunchesDoNotChangeTheImage) {
 }
 
 // However the skip passes run — a kernel a level (the TR's), every level in one kernel
-// (skipPasses), or in the integration kernel itself — they make the same runs, so the same bits
-// and samples: with one, two and three levels, pieces, batches, and dependent launches on.
+// (skipPasses), in the integration kernel itself, or as the renderer chooses by the launch — they
+// make the same runs, so the same bits and samples: with one, two and three levels, pieces,
+// batches, and dependent launches on.
 TEST(CudaRenderer, SkipPassesRunAnyWayGiveTheSameImage) {
     VX_REQUIRE_GPU();
     const Volume v = test::makeCtLikeVolume({96, 100, 80});
@@ -426,8 +440,10 @@ TEST(CudaRenderer, SkipPassesRunAnyWayGiveTheSameImage) {
                                                  " pieces " + std::to_string(segments) + " dependent " +
                                                  std::to_string(int(dependent));
                         EXPECT_GT(baseStats.samplesSkipped, 0u) << name << ": the case skips nothing";
-                        for (GpuSkipPasses passes : {GpuSkipPasses::OneKernel, GpuSkipPasses::InIntegration}) {
-                            const std::string named = name + " passes " + std::to_string(int(passes));
+                        for (std::optional<GpuSkipPasses> passes :
+                             {std::optional(GpuSkipPasses::OneKernel), std::optional(GpuSkipPasses::InIntegration),
+                              std::optional<GpuSkipPasses>()}) {
+                            const std::string named = name + " passes " + (passes ? std::to_string(int(*passes)) : "auto");
                             std::vector<float> other;
                             std::vector<std::vector<std::uint8_t>> batchOther;
                             RenderStats otherStats;
@@ -440,7 +456,7 @@ TEST(CudaRenderer, SkipPassesRunAnyWayGiveTheSameImage) {
                             EXPECT_EQ(batchBase, batchOther) << named;
                             EXPECT_EQ(baseStats.samplesTaken, otherStats.samplesTaken) << named;
                             EXPECT_EQ(baseStats.samplesSkipped, otherStats.samplesSkipped) << named;
-                            if (passes == GpuSkipPasses::OneKernel && !dependent) {
+                            if (passes == GpuSkipPasses::OneKernel && !dependent) {  // timed as its own kernel
                                 EXPECT_GT(times.skipPassMs, 0.0) << named;
                             }
                             if (passes == GpuSkipPasses::InIntegration) {
@@ -449,7 +465,7 @@ TEST(CudaRenderer, SkipPassesRunAnyWayGiveTheSameImage) {
                         }
                     }
     }
-    gpu.setSkipPasses(GpuSkipPasses::PerLevel);
+    gpu.setSkipPasses(std::nullopt);
     gpu.setDependentLaunch(false);
 }
 
@@ -583,6 +599,11 @@ TEST(RaySegments, ALoneFrameTakesFourPiecesWhereRaysEndSoonAndEightWhereTheyStay
 // setSampleBatching(std::nullopt)'s choice (sampleBatchingFor): batches with the hardware sampler
 // outside the fused walk, one sample at a time in it and with the software sampler, as measured.
 // Host only: runs without a GPU.
+TEST(SkipPasses, GoWhereTheyWereMeasuredToPay) {
+    EXPECT_EQ(skipPassesFor(1), GpuSkipPasses::InIntegration);  // whole rays
+    for (int segments : {2, 4, 8}) EXPECT_EQ(skipPassesFor(segments), GpuSkipPasses::OneKernel) << segments;
+}
+
 TEST(SampleBatching, BatchesGoWhereTheyWereMeasuredToPay) {
     EXPECT_EQ(sampleBatchingFor(GpuSampler::Hardware, false), SampleBatching::Batched);
     EXPECT_EQ(sampleBatchingFor(GpuSampler::Hardware, true), SampleBatching::Single);

@@ -170,8 +170,9 @@ TEST(BreadthFirst, PiecesBehindATerminatedPieceStopAfterOneRound) {
     o.projection = test::axisAlignedProjection(dims, 8, 8);
     o.preintegrate = false;
     o.shade = false;
-    const FrameParams fp = r.prepareFrame(o, tf);
+    FrameParams fp = r.prepareFrame(o, tf);
     ASSERT_GE(fp.numSkipLevels, 1);
+    fp.pieceRound = 8;  // shorter than every piece (a ray's 256 samples in up to 8 pieces)
     FrameParams runOn = fp;
     runOn.pieceRound = 0;
     std::vector<float> whole;

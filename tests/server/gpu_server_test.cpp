@@ -209,16 +209,20 @@ TEST(ServerGpu, TheLedgerCountsTheLaunchBuffersOfTheLargestFrame) {
     ServedFolder f("srv-gpu-ledger");
     f.withBalls(1, {64, 64, 64});
     f.cfg.devices = {cuda0()};
+    // Rays in pieces, so that the skip passes run in a kernel of their own (skipPassesFor) and
+    // leave each ray's runs in device memory; whole rays (the default for a frame this large)
+    // keep them in the integration kernel's shared memory.
+    f.cfg.gpuRaySegments = 4;
     TestServer& ts = f.serve();
     net::Client c(ts.clientOptions("ledger"));
     const auto meta = c.openVolume(c.listSeries().at(0).id);
     const auto usedBytes = [&] { return c.stats()["devices"][0]["usedBytes"].get<double>(); };
     const double atLoad = usedBytes();
-    // A 2048² composite frame, breadth-first (the server's scheme): each ray's interval and runs
-    // take 52 B (RayInterval<float> 16, SampleRuns 36), 208 MiB, far more than the estimate at
-    // load holds for a 64³ series (its tables, ≈ 66 MiB).
+    // A 2048² composite frame, breadth-first (the server's scheme): each ray's runs take 36 B
+    // (SampleRuns), 144 MiB, far more than the estimate at load holds for a 64³ series (its
+    // tables, ≈ 66 MiB).
     const int side = 2048;
-    const double launchBuffers = double(side) * side * (16 + 36);
+    const double launchBuffers = double(side) * side * 36;
     ASSERT_LT(atLoad, launchBuffers);
     const auto r = c.render(viewRequest(meta, side, side));
     ASSERT_EQ(r.rgba8.size(), std::size_t(side) * side * 4);

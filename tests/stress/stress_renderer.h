@@ -73,13 +73,14 @@ inline std::optional<SampleBatching> stressSampleBatching() {
     if (e && !std::strcmp(e, "batched")) return SampleBatching::Batched;
     return std::nullopt;
 }
-/// VOXCAST_STRESS_SKIP_PASSES=one-kernel or in-integration: how the breadth-first (and runs)
-/// skip passes run (GpuSkipPasses); otherwise the TR's kernel a level.
-inline GpuSkipPasses stressSkipPasses() {
+/// VOXCAST_STRESS_SKIP_PASSES=per-level, one-kernel or in-integration: how the breadth-first
+/// (and runs) skip passes run (GpuSkipPasses); otherwise the renderer's choice (skipPassesFor).
+inline std::optional<GpuSkipPasses> stressSkipPasses() {
     const char* e = std::getenv("VOXCAST_STRESS_SKIP_PASSES");
+    if (e && !std::strcmp(e, "per-level")) return GpuSkipPasses::PerLevel;
     if (e && !std::strcmp(e, "one-kernel")) return GpuSkipPasses::OneKernel;
     if (e && !std::strcmp(e, "in-integration")) return GpuSkipPasses::InIntegration;
-    return GpuSkipPasses::PerLevel;
+    return std::nullopt;
 }
 #endif
 
@@ -91,9 +92,10 @@ inline std::string backendDescription(Backend b) {
            (stressSkipScheme() == GpuSkipScheme::BreadthFirst ? "breadth-first"
             : stressSkipScheme() == GpuSkipScheme::Runs       ? "runs"
                                                                : "fused") +
-           (stressSkipPasses() == GpuSkipPasses::OneKernel       ? "; passes in one kernel"
-            : stressSkipPasses() == GpuSkipPasses::InIntegration ? "; passes in the integration kernel"
-                                                                 : "") +
+           (!stressSkipPasses()                                   ? ""
+            : *stressSkipPasses() == GpuSkipPasses::PerLevel      ? "; passes a kernel a level"
+            : *stressSkipPasses() == GpuSkipPasses::OneKernel     ? "; passes in one kernel"
+                                                                  : "; passes in the integration kernel") +
            (!stressSampleBatching() ? ")" : *stressSampleBatching() == SampleBatching::Single ? "; single samples)" : "; batched samples)");
 #else
     return "cuda (not built)";

@@ -155,6 +155,16 @@ inline SampleBatching sampleBatchingFor(GpuSampler sampler, bool fusedWalk) {
     return sampler == GpuSampler::Hardware && !fusedWalk ? SampleBatching::Batched : SampleBatching::Single;
 }
 
+/// How a launch's skip passes run when none is chosen (CudaRenderer::setSkipPasses(std::nullopt)):
+/// measured on the H100 (seventeenth session, the server's frames), the integration kernel runs
+/// them where rays are whole (`segments` 1: a 1024² frame 5–7 % faster than the TR's kernel a
+/// level, 8 and 32 frames a launch 4–12 %), one kernel where rays are in pieces (a lone 512² frame
+/// 1–4 % faster than a kernel a level; in the integration kernel it is 9–16 % slower, the ray's
+/// other pieces waiting while its first lane runs the passes).
+inline GpuSkipPasses skipPassesFor(int segments) {
+    return segments > 1 ? GpuSkipPasses::OneKernel : GpuSkipPasses::InIntegration;
+}
+
 class CudaRenderer {
 public:
     /// Uploads `volume` to GPU `device`. The volume must outlive the renderer. Throws
@@ -223,7 +233,7 @@ public:
     /// ignores it.
     void setRaySegments(int segments);
     /// The samples a piece of a ray integrates between looks at the pieces in front of it, each
-    /// stopping once one in front has terminated (FrameParams::pieceRound; default 8); 0: each
+    /// stopping once one in front has terminated (FrameParams::pieceRound; default 32); 0: each
     /// piece runs to its own end. 0 … 4096 (validPieceRound), else std::invalid_argument.
     void setPieceRound(int samples);
     /// Lets each breadth-first kernel after a frame's first start while the one before it ends
@@ -233,8 +243,9 @@ public:
     /// (0): an event between the passes would keep them apart. Default off.
     void setDependentLaunch(bool on);
     /// Chooses how the breadth-first (and runs) scheme's skip passes are launched for later frames
-    /// (GpuSkipPasses; default PerLevel, the TR's). The same runs either way, so the same images.
-    void setSkipPasses(GpuSkipPasses passes);
+    /// (GpuSkipPasses); std::nullopt, the default: by the launch's pieces (skipPassesFor). The
+    /// same runs either way, so the same images.
+    void setSkipPasses(std::optional<GpuSkipPasses> passes);
     /// Chooses the precision of the hardware sampler's TF table textures for later frames
     /// (default Float; Half is measured by the benchmark and bounded by the parity tests).
     void setTablePrecision(GpuTablePrecision precision);

@@ -119,7 +119,9 @@ struct FrameParams {
     /// between looks at the pieces in front of it, stopping once one of them has ended by early
     /// ray termination; 0: no looks, each piece runs to its own end (the pieces of the tenth to
     /// thirteenth sessions, the benchmark's baseline). The CUDA backend sets its renderer's choice.
-    int pieceRound = 8;
+    /// 32: on the H100, lone 512² frames 1–4 % faster than 8 on Internal, Muscle and Bones in two
+    /// sessions' runs (sixteenth and seventeenth), Native within ±1 %.
+    int pieceRound = 32;
 
     int numSkipLevels = 0;                     ///< 0 = skipping off
     SkipLevelView skipLevels[kMaxSkipLevels];  ///< coarse to fine
