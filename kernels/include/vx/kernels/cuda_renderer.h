@@ -36,7 +36,9 @@ enum class GpuSampler { Software, Hardware };
 struct GpuFrameTimes {
     double kernelMs = 0.0;  ///< CUDA events around the render launch(es)
     double totalMs = 0.0;   ///< request to image in host memory: preparation, uploads, launch, read-back
-    double skipPassMs = 0.0;  ///< CUDA events around the breadth-first skip passes (0 for the fused scheme)
+    /// CUDA events around the breadth-first skip passes; 0 where they are no kernels of their own
+    /// (the fused scheme, GpuSkipPasses::InIntegration) or are not timed (dependent launches).
+    double skipPassMs = 0.0;
     /// Wall time of the frame preparation before the launch (summed over a batch's frames): the
     /// geometry, and after a TF edit (or a change of table size, theta or brick sizes) the
     /// device's table builds and brick classification, synchronised. The TF-edit cost.
