@@ -177,10 +177,10 @@ __global__ void __launch_bounds__(kTileThreads, kRayThreadsPerSm / kTileThreads)
 template <class Real>
 __global__ void __launch_bounds__(kTileThreads, kRayThreadsPerSm / kTileThreads)
     skipPassesKernel(const FrameParams* __restrict__ frames, TileMap tiles, bool keepGaps, SampleRuns* runs) {
-    allowNextKernel();
+    allowNextKernel();  // the integration kernel waits for these runs (waitForPreviousKernel)
     PassRay r;
     if (!passRay(frames, tiles, r)) return;
-    waitForPreviousKernel();  // the runs of the launch before, which this one overwrites
+    // A frame's first kernel: launched in stream order, after the last frame's integration.
     skipPasses<Real>(r.x, r.y, *r.fp, keepGaps, &runs[r.pixel]);
 }
 
