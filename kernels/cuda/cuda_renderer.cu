@@ -155,11 +155,12 @@ __global__ void __launch_bounds__(kTileThreads, kRayThreadsPerSm / kTileThreads)
 }
 
 /// Breadth-first skipping (breadth_first.h): pass `level` over every ray of every frame; the TR's
-/// last pass also writes each ray's tightened interval as its one run (`runs`, else null).
+/// last pass also writes each ray's tightened interval as its one run (`runs`, else null) and its
+/// set-up (`starts`, RayStart) for the integration kernel.
 template <class Real>
 __global__ void __launch_bounds__(kTileThreads, kRayThreadsPerSm / kTileThreads)
     tightenKernel(const FrameParams* __restrict__ frames, int level, TileMap tiles,
-                  RayInterval<Real>* intervals, SampleRuns* runs) {
+                  RayInterval<Real>* intervals, SampleRuns* runs, RayStart<Real>* starts) {
     // Every block lets the next pass launch at once; the previous pass's intervals are read
     // (and this pixel's overwritten) only after it has finished.
     allowNextKernel();
@@ -167,41 +168,47 @@ __global__ void __launch_bounds__(kTileThreads, kRayThreadsPerSm / kTileThreads)
     if (!passRay(frames, tiles, r)) return;
     waitForPreviousKernel();
     RayInterval<Real> iv = intervals[r.pixel];
-    tightenPass(r.x, r.y, *r.fp, level, iv, runs != nullptr ? &runs[r.pixel] : nullptr);
+    tightenPass(r.x, r.y, *r.fp, level, iv, runs != nullptr ? &runs[r.pixel] : nullptr,
+                starts != nullptr ? &starts[r.pixel] : nullptr);
     intervals[r.pixel] = iv;
 }
 
 /// Every skip pass of the breadth-first or runs scheme in one launch (breadth_first.h,
 /// skipPasses; GpuSkipPasses::OneKernel): each thread sets up its ray once and takes it through
-/// every level, its interval in registers, writing only its runs.
+/// every level, its interval in registers, writing its runs and its set-up (`starts`, RayStart)
+/// for the integration kernel.
 template <class Real>
 __global__ void __launch_bounds__(kTileThreads, kRayThreadsPerSm / kTileThreads)
-    skipPassesKernel(const FrameParams* __restrict__ frames, TileMap tiles, bool keepGaps, SampleRuns* runs) {
+    skipPassesKernel(const FrameParams* __restrict__ frames, TileMap tiles, bool keepGaps, SampleRuns* runs,
+                     RayStart<Real>* starts) {
     allowNextKernel();  // the integration kernel waits for these runs (waitForPreviousKernel)
     PassRay r;
     if (!passRay(frames, tiles, r)) return;
     // A frame's first kernel: launched in stream order, after the last frame's integration.
-    skipPasses<Real>(r.x, r.y, *r.fp, keepGaps, &runs[r.pixel]);
+    skipPasses<Real>(r.x, r.y, *r.fp, keepGaps, &runs[r.pixel], &starts[r.pixel]);
 }
 
 /// The runs scheme's last pass (breadth_first.h, runsPass): the finest level walked over what the
-/// coarse passes left (with one level, over the clipped rays), each ray's samples kept as runs.
+/// coarse passes left (with one level, over the clipped rays), each ray's samples kept as runs,
+/// its set-up in `starts`.
 template <class Real>
 __global__ void __launch_bounds__(kTileThreads, kRayThreadsPerSm / kTileThreads)
     runsKernel(const FrameParams* __restrict__ frames, TileMap tiles,
-               const RayInterval<Real>* __restrict__ intervals, SampleRuns* runs) {
+               const RayInterval<Real>* __restrict__ intervals, SampleRuns* runs, RayStart<Real>* starts) {
     allowNextKernel();
     PassRay r;
     if (!passRay(frames, tiles, r)) return;
     waitForPreviousKernel();
-    runsPass<Real>(r.x, r.y, *r.fp, r.fp->numSkipLevels > 1 ? &intervals[r.pixel] : nullptr, &runs[r.pixel]);
+    runsPass<Real>(r.x, r.y, *r.fp, r.fp->numSkipLevels > 1 ? &intervals[r.pixel] : nullptr, &runs[r.pixel],
+                   &starts[r.pixel]);
 }
 
 /// skipPasses as a call of its own: inlined, its registers would join the integration loop's
 /// (more spills in the loop, ptxas -v).
 template <class Real>
-__device__ __noinline__ void ownSkipPasses(int x, int y, const FrameParams& fp, bool keepGaps, SampleRuns* runs) {
-    skipPasses<Real>(x, y, fp, keepGaps, runs);
+__device__ __noinline__ void ownSkipPasses(int x, int y, const FrameParams& fp, bool keepGaps, SampleRuns* runs,
+                                           RayStart<Real>* start) {
+    skipPasses<Real>(x, y, fp, keepGaps, runs, start);
 }
 
 /// Where the integration kernel finds its rays' runs: written by the skip kernels before it, or
@@ -214,15 +221,18 @@ enum class RunsFrom : int { SkipKernels, OwnPasses, OwnRunsPasses };
 /// one ballot tells every lane whether a piece in front of its own, on the same ray, has
 /// terminated, and if so it stops. With its own passes, each ray's first lane runs them into the
 /// block's shared memory (a ray's lanes are one warp's), and its pieces read the runs there.
+/// The pieces take their ray's set-up from the passes (`starts`, or the passes' own: RayStart).
 template <class Sampler, class Config, bool kRgba8, int kSegments>
 __global__ void __launch_bounds__(kTileThreads* kSegments,
                                   kRayThreadsPerSm / (kTileThreads * kSegments))
     integrateRunsKernel(const FrameParams* __restrict__ frames, Sampler sampler, TileMap tiles,
-                        const SampleRuns* __restrict__ runs, RunsFrom from, void* out,
-                        unsigned long long* counters) {
+                        const SampleRuns* __restrict__ runs, const RayStart<typename Config::Real>* __restrict__ starts,
+                        RunsFrom from, void* out, unsigned long long* counters) {
     using Real = typename Config::Real;
     using Piece = RunPiece<Sampler, typename Config::Tf, typename Config::Shade, Real>;
     __shared__ SampleRuns ownRuns[kTileThreads];  // one per ray of the block
+    // A whole ray's set-up stays with its one lane; pieces share their ray's through the block.
+    __shared__ RayStart<Real> ownStarts[kSegments > 1 ? kTileThreads : 1];
     const int frame = int(blockIdx.z);
     const FrameParams& fp = frames[frame];
     int x, y, segment;
@@ -230,16 +240,28 @@ __global__ void __launch_bounds__(kTileThreads* kSegments,
     const bool inside = x < fp.width && y < fp.height;
     const std::int64_t pixel = std::int64_t(frame) * fp.width * fp.height + y * fp.width + x;
     const SampleRuns* rayRuns = nullptr;
+    const RayStart<Real>* rayStart = nullptr;
+    RayStart<Real> wholeRayStart;
     if (from == RunsFrom::SkipKernels) {
         waitForPreviousKernel();  // the last pass's runs
-        if (inside) rayRuns = &runs[pixel];
+        if (inside) {
+            rayRuns = &runs[pixel];
+            rayStart = &starts[pixel];
+        }
     } else {
-        SampleRuns* mine = &ownRuns[int(threadIdx.y) * kTileX + int(threadIdx.x) / kSegments];
-        if (inside && segment == 0) ownSkipPasses<Real>(x, y, fp, from == RunsFrom::OwnRunsPasses, mine);
+        const int ray = int(threadIdx.y) * kTileX + int(threadIdx.x) / kSegments;
+        SampleRuns* mine = &ownRuns[ray];
+        RayStart<Real>* myStart = kSegments > 1 ? &ownStarts[ray] : &wholeRayStart;
+        if (inside && segment == 0) ownSkipPasses<Real>(x, y, fp, from == RunsFrom::OwnRunsPasses, mine, myStart);
         __syncwarp();
-        if (inside) rayRuns = mine;
+        if (inside) {
+            rayRuns = mine;
+            rayStart = myStart;
+        }
     }
-    Piece piece = Piece::start(x, y, fp, sampler, rayRuns, segment, kSegments);
+    RayStart<Real> ray;
+    if (rayStart != nullptr) ray = *rayStart;
+    Piece piece = Piece::start(ray, fp, sampler, rayRuns, segment, kSegments);
     if constexpr (kSegments == 1) {
         piece.advance(Piece::kWholePiece);
     } else {
@@ -367,6 +389,7 @@ struct CudaRenderer::Impl {
     bool skipPassesTimed = false;   ///< ... in kernels of their own, timed up to skipDone
     DeviceBuffer intervals;         ///< RayInterval per pixel per frame (breadth-first)
     DeviceBuffer sampleRuns;        ///< SampleRuns per pixel per frame (breadth-first)
+    DeviceBuffer rayStarts;         ///< RayStart per pixel per frame (breadth-first, with sampleRuns)
     GpuGradient gradientSource = GpuGradient::OnTheFly;
     GradientVolume gradient;  ///< built at the first frame that needs it
     // Segments (setLabels): the device copy of the segment indices; the host's tables (segments.h)
@@ -653,18 +676,24 @@ struct CudaRenderer::Impl {
                     sampleRuns.resize(sizeof(SampleRuns) * rays);
                     runs = sampleRuns.get<SampleRuns>();
                 }
+                RayStart<Real>* starts = nullptr;  // the rays' set-ups, with their runs
+                if (!ownPasses) {
+                    rayStarts.resize(sizeof(RayStart<Real>) * rays);
+                    starts = rayStarts.get<RayStart<Real>>();
+                }
                 if (passes == GpuSkipPasses::OneKernel) {
-                    launchKernel(skipPassesKernel<Real>, grid, block, false, df, tiles, keepGaps, runs);
+                    launchKernel(skipPassesKernel<Real>, grid, block, false, df, tiles, keepGaps, runs, starts);
                 } else if (passes == GpuSkipPasses::PerLevel) {
                     intervals.resize(sizeof(RayInterval<Real>) * rays);
                     auto* iv = intervals.get<RayInterval<Real>>();
                     const int last = first.numSkipLevels - 1;
                     // Each kernel after the first may start while the one before it ends (setDependentLaunch).
                     for (int l = 0; l < (keepGaps ? last : last + 1); ++l) {
+                        const bool writesRuns = !keepGaps && l == last;
                         launchKernel(tightenKernel<Real>, grid, block, l > 0, df, l, tiles, iv,
-                                     !keepGaps && l == last ? runs : nullptr);
+                                     writesRuns ? runs : nullptr, writesRuns ? starts : nullptr);
                     }
-                    if (keepGaps) launchKernel(runsKernel<Real>, grid, block, last > 0, df, tiles, iv, runs);
+                    if (keepGaps) launchKernel(runsKernel<Real>, grid, block, last > 0, df, tiles, iv, runs, starts);
                 }
                 // An event between two kernels would keep the second from starting early: with
                 // dependent launches the passes are not timed.
@@ -675,7 +704,7 @@ struct CudaRenderer::Impl {
                 const dim3 pieces = blocksFor(segments, pieceTiles, pieceGridX, tileCount);
                 const dim3 pieceGrid(pieceGridX, 1, unsigned(count));
                 auto integrate = [&](auto kernel) {
-                    launchKernel(kernel, pieceGrid, pieces, !ownPasses, df, s, pieceTiles, runs, from, out, ctr);
+                    launchKernel(kernel, pieceGrid, pieces, !ownPasses, df, s, pieceTiles, runs, starts, from, out, ctr);
                 };
                 switch (segments) {
                     case 1: integrate(integrateRunsKernel<Sampler, C, kRgba8, 1>); break;
@@ -851,7 +880,7 @@ std::uint64_t CudaRenderer::deviceBytes() const {
     std::uint64_t b = m.voxels.bytes() + m.volume->sizeBytes() + m.jitter.bytes() + m.frames.bytes() + m.output.bytes();
     b += m.pyramid.bytes();
     for (const auto& s : m.tableSlots) b += s->tables.bytes() + s->tex1d.bytes() + s->tex2d.bytes();
-    b += m.intervals.bytes() + m.sampleRuns.bytes() + m.gradient.bytes();
+    b += m.intervals.bytes() + m.sampleRuns.bytes() + m.rayStarts.bytes() + m.gradient.bytes();
     b += m.labelIndex.bytes() + m.segLut1d.bytes() + m.segLut2d.bytes();
     for (const DeviceBuffer& d : m.segOccupancy) b += d.bytes();
     for (const DeviceBuffer& d : m.segMinOpacity) b += d.bytes();

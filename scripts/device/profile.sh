@@ -5,7 +5,7 @@
 # threads per warp (divergence), the warps' stall reasons, throughput against the card's peak.
 # Writes $OUT/profile.txt (and the raw CSV, $OUT/profile.csv). From the repository root:
 #   run(command="bash scripts/device/profile.sh", carry=[".device"], timeout_s=300)
-# Knobs: PRESETS (default "internal native"), SCHEMES ("fused breadth-first"), SIZE (512x512),
+# Knobs: PRESETS (default "internal native"), SCHEMES ("fused breadth-first"), SIZE (512x512), STEP (0.5),
 # EXTRA (more bench options, e.g. "--cull-transparent off"); SOURCE=1 adds, per preset and scheme,
 # the integration kernel's warp-state sampling per CUDA source line (the library is built with
 # -lineinfo): $OUT/source_<preset>_<scheme>.csv, its hottest lines in profile.txt; SOURCE=sass, per
@@ -16,6 +16,7 @@ OUT=${OUT:-/tmp/out}
 PRESETS=${PRESETS:-internal native}
 SCHEMES=${SCHEMES:-fused breadth-first}
 SIZE=${SIZE:-512x512}
+STEP=${STEP:-0.5}
 read -r -a extra <<< "${EXTRA:-}"
 mkdir -p "$OUT"
 exec > >(tee -a "$OUT/profile.txt") 2>&1
@@ -44,16 +45,17 @@ metrics=(
   smsp__average_warps_issue_stalled_math_pipe_throttle_per_issue_active.ratio
   smsp__average_warps_issue_stalled_not_selected_per_issue_active.ratio
   smsp__warps_eligible.avg.per_cycle_active launch__waves_per_multiprocessor
+  sm__cycles_elapsed.avg sm__cycles_active.min sm__cycles_active.max launch__grid_size launch__block_size
 )
 metric_list=$(IFS=,; echo "${metrics[*]}")
 for p in $PRESETS; do
   for s in $SCHEMES; do
     echo "== $p, $s"
     # Two views, one frame per launch; the second view's kernels are profiled (the first warms up).
-    timeout 120 ncu --csv --metrics "$metric_list" -k 'regex:renderFrames|integrate|tighten|runsKernel' \
+    timeout 120 ncu --clock-control none --csv --metrics "$metric_list" -k 'regex:renderFrames|integrate|tighten|runsKernel|skipPasses' \
       --launch-skip 4 --launch-count 6 \
       "$vx/bin/voxcast" bench "$t512" --backend cuda --sampler hardware --gradient volume --shade --preintegrate \
-      --step 0.5 --size "$SIZE" --views 2 --warmup 1 --batch 1 --gpu-skip "$s" --tf "$vx/presets/$p.json" "${extra[@]}" \
+      --step "$STEP" --size "$SIZE" --views 2 --warmup 1 --batch 1 --gpu-skip "$s" --tf "$vx/presets/$p.json" "${extra[@]}" \
       --json "$work/bench_${p}_${s}.json" >"$work/ncu_${p}_${s}.csv" 2>"$work/ncu_${p}_${s}.err"
     echo "ncu exit status: $?"
     tail -3 "$work/ncu_${p}_${s}.err"
@@ -72,11 +74,11 @@ PY
     if [ -n "${SOURCE:-}" ]; then
       echo "== $p, $s: warp stalls per source line, the integration kernel"
       rep="$work/src_${p}_${s}"
-      timeout 150 ncu --section SourceCounters --section WarpStateStats --section Occupancy \
+      timeout 150 ncu --clock-control none --section SourceCounters --section WarpStateStats --section Occupancy \
         --section LaunchStats --import-source yes -k 'regex:integrate|renderFrames' --launch-skip 2 \
         --launch-count 1 -f -o "$rep" \
         "$vx/bin/voxcast" bench "$t512" --backend cuda --sampler hardware --gradient volume --shade --preintegrate \
-        --step 0.5 --size "$SIZE" --views 2 --warmup 1 --batch 1 --gpu-skip "$s" --tf "$vx/presets/$p.json" "${extra[@]}" \
+        --step "$STEP" --size "$SIZE" --views 2 --warmup 1 --batch 1 --gpu-skip "$s" --tf "$vx/presets/$p.json" "${extra[@]}" \
         >"$work/src_${p}_${s}.out" 2>&1
       echo "ncu exit status: $?"; tail -2 "$work/src_${p}_${s}.out"
       ncu -i "$rep.ncu-rep" --page details --print-units base 2>&1 | grep -E -i "occupancy|warp cycles|active warps|eligible|issued|registers|waves|block limit|stall" | head -40

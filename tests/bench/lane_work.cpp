@@ -49,10 +49,10 @@ FrameParams laneFrame(const Volume& v, CpuRenderer& cpu, const TransferFunction&
     return fp;
 }
 
-/// The samples the TR's breadth-first passes leave pixel (px, py) to integrate.
-SampleRuns runsOf(int px, int py, const FrameParams& fp) {
+/// The samples the TR's breadth-first passes leave pixel (px, py) to integrate, and its ray's set-up.
+SampleRuns runsOf(int px, int py, const FrameParams& fp, RayStart<float>& start) {
     SampleRuns runs;
-    skipPasses<float>(px, py, fp, false, &runs);
+    skipPasses<float>(px, py, fp, false, &runs, &start);
     return runs;
 }
 
@@ -65,11 +65,12 @@ Summary laneWork(const Volume& v, CpuRenderer& cpu, const TransferFunction& tf, 
     std::vector<int> cost(std::size_t(size) * size * segments, 0);
     for (int i = 0; i < size * size; ++i) {
         const int px = i % size, py = i / size;
-        const SampleRuns runs = runsOf(px, py, fp);
+        RayStart<float> start;
+        const SampleRuns runs = runsOf(px, py, fp, start);
         Vec4<float> c;
         PixelStats perPiece[kMaxRayPieces];
         integratePieces<TrilinearSampler<std::int16_t, float>, TfPreintegrated, BlinnPhongHeadlight, float>(
-            px, py, fp, sampler, &runs, segments, c, perPiece);
+            start, fp, sampler, &runs, segments, c, perPiece);
         for (int k = 0; k < segments; ++k) cost[std::size_t(i) * segments + k] = int(perPiece[k].taken);
     }
     Summary s;
@@ -127,9 +128,10 @@ Summary laneWorkBalanced(const Volume& v, CpuRenderer& cpu, const TransferFuncti
     for (int py = 0; py < size; ++py)
         for (int x0 = 0; x0 < size; x0 += kTile) {
             SampleRuns runs[kTile];
+            RayStart<float> starts[kTile];
             int samples[kTile], lanes[kTile];
             for (int r = 0; r < kTile; ++r) {
-                runs[r] = runsOf(x0 + r, py, fp);
+                runs[r] = runsOf(x0 + r, py, fp, starts[r]);
                 samples[r] = 0;
                 for (int k = 0; k < runs[r].count; ++k) samples[r] += runs[r].end[k] - runs[r].begin[k];
             }
@@ -140,7 +142,7 @@ Summary laneWorkBalanced(const Volume& v, CpuRenderer& cpu, const TransferFuncti
                 // than its kMaxRayPieces.
                 std::vector<Piece> pieces;
                 for (int k = 0; k < lanes[r]; ++k)
-                    pieces.push_back(Piece::start(x0 + r, py, fp, sampler, &runs[r], k, lanes[r]));
+                    pieces.push_back(Piece::start(starts[r], fp, sampler, &runs[r], k, lanes[r]));
                 bool going = true;
                 while (going) {
                     going = false;

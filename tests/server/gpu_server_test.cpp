@@ -218,11 +218,11 @@ TEST(ServerGpu, TheLedgerCountsTheLaunchBuffersOfTheLargestFrame) {
     const auto meta = c.openVolume(c.listSeries().at(0).id);
     const auto usedBytes = [&] { return c.stats()["devices"][0]["usedBytes"].get<double>(); };
     const double atLoad = usedBytes();
-    // A 2048² composite frame, breadth-first (the server's scheme): each ray's runs take 36 B
-    // (SampleRuns), 144 MiB, far more than the estimate at load holds for a 64³ series (its
-    // tables, ≈ 66 MiB).
+    // A 2048² composite frame, breadth-first (the server's scheme): each ray's runs and set-up
+    // take 36 + 48 B (SampleRuns, RayStart), 336 MiB, far more than the estimate at load holds
+    // for a 64³ series (its tables, ≈ 66 MiB).
     const int side = 2048;
-    const double launchBuffers = double(side) * side * 36;
+    const double launchBuffers = double(side) * side * (36 + 48);
     ASSERT_LT(atLoad, launchBuffers);
     const auto r = c.render(viewRequest(meta, side, side));
     ASSERT_EQ(r.rgba8.size(), std::size_t(side) * side * 4);

@@ -78,11 +78,15 @@ VX_HOSTDEV inline void tightenPass(const RaySetup<Real>& s, const FrameParams& f
     }
 }
 
-/// tightenPass for pixel (px, py), its ray set up here (one pass a launch).
+/// tightenPass for pixel (px, py), its ray set up here (one pass a launch); `start` (optional,
+/// with the last pass) gets the ray's set-up for the integration pass (RunPiece::start).
 template <class Real>
 VX_HOSTDEV inline void tightenPass(int px, int py, const FrameParams& fp, int level,
-                                   RayInterval<Real>& iv, SampleRuns* runs = nullptr) {
-    tightenPass(setupRay<Real>(px, py, fp), fp, level, iv, runs);
+                                   RayInterval<Real>& iv, SampleRuns* runs = nullptr,
+                                   RayStart<Real>* start = nullptr) {
+    const RaySetup<Real> s = setupRay<Real>(px, py, fp);
+    if (start != nullptr) *start = rayStartOf(s);
+    tightenPass(s, fp, level, iv, runs);
 }
 
 // ---- Runs: breadth-first passes whose last one keeps the gaps ----------------------------------
@@ -187,20 +191,26 @@ VX_HOSTDEV inline void runsPass(const RaySetup<Real>& s, const FrameParams& fp, 
     runs->count = n;
 }
 
-/// runsPass for pixel (px, py), its ray set up here (one pass a launch).
+/// runsPass for pixel (px, py), its ray set up here (one pass a launch); `start` gets the ray's
+/// set-up for the integration pass (RunPiece::start).
 template <class Real>
 VX_HOSTDEV inline void runsPass(int px, int py, const FrameParams& fp, const RayInterval<Real>* coarse,
-                                SampleRuns* runs) {
-    runsPass(setupRay<Real>(px, py, fp), fp, coarse, runs);
+                                SampleRuns* runs, RayStart<Real>* start) {
+    const RaySetup<Real> s = setupRay<Real>(px, py, fp);
+    *start = rayStartOf(s);
+    runsPass(s, fp, coarse, runs);
 }
 
 /// Every skip pass of pixel (px, py) in turn, the ray set up once: the coarse levels tightened,
 /// then the finest tightened (the TR's scheme, `keepGaps` false) or walked for its runs (the runs
 /// scheme), the ray's samples written to `runs`. The same intervals and runs as the passes run
 /// one launch a level (GpuSkipPasses: the CUDA backend can run this in one kernel instead).
+/// `start` gets the ray's set-up for the integration pass (RunPiece::start).
 template <class Real>
-VX_HOSTDEV inline void skipPasses(int px, int py, const FrameParams& fp, bool keepGaps, SampleRuns* runs) {
+VX_HOSTDEV inline void skipPasses(int px, int py, const FrameParams& fp, bool keepGaps, SampleRuns* runs,
+                                  RayStart<Real>* start) {
     const RaySetup<Real> s = setupRay<Real>(px, py, fp);
+    *start = rayStartOf(s);
     RayInterval<Real> iv;
     const int last = fp.numSkipLevels - 1;
     for (int l = 0; l < last; ++l) tightenPass(s, fp, l, iv);
@@ -247,19 +257,22 @@ struct RunPiece {
     VX_HOSTDEV static int roundOf(const FrameParams& fp) { return fp.pieceRound > 0 ? fp.pieceRound : kWholePiece; }
     static constexpr int kWholePiece = 1 << 30;
 
-    /// Piece `segment` of `segments` of the ray through (px, py) over `runs`; with `runs` null
-    /// (a thread past the image's edge) a piece with nothing to do.
-    VX_HOSTDEV static RunPiece start(int px, int py, const FrameParams& fp, const Sampler& sample,
+    /// Piece `segment` of `segments` of the ray that the skip passes set up and kept in `ray`
+    /// (skipPasses, or the last pass a launch), over its `runs`; with `runs` null (a thread past
+    /// the image's edge) a piece with nothing to do.
+    VX_HOSTDEV static RunPiece start(const RayStart<Real>& ray, const FrameParams& fp, const Sampler& sample,
                                      const SampleRuns* runs, int segment, int segments) {
         RunPiece p;
         if (runs == nullptr) return p;
-        const RaySetup<Real> s = setupRay<Real>(px, py, fp);
-        p.m = CompositeMarcher<Sampler, Tf, Shade, Real>{&fp, &sample, s.ray, s.shade, s.grid, s.exponent};
+        // setupRay's grid: anchored at 0, the ray re-based at its entry.
+        p.m = CompositeMarcher<Sampler, Tf, Shade, Real>{&fp, &sample, ray.ray, shadeContextFor(ray.toLight, fp),
+                                                         SampleGrid<Real>{Real(0), ray.jitter, Real(fp.step)},
+                                                         ray.exponent};
         p.runs = runs;
-        p.rayCount = s.count;
+        p.rayCount = ray.count;
         const int count = runs->count;
-        if (s.count <= 0 || count == 0) {
-            if (s.count > 0 && segment == 0) p.skipped = std::uint32_t(s.count);
+        if (ray.count <= 0 || count == 0) {
+            if (ray.count > 0 && segment == 0) p.skipped = std::uint32_t(ray.count);
             return p;
         }
         p.runCount = count;
@@ -334,8 +347,9 @@ VX_HOSTDEV VX_ALWAYS_INLINE inline Vec4<Real> composeOver(const Vec4<Real>& fron
 /// FrameParams::pieceRound more, then every piece behind one that has terminated stops (with
 /// pieceRound 0 each piece runs to its own end in one round). Returns the pieces composited
 /// front to back in `c`; `perPiece` (optional, `segments` entries) gets each piece's counts.
+/// `ray` and `runs`: what the skip passes kept of the ray (skipPasses).
 template <class Sampler, class Tf, class Shade, class Real>
-VX_HOSTDEV inline PixelStats integratePieces(int px, int py, const FrameParams& fp, const Sampler& sample,
+VX_HOSTDEV inline PixelStats integratePieces(const RayStart<Real>& ray, const FrameParams& fp, const Sampler& sample,
                                              const SampleRuns* runs, int segments, Vec4<Real>& c,
                                              PixelStats* perPiece = nullptr) {
     using Piece = RunPiece<Sampler, Tf, Shade, Real>;
@@ -343,7 +357,7 @@ VX_HOSTDEV inline PixelStats integratePieces(int px, int py, const FrameParams& 
     segments = vxMax(1, vxMin(segments, kMaxRayPieces));
     bool going = false;
     for (int k = 0; k < segments; ++k) {
-        pieces[k] = Piece::start(px, py, fp, sample, runs, k, segments);
+        pieces[k] = Piece::start(ray, fp, sample, runs, k, segments);
         going = going || pieces[k].more();
     }
     const int round = Piece::roundOf(fp);
@@ -386,10 +400,11 @@ VX_HOSTDEV inline PixelStats renderPixelBreadthFirst(int i, const FrameParams& f
         if (fp.numSkipLevels == 0) return renderPixel<Sampler, Tf, Mode, Shade, Real>(i, fp, sample, rgba);
         const int px = i % fp.width, py = i / fp.width;
         SampleRuns sr;
-        skipPasses<Real>(px, py, fp, runs, &sr);
+        RayStart<Real> start;
+        skipPasses<Real>(px, py, fp, runs, &sr, &start);
         if (runCount) *runCount = sr.count;
         Vec4<Real> whole;
-        const PixelStats stats = integratePieces<Sampler, Tf, Shade, Real>(px, py, fp, sample, &sr, segments, whole);
+        const PixelStats stats = integratePieces<Sampler, Tf, Shade, Real>(start, fp, sample, &sr, segments, whole);
         storePixel(whole, rgba);
         return stats;
     }

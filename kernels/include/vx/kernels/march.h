@@ -385,6 +385,19 @@ struct RaySetup {
     ShadeContext<Real> shade;
 };
 
+/// A ray's shading constants: its headlight direction and the frame's gradient-to-patient rows.
+template <class Real>
+VX_HOSTDEV inline ShadeContext<Real> shadeContextFor(const Vec3<Real>& toLight, const FrameParams& fp) {
+    ShadeContext<Real> shade;
+    shade.toLight = toLight;
+    for (int row = 0; row < 3; ++row) {
+        shade.gradRow[row] = Vec3<Real>(Real(fp.gradientToPatient.m[row][0]),
+                                        Real(fp.gradientToPatient.m[row][1]),
+                                        Real(fp.gradientToPatient.m[row][2]));
+    }
+    return shade;
+}
+
 /// Ray setup of pixel (px, py): generation through P⁻¹, clipping, the sample count.
 template <class Real>
 VX_HOSTDEV inline RaySetup<Real> setupRay(int px, int py, const FrameParams& fp) {
@@ -440,13 +453,32 @@ VX_HOSTDEV inline RaySetup<Real> setupRay(int px, int py, const FrameParams& fp)
                                Real(fp.indexToPatient.m[2][2]) * ray.dir.z};
     const Real mmPerIndex = length(dirMm);
     s.exponent = Real(fp.step) * mmPerIndex / Real(fp.tf1d.unitDistance);
-    s.shade.toLight = mmPerIndex > Real(0) ? -(dirMm / mmPerIndex) : Vec3<Real>{};
-    for (int row = 0; row < 3; ++row) {
-        s.shade.gradRow[row] = Vec3<Real>(Real(fp.gradientToPatient.m[row][0]),
-                                          Real(fp.gradientToPatient.m[row][1]),
-                                          Real(fp.gradientToPatient.m[row][2]));
-    }
+    s.shade = shadeContextFor(mmPerIndex > Real(0) ? -(dirMm / mmPerIndex) : Vec3<Real>{}, fp);
     return s;
+}
+
+/// What a ray's integration pass takes of its RaySetup (RunPiece): kept by the skip passes, which
+/// set the ray up anyway, so that the set-up (in double) runs once a ray, not again in each of
+/// its pieces. Nsight Compute on a lone 512² Native frame in 4 pieces: the set-up was 21 % of the
+/// integration kernel's instructions. Its values are RaySetup's own, so the samples and bits are.
+template <class Real>
+struct alignas(16) RayStart {
+    Ray<Real> ray;
+    Vec3<Real> toLight;
+    Real jitter = Real(0);
+    Real exponent = Real(0);
+    int count = 0;  ///< RaySetup::count: 0, the ray misses
+};
+
+template <class Real>
+VX_HOSTDEV inline RayStart<Real> rayStartOf(const RaySetup<Real>& s) {
+    RayStart<Real> r;
+    r.ray = s.ray;
+    r.toLight = s.shade.toLight;
+    r.jitter = s.grid.jitter;
+    r.exponent = s.exponent;
+    r.count = s.count;
+    return r;
 }
 
 /// Writes a pixel's pre-multiplied RGBA.
