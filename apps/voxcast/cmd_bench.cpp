@@ -558,13 +558,19 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
             double taken = 0, skipped = 0;
             for (int v = 0; v < a.views; ++v) {
                 GpuFrameTimes t;
-                RenderStats st;
-                renderer.render(orbitOptions(b, volume, mode, s.shade, 360.0 * v / a.views, w, h), s.tf, frame, sampler, &t, &st);
+                renderer.render(orbitOptions(b, volume, mode, s.shade, 360.0 * v / a.views, w, h), s.tf, frame, sampler, &t);
                 kernel.push_back(t.kernelMs);
                 total.push_back(t.totalMs);
                 skipPass.push_back(t.skipPassMs);
                 readBack.push_back(t.readBackMs);
                 copyOut.push_back(t.copyOutMs);
+            }
+            // The samples, counted in frames of their own, so that the timed frames are the
+            // server's, which does not count (the counters' atomics: a pair a warp).
+            for (int v = 0; v < a.views; ++v) {
+                RenderStats st;
+                renderer.render(orbitOptions(b, volume, mode, s.shade, 360.0 * v / a.views, w, h), s.tf, frame, sampler,
+                                nullptr, &st);
                 taken += double(st.samplesTaken);
                 skipped += double(st.samplesSkipped);
             }
