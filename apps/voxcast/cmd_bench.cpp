@@ -39,7 +39,7 @@ struct BenchArgs {
     std::vector<int> batches{1, 8, 32};
     std::vector<std::string> gpuSkip{"fused"};       ///< CUDA skipping schemes to measure
     std::vector<std::string> gradient{"on-the-fly"};  ///< CUDA gradient sources (hardware sampler)
-    std::vector<std::string> tileOrder{"row-major"};  ///< CUDA tile orders
+    std::vector<std::string> tileOrder{"cost-first"};  ///< CUDA tile orders (the renderer's default first)
     std::vector<std::string> sampleBatching{"auto"};  ///< CUDA composite sample evaluation
     std::vector<std::string> blockShape{"tile"};  ///< CUDA ray kernels' blocks
     std::vector<std::string> readBack{"mapped"};  ///< CUDA: how the images reach host memory
@@ -65,7 +65,7 @@ struct BenchArgs {
 // The CUDA variants' names on the command line (checked before anything loads).
 const std::vector<std::string> kSkipSchemeNames{"fused", "breadth-first", "runs"};
 const std::vector<std::string> kGradientNames{"on-the-fly", "volume"};
-const std::vector<std::string> kTileOrderNames{"row-major", "centre-first"};
+const std::vector<std::string> kTileOrderNames{"row-major", "centre-first", "cost-first"};
 const std::vector<std::string> kSampleBatchingNames{"single", "batched", "auto"};
 const std::vector<std::string> kOnOffNames{"on", "off"};
 const std::vector<std::string> kSkipPassesNames{"auto", "per-level", "one-kernel", "in-integration"};
@@ -93,7 +93,7 @@ std::optional<GpuSkipPasses> skipPassesNamed(const std::string& n) {
 }
 GpuGradient gradientNamed(const std::string& n) { return n == "volume" ? GpuGradient::Volume : GpuGradient::OnTheFly; }
 GpuTileOrder tileOrderNamed(const std::string& n) {
-    return n == "centre-first" ? GpuTileOrder::CentreFirst : GpuTileOrder::RowMajor;
+    return n == "centre-first" ? GpuTileOrder::CentreFirst : n == "cost-first" ? GpuTileOrder::CostFirst : GpuTileOrder::RowMajor;
 }
 GpuBlockShape blockShapeNamed(const std::string& n) { return n == "warp" ? GpuBlockShape::Warp : GpuBlockShape::Tile; }
 GpuReadBack readBackNamed(const std::string& n) { return n == "mapped" ? GpuReadBack::Mapped : GpuReadBack::Copy; }
@@ -698,7 +698,7 @@ Command addBenchCommand(CLI::App& app) {
     cmd->add_option("--gradient", a->gradient,
                     "CUDA hardware sampler's gradients to measure: on-the-fly (6 taps), volume (precomputed)")
         ->capture_default_str();
-    cmd->add_option("--tile-order", a->tileOrder, "CUDA tile orders to measure: row-major, centre-first")
+    cmd->add_option("--tile-order", a->tileOrder, "CUDA tile orders to measure: row-major, centre-first, cost-first")
         ->capture_default_str();
     cmd->add_option("--sample-batching", a->sampleBatching,
                     "CUDA composite samples to measure: single (one at a time), batched (2 or 4 fetches in flight), "

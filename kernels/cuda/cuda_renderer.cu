@@ -43,6 +43,7 @@ constexpr int kTileThreads = kTileX * kTileY;
 /// index order, so the order decides which rays start first.
 struct TileMap {
     const int* order = nullptr;
+    int orderStride = 0;  ///< entries of `order` a frame: 0, one order for every frame of the launch
     int tilesX = 1;
     int blocksPerTile = 1;
     /// The pixel of this thread; with kSegments pieces per ray (a block of kTileX · kSegments ×
@@ -51,7 +52,7 @@ struct TileMap {
     __device__ void pixel(int& x, int& y, int& segment) const {
         const int b = int(blockIdx.x) / blocksPerTile;
         const int part = int(blockIdx.x) % blocksPerTile;
-        const int tile = order != nullptr ? order[b] : b;
+        const int tile = order != nullptr ? order[int(blockIdx.z) * orderStride + b] : b;
         x = (tile % tilesX) * kTileX + int(threadIdx.x) / kSegments;
         y = (tile / tilesX) * kTileY + part * (kTileY / blocksPerTile) + int(threadIdx.y);
         segment = int(threadIdx.x) % kSegments;
@@ -176,16 +177,60 @@ __global__ void __launch_bounds__(kTileThreads, kRayThreadsPerSm / kTileThreads)
 /// Every skip pass of the breadth-first or runs scheme in one launch (breadth_first.h,
 /// skipPasses; GpuSkipPasses::OneKernel): each thread sets up its ray once and takes it through
 /// every level, its interval in registers, writing its runs and its set-up (`starts`, RayStart)
-/// for the integration kernel.
+/// for the integration kernel; with `tileCost` (GpuTileOrder::CostFirst, zeroed before), adding
+/// its samples to its tile's (tiles row by row, tileCount a frame).
 template <class Real>
 __global__ void __launch_bounds__(kTileThreads, kRayThreadsPerSm / kTileThreads)
     skipPassesKernel(const FrameParams* __restrict__ frames, TileMap tiles, bool keepGaps, SampleRuns* runs,
-                     RayStart<Real>* starts) {
+                     RayStart<Real>* starts, unsigned* tileCost, int tileCount) {
     allowNextKernel();  // the integration kernel waits for these runs (waitForPreviousKernel)
     PassRay r;
     if (!passRay(frames, tiles, r)) return;
     // A frame's first kernel: launched in stream order, after the last frame's integration.
-    skipPasses<Real>(r.x, r.y, *r.fp, keepGaps, &runs[r.pixel], &starts[r.pixel]);
+    SampleRuns& mine = runs[r.pixel];
+    skipPasses<Real>(r.x, r.y, *r.fp, keepGaps, &mine, &starts[r.pixel]);
+    if (tileCost == nullptr) return;
+    unsigned samples = 0;
+    for (int k = 0; k < mine.count; ++k) samples += unsigned(mine.end[k] - mine.begin[k]);
+    // The lanes still here are one tile's (a warp lies within a tile): one atomic a warp.
+    const unsigned lanes = __activemask();
+    samples = __reduce_add_sync(lanes, samples);
+    if ((threadIdx.y * blockDim.x + threadIdx.x) % 32 == unsigned(__ffs(int(lanes)) - 1)) {
+        const int tile = (r.y / kTileY) * tiles.tilesX + r.x / kTileX;
+        atomicAdd(&tileCost[std::int64_t(blockIdx.z) * tileCount + tile], samples);
+    }
+}
+
+/// GpuTileOrder::CostFirst: frame blockIdx.x's tiles by decreasing cost (skipPassesKernel's
+/// samples) into order[frame · tileCount …], a counting sort over logarithmic buckets (six a
+/// doubling): the order only steers which blocks start first, so ties in a bucket may go either
+/// way. It leaves the costs zeroed for the next launch (no memset on the stream between kernels).
+constexpr int kTileCostBuckets = 128;
+__device__ inline int tileCostBucket(unsigned cost) {
+    return cost == 0 ? 0 : vxMin(kTileCostBuckets - 1, 1 + __float2int_rd(__log2f(float(cost)) * 6.0f));
+}
+__global__ void __launch_bounds__(1024) orderTilesByCostKernel(unsigned* __restrict__ tileCost, int tileCount,
+                                                                int* order) {
+    __shared__ unsigned slots[kTileCostBuckets];
+    unsigned* cost = tileCost + std::int64_t(blockIdx.x) * tileCount;
+    int* out = order + std::int64_t(blockIdx.x) * tileCount;
+    for (int b = int(threadIdx.x); b < kTileCostBuckets; b += int(blockDim.x)) slots[b] = 0;
+    __syncthreads();
+    for (int t = int(threadIdx.x); t < tileCount; t += int(blockDim.x)) atomicAdd(&slots[tileCostBucket(cost[t])], 1u);
+    __syncthreads();
+    if (threadIdx.x == 0) {  // each bucket's first slot, the costliest bucket first
+        unsigned next = 0;
+        for (int b = kTileCostBuckets - 1; b >= 0; --b) {
+            const unsigned n = slots[b];
+            slots[b] = next;
+            next += n;
+        }
+    }
+    __syncthreads();
+    for (int t = int(threadIdx.x); t < tileCount; t += int(blockDim.x)) {
+        out[atomicAdd(&slots[tileCostBucket(cost[t])], 1u)] = t;
+        cost[t] = 0;
+    }
 }
 
 /// The runs scheme's last pass (breadth_first.h, runsPass): the finest level walked over what the
@@ -368,7 +413,7 @@ struct CudaRenderer::Impl {
     };
     std::optional<InFlight> inFlight;
     GpuSkipScheme skipScheme = GpuSkipScheme::Fused;
-    GpuTileOrder tileOrder = GpuTileOrder::RowMajor;
+    GpuTileOrder tileOrder = GpuTileOrder::CostFirst;
     std::optional<SampleBatching> sampleBatching;  // setSampleBatching; none: sampleBatchingFor
     int pieceRound = FrameParams{}.pieceRound;  // setPieceRound
     GpuBlockShape blockShape = GpuBlockShape::Tile;
@@ -384,6 +429,7 @@ struct CudaRenderer::Impl {
         return raySegments > 0 ? raySegments : raySegmentsFor(rays, launchEndsRaysSoon);
     }
     DeviceBuffer tileOrderBuffer;                  ///< the centre-first permutation of the tiles
+    DeviceBuffer tileCosts, costOrder;             ///< cost first: each frame's tile costs, their order
     std::array<int, 2> tileOrderFor{0, 0};        ///< the frame size it was built for
     bool usedBreadthFirst = false;  ///< the last launch ran the breadth-first passes
     bool skipPassesTimed = false;   ///< ... in kernels of their own, timed up to skipDone
@@ -593,7 +639,7 @@ struct CudaRenderer::Impl {
         TileMap m;
         m.tilesX = (width + kTileX - 1) / kTileX;
         const int tilesY = (height + kTileY - 1) / kTileY;
-        if (tileOrder == GpuTileOrder::RowMajor) return m;
+        if (tileOrder != GpuTileOrder::CentreFirst) return m;  // cost first: ordered at each launch
         if (tileOrderFor != std::array<int, 2>{width, height}) {
             std::vector<int> order(std::size_t(m.tilesX) * std::size_t(tilesY));
             for (std::size_t t = 0; t < order.size(); ++t) order[t] = int(t);
@@ -668,6 +714,7 @@ struct CudaRenderer::Impl {
                 const int segments = segmentsForLaunch(std::int64_t(count) * first.width * first.height);
                 const GpuSkipPasses passes = skipPasses ? *skipPasses : skipPassesFor(segments);
                 const bool ownPasses = passes == GpuSkipPasses::InIntegration;
+                const bool costFirst = tileOrder == GpuTileOrder::CostFirst && passes == GpuSkipPasses::OneKernel;
                 const RunsFrom from = !ownPasses ? RunsFrom::SkipKernels
                                       : keepGaps ? RunsFrom::OwnRunsPasses
                                                  : RunsFrom::OwnPasses;
@@ -682,7 +729,21 @@ struct CudaRenderer::Impl {
                     starts = rayStarts.get<RayStart<Real>>();
                 }
                 if (passes == GpuSkipPasses::OneKernel) {
-                    launchKernel(skipPassesKernel<Real>, grid, block, false, df, tiles, keepGaps, runs, starts);
+                    if (costFirst) {  // zeroed when allocated, then by each launch's sort
+                        const std::size_t launchTiles = std::size_t(tileCount) * std::size_t(count);
+                        if (tileCosts.bytes() < sizeof(unsigned) * launchTiles) {
+                            tileCosts.resize(sizeof(unsigned) * launchTiles);
+                            VX_CUDA_CHECK(cudaMemsetAsync(tileCosts.get<void>(), 0, tileCosts.bytes(), stream));
+                        }
+                        costOrder.resize(sizeof(int) * launchTiles);
+                    }
+                    unsigned* costs = costFirst ? tileCosts.get<unsigned>() : nullptr;
+                    launchKernel(skipPassesKernel<Real>, grid, block, false, df, tiles, keepGaps, runs, starts, costs,
+                                 tileCount);
+                    if (costFirst) {
+                        orderTilesByCostKernel<<<unsigned(count), 1024, 0, stream>>>(costs, tileCount, costOrder.get<int>());
+                        VX_CUDA_CHECK_LAUNCH();
+                    }
                 } else if (passes == GpuSkipPasses::PerLevel) {
                     intervals.resize(sizeof(RayInterval<Real>) * rays);
                     auto* iv = intervals.get<RayInterval<Real>>();
@@ -700,6 +761,10 @@ struct CudaRenderer::Impl {
                 skipPassesTimed = !ownPasses && !dependentLaunch;
                 if (skipPassesTimed) VX_CUDA_CHECK(cudaEventRecord(skipDone, stream));
                 TileMap pieceTiles = tiles;
+                if (costFirst) {
+                    pieceTiles.order = costOrder.get<int>();
+                    pieceTiles.orderStride = tileCount;
+                }
                 unsigned pieceGridX = 0;
                 const dim3 pieces = blocksFor(segments, pieceTiles, pieceGridX, tileCount);
                 const dim3 pieceGrid(pieceGridX, 1, unsigned(count));
@@ -881,6 +946,7 @@ std::uint64_t CudaRenderer::deviceBytes() const {
     b += m.pyramid.bytes();
     for (const auto& s : m.tableSlots) b += s->tables.bytes() + s->tex1d.bytes() + s->tex2d.bytes();
     b += m.intervals.bytes() + m.sampleRuns.bytes() + m.rayStarts.bytes() + m.gradient.bytes();
+    b += m.tileOrderBuffer.bytes() + m.tileCosts.bytes() + m.costOrder.bytes();
     b += m.labelIndex.bytes() + m.segLut1d.bytes() + m.segLut2d.bytes();
     for (const DeviceBuffer& d : m.segOccupancy) b += d.bytes();
     for (const DeviceBuffer& d : m.segMinOpacity) b += d.bytes();

@@ -345,7 +345,9 @@ TEST(CudaRenderer, TileOrderAndBlockShapeDoNotChangeTheImage) {
                 gpu.renderBatch(frames, tf, batchBase, sampler);
                 for (const auto& [order, shape] : {std::pair{GpuTileOrder::CentreFirst, GpuBlockShape::Tile},
                                                    std::pair{GpuTileOrder::RowMajor, GpuBlockShape::Warp},
-                                                   std::pair{GpuTileOrder::CentreFirst, GpuBlockShape::Warp}}) {
+                                                   std::pair{GpuTileOrder::CentreFirst, GpuBlockShape::Warp},
+                                                   std::pair{GpuTileOrder::CostFirst, GpuBlockShape::Tile},
+                                                   std::pair{GpuTileOrder::CostFirst, GpuBlockShape::Warp}}) {
                     gpu.setTileOrder(order);
                     gpu.setBlockShape(shape);
                     gpu.render(frames[0], tf, other, sampler);

@@ -77,10 +77,14 @@ enum class GpuSkipPasses { PerLevel, OneKernel, InIntegration };
 /// interpolation commutes with a one-voxel shift; 8 bytes per voxel more device memory).
 enum class GpuGradient { OnTheFly, Volume };
 
-/// The order in which a launch's blocks take the image's 8 × 8 tiles: row by row, or centre first
+/// The order in which a launch's blocks take the image's 8 × 8 tiles: row by row, centre first
 /// (the longest rays of a centred volume start first; the cheap border tiles fill the tail of a
-/// single frame). The image is the same either way.
-enum class GpuTileOrder { RowMajor, CentreFirst };
+/// single frame), or cost first: each frame's tiles by the samples its skip passes left them, most
+/// first (the longest processing time first: a lone frame's few heavy tiles no longer end it
+/// alone). Cost first needs the passes in a kernel of their own (GpuSkipPasses::OneKernel, the
+/// default for rays in pieces); elsewhere its frames go row by row. The image is the same in
+/// every order.
+enum class GpuTileOrder { RowMajor, CentreFirst, CostFirst };
 
 /// How many threads a block of the ray kernels holds: a whole 8 × 8 tile (with pieces of rays,
 /// 8 × 8 × pieces threads), or one warp (a quarter, half or eighth of the tile). An SM frees a
@@ -218,7 +222,7 @@ public:
     /// Chooses the gradient source of the hardware sampler (default OnTheFly); Volume builds the
     /// gradient volume on the device at the first shaded frame that needs it.
     void setGradient(GpuGradient gradient);
-    /// Chooses the tile order for later frames (default RowMajor).
+    /// Chooses the tile order for later frames (default CostFirst).
     void setTileOrder(GpuTileOrder order);
     /// Chooses how rays evaluate their composite samples for later frames (frame_params.h,
     /// SampleBatching); std::nullopt, the default: by the frame's sampler and walk
