@@ -120,7 +120,7 @@ struct FrameParams {
     /// ray termination; 0: no looks, each piece runs to its own end (the pieces of the tenth to
     /// thirteenth sessions, the benchmark's baseline). The CUDA backend sets its renderer's choice.
     /// 32: on the H100, lone 512² frames 1–4 % faster than 8 on Internal, Muscle and Bones in two
-    /// sessions' runs (sixteenth and seventeenth), Native within ±1 %.
+    /// sessions' runs (sixteenth and seventeenth), Native within −2…+1 %.
     int pieceRound = 32;
 
     int numSkipLevels = 0;                     ///< 0 = skipping off
