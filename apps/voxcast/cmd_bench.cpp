@@ -552,13 +552,13 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
         auto measure = [&](bool skip) {
             BenchArgs b = va;
             b.skip = skip;
-            for (int i = 0; i < std::max(1, a.warmup); ++i)
-                renderer.render(orbitOptions(b, volume, mode, s.shade, 0, w, h), s.tf, frame, sampler);
+            auto view = [&](int v) { return orbitOptions(b, volume, mode, s.shade, 360.0 * v / a.views, w, h); };
+            for (int i = 0; i < std::max(1, a.warmup); ++i) renderer.render(view(0), s.tf, frame, sampler);
             std::vector<double> kernel, total, skipPass, readBack, copyOut;
             double taken = 0, skipped = 0;
             for (int v = 0; v < a.views; ++v) {
                 GpuFrameTimes t;
-                renderer.render(orbitOptions(b, volume, mode, s.shade, 360.0 * v / a.views, w, h), s.tf, frame, sampler, &t);
+                renderer.render(view(v), s.tf, frame, sampler, &t);
                 kernel.push_back(t.kernelMs);
                 total.push_back(t.totalMs);
                 skipPass.push_back(t.skipPassMs);
@@ -569,8 +569,7 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
             // server's, which does not count (the counters' atomics: a pair a warp).
             for (int v = 0; v < a.views; ++v) {
                 RenderStats st;
-                renderer.render(orbitOptions(b, volume, mode, s.shade, 360.0 * v / a.views, w, h), s.tf, frame, sampler,
-                                nullptr, &st);
+                renderer.render(view(v), s.tf, frame, sampler, nullptr, &st);
                 taken += double(st.samplesTaken);
                 skipped += double(st.samplesSkipped);
             }
