@@ -44,7 +44,6 @@ struct BenchArgs {
     std::vector<std::string> blockShape{"tile"};  ///< CUDA ray kernels' blocks
     std::vector<std::string> readBack{"mapped"};  ///< CUDA: how the images reach host memory
     std::vector<int> pieceRound{FrameParams{}.pieceRound};  ///< CUDA rays in pieces: samples between looks at the pieces in front (0: none)
-    std::vector<int> deferQuorum{FrameParams{}.deferQuorum};  ///< CUDA deferred samples: the waiting lanes' share, in eighths
     std::vector<std::string> dependentLaunch{"off"};  ///< CUDA breadth-first kernels started while the previous ends
     std::vector<std::string> skipPasses{"auto"};  ///< CUDA breadth-first skip passes: how they are launched
     std::vector<std::string> tablePrecision{"float"};  ///< CUDA hardware sampler's TF table textures
@@ -67,7 +66,7 @@ struct BenchArgs {
 const std::vector<std::string> kSkipSchemeNames{"fused", "breadth-first", "runs"};
 const std::vector<std::string> kGradientNames{"on-the-fly", "volume"};
 const std::vector<std::string> kTileOrderNames{"row-major", "centre-first", "cost-first"};
-const std::vector<std::string> kSampleBatchingNames{"single", "batched", "deferred", "auto"};
+const std::vector<std::string> kSampleBatchingNames{"single", "batched", "auto"};
 const std::vector<std::string> kOnOffNames{"on", "off"};
 const std::vector<std::string> kSkipPassesNames{"auto", "per-level", "one-kernel", "in-integration"};
 const std::vector<std::string> kBlockShapeNames{"tile", "warp"};
@@ -104,7 +103,7 @@ GpuTablePrecision tablePrecisionNamed(const std::string& n) {
 /// "auto": the renderer's choice by the frame (sampleBatchingFor).
 std::optional<SampleBatching> sampleBatchingNamed(const std::string& n) {
     if (n == "auto") return std::nullopt;
-    return n == "batched" ? SampleBatching::Batched : n == "deferred" ? SampleBatching::Deferred : SampleBatching::Single;
+    return n == "batched" ? SampleBatching::Batched : SampleBatching::Single;
 }
 
 /// The brick sizes of "8,64" (fine to coarse); std::invalid_argument where it is not a list of
@@ -343,7 +342,6 @@ json peerCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene>
     renderer.setRaySegments(a.raySegments.front());
     renderer.setBlockShape(blockShapeNamed(a.blockShape.front()));
     renderer.setPieceRound(a.pieceRound.front());
-    renderer.setDeferQuorum(a.deferQuorum.front());
     renderer.setDependentLaunch(a.dependentLaunch.front() == "on");
     renderer.setSkipPasses(skipPassesNamed(a.skipPasses.front()));
     renderer.setTablePrecision(tablePrecisionNamed(a.tablePrecision.front()));
@@ -445,7 +443,7 @@ json peerCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene>
                 {"skipScheme", a.gpuSkip.front()}, {"gradient", a.gradient.front()}, {"tileOrder", a.tileOrder.front()},
                 {"sampleBatching", a.sampleBatching.front()}, {"raySegments", a.raySegments.front()},
                 {"blockShape", a.blockShape.front()}, {"cullTransparent", a.cullTransparent.front()},
-                {"readBack", a.readBack}, {"pieceRound", a.pieceRound.front()}, {"deferQuorum", a.deferQuorum.front()},
+                {"readBack", a.readBack}, {"pieceRound", a.pieceRound.front()},
                 {"dependentLaunch", a.dependentLaunch.front()}, {"skipPasses", a.skipPasses.front()},
                 {"tablePrecision", a.tablePrecision.front()},
                 {"image", "in place (finishBatchInPlace); copyOut and totalWithCopy: a copy into a vector after it"},
@@ -483,7 +481,6 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
         std::string blocks = "tile";
         std::string readBack = "mapped";
         int pieceRound = FrameParams{}.pieceRound;
-        int deferQuorum = FrameParams{}.deferQuorum;
         std::string dependentLaunch = "off";
         std::string skipPasses = "auto";
         std::string tablePrecision = "float";
@@ -511,7 +508,6 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
     vary(a.blockShape, [](Variant& v, const std::string& x) { v.blocks = x; });
     vary(a.readBack, [](Variant& v, const std::string& x) { v.readBack = x; });
     vary(a.pieceRound, [](Variant& v, int x) { v.pieceRound = x; });
-    vary(a.deferQuorum, [](Variant& v, int x) { v.deferQuorum = x; });
     vary(a.dependentLaunch, [](Variant& v, const std::string& x) { v.dependentLaunch = x; });
     vary(a.skipPasses, [](Variant& v, const std::string& x) { v.skipPasses = x; });
     vary(a.tablePrecision, [](Variant& v, const std::string& x) { v.tablePrecision = x; });
@@ -526,8 +522,6 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
         // kernels only.
         if (fused && v.segments != a.raySegments.front()) return true;
         if ((fused || v.segments == 1) && v.pieceRound != a.pieceRound.front()) return true;
-        // The quorum, to deferred samples only.
-        if (v.batching != "deferred" && v.deferQuorum != a.deferQuorum.front()) return true;
         if (fused && v.dependentLaunch != a.dependentLaunch.front()) return true;
         if (fused && v.skipPasses != a.skipPasses.front()) return true;
         // Table textures, to the hardware sampler only.
@@ -549,7 +543,6 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
         renderer.setBlockShape(blockShapeNamed(variant.blocks));
         renderer.setReadBack(readBackNamed(variant.readBack));
         renderer.setPieceRound(variant.pieceRound);
-        renderer.setDeferQuorum(variant.deferQuorum);
         renderer.setDependentLaunch(variant.dependentLaunch == "on");
         renderer.setSkipPasses(skipPassesNamed(variant.skipPasses));
         renderer.setTablePrecision(tablePrecisionNamed(variant.tablePrecision));
@@ -591,8 +584,7 @@ json benchCuda(const BenchArgs& a, const Volume& volume, const std::vector<Scene
                    {"skipScheme", variant.skip}, {"gradient", variant.gradient}, {"tileOrder", variant.tiles},
                    {"sampleBatching", variant.batching}, {"raySegments", variant.segments},
                    {"cullTransparent", variant.cull}, {"blockShape", variant.blocks}, {"readBack", variant.readBack},
-                   {"pieceRound", variant.pieceRound}, {"deferQuorum", variant.deferQuorum},
-                   {"dependentLaunch", variant.dependentLaunch},
+                   {"pieceRound", variant.pieceRound}, {"dependentLaunch", variant.dependentLaunch},
                    {"skipPasses", variant.skipPasses},
                    {"tablePrecision", variant.tablePrecision}, {"bricks", brickSizesNamed(variant.bricks)}};
         entry["skip"] = measure(true);
@@ -709,7 +701,6 @@ Command addBenchCommand(CLI::App& app) {
         ->capture_default_str();
     cmd->add_option("--sample-batching", a->sampleBatching,
                     "CUDA composite samples to measure: single (one at a time), batched (2 or 4 fetches in flight), "
-                    "deferred (culled samples 2 at a time, the others shaded once half a warp's lanes have one), "
                     "auto (batched with the hardware sampler outside the fused walk, else single)")
         ->capture_default_str();
     cmd->add_option("--ray-segments", a->raySegments,
@@ -726,10 +717,6 @@ Command addBenchCommand(CLI::App& app) {
     cmd->add_option("--piece-round", a->pieceRound,
                     "CUDA rays in pieces: samples a piece integrates between looks at the pieces in front of it, "
                     "stopping once one has terminated, to measure (0: none, each piece to its own end)")
-        ->capture_default_str();
-    cmd->add_option("--defer-quorum", a->deferQuorum,
-                    "CUDA deferred samples: the share of a warp's active lanes, in eighths (1 … 8), whose samples "
-                    "wait to be shaded together, to measure")
         ->capture_default_str();
     cmd->add_option("--dependent-launch", a->dependentLaunch,
                     "CUDA breadth-first kernels, each started while the one before it ends (Hopper's programmatic "
@@ -790,9 +777,6 @@ Command addBenchCommand(CLI::App& app) {
         for (const int pr : a->pieceRound)
             if (!validPieceRound(pr))
                 throw std::invalid_argument("--piece-round takes 0 … 4096 samples, not " + std::to_string(pr));
-        for (const int q : a->deferQuorum)
-            if (!validDeferQuorum(q))
-                throw std::invalid_argument("--defer-quorum takes 1 … 8 eighths, not " + std::to_string(q));
         for (const int r : a->raySegments)
             if (!validRaySegments(r))
                 throw std::invalid_argument("--ray-segments takes 0, 1, 2, 4 or 8, not " + std::to_string(r));

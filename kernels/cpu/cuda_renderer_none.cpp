@@ -30,7 +30,6 @@ void CudaRenderer::setSampleBatching(std::optional<SampleBatching>) {}
 void CudaRenderer::setBlockShape(GpuBlockShape) {}
 void CudaRenderer::setRaySegments(int) {}
 void CudaRenderer::setPieceRound(int) {}
-void CudaRenderer::setDeferQuorum(int) {}
 void CudaRenderer::setDependentLaunch(bool) {}
 void CudaRenderer::setSkipPasses(std::optional<GpuSkipPasses>) {}
 void CudaRenderer::setTablePrecision(GpuTablePrecision) {}

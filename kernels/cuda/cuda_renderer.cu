@@ -416,7 +416,6 @@ struct CudaRenderer::Impl {
     GpuTileOrder tileOrder = GpuTileOrder::CostFirst;
     std::optional<SampleBatching> sampleBatching;  // setSampleBatching; none: sampleBatchingFor
     int pieceRound = FrameParams{}.pieceRound;  // setPieceRound
-    int deferQuorum = FrameParams{}.deferQuorum;  // setDeferQuorum
     GpuBlockShape blockShape = GpuBlockShape::Tile;
     int raySegments = 1;  // setRaySegments: 1, 2, 4, 8, or 0 (by the launch, raySegmentsFor)
     bool dependentLaunch = false;  // setDependentLaunch
@@ -536,7 +535,6 @@ struct CudaRenderer::Impl {
         const auto t0 = Clock::now();
         FrameParams fp = prepareFrameGeometry(*volume, o);
         fp.pieceRound = pieceRound;
-        fp.deferQuorum = deferQuorum;
         launchEndsRaysSoon = launchEndsRaysSoon || endsRaysSoon(tf, valueRange[0], valueRange[1], fp.ertThreshold);
         if (o.skip && pyramid.brickSizes() != o.brickSizes)
             pyramid.build(voxels.get<void>(), volume->type(), volume->dims, o.brickSizes);
@@ -984,11 +982,6 @@ void CudaRenderer::setPieceRound(int samples) {
     if (!validPieceRound(samples))
         throw std::invalid_argument("piece round: 0 … 4096 samples, not " + std::to_string(samples));
     mImpl->pieceRound = samples;
-}
-void CudaRenderer::setDeferQuorum(int eighths) {
-    if (!validDeferQuorum(eighths))
-        throw std::invalid_argument("defer quorum: 1 … 8 eighths of a warp's lanes, not " + std::to_string(eighths));
-    mImpl->deferQuorum = eighths;
 }
 void CudaRenderer::setBlockShape(GpuBlockShape shape) { mImpl->blockShape = shape; }
 void CudaRenderer::setDependentLaunch(bool on) { mImpl->dependentLaunch = on; }

@@ -3,8 +3,8 @@
 # "tests bench latency"; also "ab", a short A/B of kernel variants, "bricks", the skip pyramid's brick sizes,
 # "baseline", this bundle's kernels against an earlier build's (stash.sh), "skippasses", how the skip passes run (a kernel a level, one, in the integration), "skipspeedup", the skip speed-up by batch size, "tileorder", cost-first tiles against row by row, "piecesbystep", a lone frame's pieces at coarser steps, "mip", MIP on both samplers, "runs", the skipping schemes'
 # A/B with the runs scheme's own stability and memcheck runs, "cull", culling transparent values
-# on against off and the block shapes, "batching", two composite samples in flight against samples
-# deferred for the warp, "overhead", the peer's whole frames and their parts, "readback", images read back against
+# on against off and the block shapes, "batching", one composite sample at a time against two in
+# flight, "overhead", the peer's whole frames and their parts, "readback", images read back against
 # written into mapped host memory, "pieces", a lone frame's rays whole, in 4 and in 8 pieces (each
 # stopping behind a terminated piece and not), "gradient", the gradient's source for the server's frames, and "segments"): the GPU tests (the CUDA backend's, the stability suite on the GPU, a memcheck
 # pass), and the CUDA benchmarks (orbit, batches, skipping schemes, gradient sources, the sweep,
@@ -73,13 +73,6 @@ if has tests; then
     VOXCAST_STRESS_SKIP_SCHEME=breadth-first "$vx/bin/vx_stress_gpu_test" --gtest_color=no --gtest_brief=1 2>&1 | tail -15
     echo "== the stability suite on the GPU, batched samples, breadth-first"
     VOXCAST_STRESS_SAMPLE_BATCHING=batched VOXCAST_STRESS_SKIP_SCHEME=breadth-first "$vx/bin/vx_stress_gpu_test" --gtest_color=no --gtest_brief=1 2>&1 | tail -6
-  fi
-  if [ -x "$vx/bin/vx_stress_gpu_test" ]; then
-    echo "== the stability suite on the GPU, deferred samples, breadth-first"
-    timeout 120 env VOXCAST_STRESS_SAMPLE_BATCHING=deferred VOXCAST_STRESS_SKIP_SCHEME=breadth-first \
-      "$vx/bin/vx_stress_gpu_test" --gtest_color=no --gtest_brief=1 2>&1 | tail -6
-    echo "== the stability suite on the GPU, deferred samples, fused"
-    timeout 120 env VOXCAST_STRESS_SAMPLE_BATCHING=deferred "$vx/bin/vx_stress_gpu_test" --gtest_color=no --gtest_brief=1 2>&1 | tail -6
   fi
   if [ -x "$vx/bin/vx_stress_gpu_test" ]; then
     echo "== the stability suite on the GPU, batched samples, fused"
@@ -208,15 +201,12 @@ if has cull; then
     --block-shape tile warp --batch 1 8 --json "$OUT/cuda_cull_1024.json" 2>&1 | tail -1
 fi
 
-# Two samples in flight (`batched`, the default since the sixteenth session) against samples
-# deferred for the warp (`deferred`: visible samples shaded once half a warp's lanes have one;
-# nineteenth session), with culling on, the server's frames: breadth-first, hardware sampler,
-# gradient volume, pieces by batch; deferred at quorums of half, a quarter and all of a warp's
-# lanes. BATCHING overrides the variants (e.g. "--sample-batching single batched deferred").
+# One composite sample at a time against two in flight (`batched`), with culling on (issue 5,
+# thirteenth session: `batched` was last measured before culling, 1–4 % on a lone frame), the
+# server's frames: breadth-first, hardware sampler, gradient volume, pieces by batch.
 if has batching; then
-  echo "== sample batching: torso resampled along z to 512 slices (trilinear), stand-in presets"
-  server_ab batching "${BATCHING:---sample-batching batched deferred --defer-quorum 4 2 8}" \
-    'CudaRenderer.SampleBatching*:CudaRenderer.CullingTransparent*:CudaRenderer.RaySegments*'
+  echo "== one sample at a time against batched: torso resampled along z to 512 slices (trilinear), stand-in presets"
+  server_ab batching "--sample-batching single batched" 'CudaRenderer.SampleBatching*:CudaRenderer.CullingTransparent*'
 fi
 
 # The peer's whole frames and their parts (issue 5, thirteenth and fourteenth sessions): the VTK
@@ -387,7 +377,7 @@ for f in sorted(glob.glob(os.path.join(sys.argv[1], "cuda_*.json"))):
     for e in d.get("orbit", []):
         b = {x["frames"]: x for x in e["batches"]}
         sk = e["skip"]
-        print(f"{os.path.basename(f):24s} {os.path.basename(e['tf']):14s} {e.get('skipScheme',''):13s} {e.get('gradient',''):10s} {e.get('tileOrder',''):12s} {e.get('sampleBatching',''):8s} q{e.get('deferQuorum',4)} seg{e.get('raySegments',1)} pr{e.get('pieceRound',8)} dl-{e.get('dependentLaunch','off')} sp-{e.get('skipPasses','per-level')} tab-{e.get('tablePrecision','float')} br{','.join(map(str, e.get('bricks', [8, 64])))} cull-{e.get('cullTransparent','on'):3s} {e.get('blockShape','tile'):4s} "
+        print(f"{os.path.basename(f):24s} {os.path.basename(e['tf']):14s} {e.get('skipScheme',''):13s} {e.get('gradient',''):10s} {e.get('tileOrder',''):12s} {e.get('sampleBatching',''):7s} seg{e.get('raySegments',1)} pr{e.get('pieceRound',8)} dl-{e.get('dependentLaunch','off')} sp-{e.get('skipPasses','per-level')} tab-{e.get('tablePrecision','float')} br{','.join(map(str, e.get('bricks', [8, 64])))} cull-{e.get('cullTransparent','on'):3s} {e.get('blockShape','tile'):4s} "
               f"kernel {sk['kernelMedianMs']:.3f} p95 {sk['kernelP95Ms']:.3f} total {sk['totalMedianMs']:.3f} "
               f"pass {sk.get('skipPassMedianMs', 0):.3f} taken {sk['samplesTakenPerFrame'] / 1e6:.1f}M | noskip {e['noSkip']['kernelMedianMs']:.3f} (x{e['skipSpeedup']:.2f}) | "
               + " ".join(f"B{k}: {v['kernelPerFrameMedianMs']:.3f}ms {v['framesPerSecond']:.0f}fps"

@@ -220,8 +220,7 @@ TEST(CliBench, BadCudaVariantsAreRefusedBeforeAnythingLoads) {
                                    std::string("--tile-order random"), std::string("--sample-batching many"),
                                    std::string("--ray-segments 3"), std::string("--cull-transparent maybe"),
                                    std::string("--block-shape round"), std::string("--read-back dma"),
-                                   std::string("--piece-round 5000"), std::string("--defer-quorum 9"),
-                                   std::string("--defer-quorum 0"), std::string("--dependent-launch soon"),
+                                   std::string("--piece-round 5000"), std::string("--dependent-launch soon"),
                                    std::string("--skip-passes twice"),
                                    std::string("--table-precision double"), std::string("--bricks 8,a"),
                                    std::string("--bricks 64,8"), std::string("--bricks 1,8,16,32,64")}) {

@@ -9,7 +9,6 @@
 #include <filesystem>
 #include <memory>
 #include <string>
-#include <utility>
 #include <variant>
 
 #include <gtest/gtest.h>
@@ -477,9 +476,9 @@ TEST(CudaRenderer, SampleBatchingDoesNotChangeTheImage) {
     const Volume v = test::makeCtLikeVolume({96, 100, 80});
     CudaRenderer gpu(v);
     gpu.setPoisonOutput(true);
-    // Batches of 2 (shaded) and 4 (unshaded), and samples deferred for the warp, with and without
-    // pre-integration, across bricks, runs, pieces and early ray termination: the same samples and
-    // the same arithmetic, so the same bits and the same sample count.
+    // Batches of 2 (shaded) and 4 (unshaded), with and without pre-integration, across bricks and
+    // early ray termination: the same samples and the same arithmetic, so the same bits and the
+    // same sample count.
     for (const GpuCase& c : {GpuCase{"", IntegrationMode::Composite, true, true, true, false, false},
                              GpuCase{"", IntegrationMode::Composite, false, false, true, true, false},
                              GpuCase{"", IntegrationMode::Composite, true, false, false, false, false}}) {
@@ -492,26 +491,18 @@ TEST(CudaRenderer, SampleBatchingDoesNotChangeTheImage) {
                 RenderStats singleStats;
                 gpu.setSampleBatching(SampleBatching::Single);
                 gpu.render(o, tf, single, sampler, nullptr, &singleStats);
-                // Deferred at quorums of one lane in eight, half, and all lanes.
-                for (const auto& [b, quorum] : {std::pair{SampleBatching::Batched, 4}, std::pair{SampleBatching::Deferred, 1},
-                                                std::pair{SampleBatching::Deferred, 4}, std::pair{SampleBatching::Deferred, 8}}) {
-                    std::vector<float> other;
-                    RenderStats otherStats;
-                    gpu.setSampleBatching(b);
-                    gpu.setDeferQuorum(quorum);
-                    gpu.render(o, tf, other, sampler, nullptr, &otherStats);
-                    const std::string name = b == SampleBatching::Batched ? "batched" : "deferred, quorum " + std::to_string(quorum);
-                    ASSERT_TRUE(allFinite(other)) << "unwritten (poisoned) pixels, " << name;
-                    EXPECT_EQ(std::memcmp(single.data(), other.data(), single.size() * sizeof(float)), 0)
-                        << name << ", shade " << c.shade << " preintegrate " << c.preintegrate << " skip " << c.skip
-                        << ": max diff " << test::maxAbsDiff(single, other);
-                    EXPECT_EQ(singleStats.samplesTaken, otherStats.samplesTaken) << name;
-                }
+                std::vector<float> batched;
+                RenderStats batchedStats;
+                gpu.setSampleBatching(SampleBatching::Batched);
+                gpu.render(o, tf, batched, sampler, nullptr, &batchedStats);
+                ASSERT_TRUE(allFinite(batched)) << "unwritten (poisoned) pixels";
+                EXPECT_EQ(std::memcmp(single.data(), batched.data(), single.size() * sizeof(float)), 0)
+                    << "shade " << c.shade << " preintegrate " << c.preintegrate << " skip " << c.skip
+                    << ": max diff " << test::maxAbsDiff(single, batched);
+                EXPECT_EQ(singleStats.samplesTaken, batchedStats.samplesTaken);
             }
         }
     }
-    EXPECT_THROW(gpu.setDeferQuorum(0), std::invalid_argument);
-    EXPECT_THROW(gpu.setDeferQuorum(9), std::invalid_argument);
 }
 
 // Rays in pieces (setRaySegments, breadth-first integration): every pixel written; with early ray

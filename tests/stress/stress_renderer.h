@@ -65,14 +65,12 @@ inline GpuSkipScheme stressSkipScheme() {
     if (e && !std::strcmp(e, "runs")) return GpuSkipScheme::Runs;
     return GpuSkipScheme::Fused;
 }
-/// VOXCAST_STRESS_SAMPLE_BATCHING=single, batched or deferred: composite samples one at a time,
-/// in batches or deferred for the warp (SampleBatching); otherwise the CUDA renderer's choice
-/// (sampleBatchingFor).
+/// VOXCAST_STRESS_SAMPLE_BATCHING=single or batched: composite samples one at a time or in
+/// batches (SampleBatching); otherwise the CUDA renderer's choice (sampleBatchingFor).
 inline std::optional<SampleBatching> stressSampleBatching() {
     const char* e = std::getenv("VOXCAST_STRESS_SAMPLE_BATCHING");
     if (e && !std::strcmp(e, "single")) return SampleBatching::Single;
     if (e && !std::strcmp(e, "batched")) return SampleBatching::Batched;
-    if (e && !std::strcmp(e, "deferred")) return SampleBatching::Deferred;
     return std::nullopt;
 }
 /// VOXCAST_STRESS_SKIP_PASSES=per-level, one-kernel or in-integration: how the breadth-first
@@ -98,10 +96,7 @@ inline std::string backendDescription(Backend b) {
             : *stressSkipPasses() == GpuSkipPasses::PerLevel      ? "; passes a kernel a level"
             : *stressSkipPasses() == GpuSkipPasses::OneKernel     ? "; passes in one kernel"
                                                                   : "; passes in the integration kernel") +
-           (!stressSampleBatching()                                  ? ")"
-            : *stressSampleBatching() == SampleBatching::Single  ? "; single samples)"
-            : *stressSampleBatching() == SampleBatching::Batched ? "; batched samples)"
-                                                                 : "; deferred samples)");
+           (!stressSampleBatching() ? ")" : *stressSampleBatching() == SampleBatching::Single ? "; single samples)" : "; batched samples)");
 #else
     return "cuda (not built)";
 #endif

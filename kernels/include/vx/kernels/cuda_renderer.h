@@ -117,9 +117,6 @@ struct GpuBatchImages {
 /// The samples a round CudaRenderer::setPieceRound takes: 0 (no rounds) … 4096.
 inline bool validPieceRound(int samples) { return samples >= 0 && samples <= 4096; }
 
-/// The quorums CudaRenderer::setDeferQuorum takes: 1 … 8 eighths of a warp's active lanes.
-inline bool validDeferQuorum(int eighths) { return eighths >= 1 && eighths <= 8; }
-
 /// The pieces per ray CudaRenderer::setRaySegments takes: 1, 2, 4, 8, or 0 (by the launch, raySegmentsFor).
 inline bool validRaySegments(int segments) {
     return segments == 0 || segments == 1 || segments == 2 || segments == 4 || segments == 8;
@@ -245,10 +242,6 @@ public:
     /// stopping once one in front has terminated (FrameParams::pieceRound; default 32); 0: each
     /// piece runs to its own end. 0 … 4096 (validPieceRound), else std::invalid_argument.
     void setPieceRound(int samples);
-    /// SampleBatching::Deferred: the share of a warp's active lanes, in eighths, whose samples
-    /// wait to be evaluated together (FrameParams::deferQuorum; default 4, half). 1 … 8
-    /// (validDeferQuorum), else std::invalid_argument.
-    void setDeferQuorum(int eighths);
     /// Lets each breadth-first kernel after a frame's first start while the one before it ends
     /// (Hopper's programmatic dependent launch): its blocks are placed, and the launch's latency
     /// hidden, behind the previous pass's last blocks; each waits for that pass before reading

@@ -29,14 +29,11 @@ enum class IntegrationMode : int {
 /// sampler once the batch lives in registers, except in the fused walk (sampleBatchingFor,
 /// sixteenth session; with the batch in local memory they had been up to 44 % slower). (A third
 /// way, culled stretches looked ahead 4 samples at a time, was measured 1.7–5× slower on the GPU
-/// and removed: docs/BENCHMARKS.md, thirteenth session.)
-/// Deferred (device only; on the host as Single): a warp's lanes step over culled samples two at
-/// a time, and a lane whose sample is not culled waits until enough of the warp's active lanes
-/// have one (FrameParams::deferQuorum), which are then shaded together
-/// (CompositeMarcher::processRunDeferred). The
-/// visible samples of sparse presets are a few of every lane's, and each used to take the whole
-/// warp through the shading path for one or two lanes.
-enum class SampleBatching : std::uint8_t { Single, Batched, Deferred };
+/// and removed: docs/BENCHMARKS.md, thirteenth session; so was a fourth, visible samples deferred
+/// until a quorum of the warp's lanes had one, slower in the nineteenth session at every quorum (but
+/// within 2 % on Native's batches): the warp's idle lanes are those whose rays have ended, not
+/// those waiting beside a shading one.)
+enum class SampleBatching : std::uint8_t { Single, Batched };
 
 /// The most pyramid levels a frame can carry.
 inline constexpr int kMaxSkipLevels = 4;
@@ -120,9 +117,6 @@ struct FrameParams {
     /// batch's chains); the CUDA backend sets its renderer's choice (by default sampleBatchingFor).
     /// The same image either way.
     SampleBatching sampleBatching = SampleBatching::Batched;
-    /// SampleBatching::Deferred: the waiting lanes' share of the warp's active lanes, in eighths
-    /// (1 … 8), at which they evaluate their samples together; 8: only once no lane can step.
-    int deferQuorum = 4;
 
     /// Rays integrated in pieces (breadth_first.h, RunPiece): the samples a piece integrates
     /// between looks at the pieces in front of it, stopping once one of them has ended by early

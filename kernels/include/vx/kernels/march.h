@@ -210,11 +210,6 @@ struct CompositeMarcher {
     /// sample used.
     template <bool bounded>
     VX_HOSTDEV VX_ALWAYS_INLINE bool processRun(int& j, int end, Real last) {
-#if defined(__CUDA_ARCH__)
-        if constexpr (!Tf::kSegmented) {
-            if (fp->sampleBatching == SampleBatching::Deferred) return processRunDeferred<bounded>(j, end, last);
-        }
-#endif
         if (batched()) {
             // at() is non-decreasing in j: at(j + kBatch − 1) ≤ last implies the others are.
             while (j + kBatch - 1 < end && (!bounded || grid.at(j + kBatch - 1) <= last)) {
@@ -229,85 +224,6 @@ struct CompositeMarcher {
         }
         return false;
     }
-
-#if defined(__CUDA_ARCH__)
-    /// processRun under SampleBatching::Deferred, on the device: the same samples, in the same
-    /// order, through the same operations as process() (so the same bits and counts), scheduled
-    /// for the warp. Each lane steps over its culled samples, two values in flight; a lane whose
-    /// sample is not culled stops there, waiting, and the waiting lanes evaluate their samples'
-    /// sources (table, gradient, shading) and blend them together once they are
-    /// FrameParams::deferQuorum eighths of the warp's active lanes (or all of them: nothing else
-    /// is left to step). Without it, a sparse preset's
-    /// few visible samples (Native: 5 % of those breadth-first takes) each take the whole warp
-    /// through the shading path for one or two lanes. The lanes' schedule decides only when a
-    /// sample is evaluated, never what it gives: the ballot may see any subset of the warp.
-    template <bool bounded>
-    __device__ VX_ALWAYS_INLINE bool processRunDeferred(int& j, int end, Real last) {
-        bool waiting = false;  // sample j − 1 is not culled; its source waits for the warp's others
-        Real waitPrev = Real(0), waitV = Real(0);
-        bool ahead = false;  // sample j's value came with the last step (aheadV), not yet counted
-        Real aheadV = Real(0);
-        for (;;) {
-            bool stepped = false;
-            if (!waiting && j < end && (!bounded || grid.at(j) <= last)) {
-                stepped = true;
-                const bool two = j + 1 < end && (!bounded || grid.at(j + 1) <= last);
-                const Real v0 = ahead ? aheadV : (*sample)(ray.origin + ray.dir * grid.at(j));
-                Real v1 = Real(0);
-                if (two) v1 = (*sample)(ray.origin + ray.dir * grid.at(j + 1));
-                ahead = false;
-                ++taken;
-                Real prev = v0;  // as process(): the first segment of a ray is T(v) = T2D(v, v)
-                if constexpr (Tf::kPreintegrated) {
-                    if (j > 0) {
-                        if (prevJ == j - 1) {
-                            prev = prevV;
-                        } else {  // resuming after a skipped run: fetch the same sample skip-off saw
-                            prev = (*sample)(ray.origin + ray.dir * grid.at(j - 1));
-                            ++taken;
-                        }
-                    }
-                    prevJ = j;
-                    prevV = v0;
-                }
-                ++j;
-                if (!Tf::culls(*fp, prev, v0)) {
-                    waiting = true;
-                    waitPrev = prev;
-                    waitV = v0;
-                    ahead = two;
-                    aheadV = v1;
-                } else if (two) {
-                    ++taken;
-                    const Real prev1 = Tf::kPreintegrated ? v0 : v1;
-                    if constexpr (Tf::kPreintegrated) {
-                        prevJ = j;
-                        prevV = v1;
-                    }
-                    ++j;
-                    if (!Tf::culls(*fp, prev1, v1)) {
-                        waiting = true;
-                        waitPrev = prev1;
-                        waitV = v1;
-                    }
-                }
-            }
-            if (!waiting && !stepped) return false;
-            const unsigned lanes = __activemask();
-            const unsigned waitingLanes = __ballot_sync(lanes, waiting);
-            if (waiting && 8 * __popc(waitingLanes) >= fp->deferQuorum * __popc(lanes)) {
-                waiting = false;
-                const int w = j - 1;
-                const Vec4<Real> src = source(w, waitPrev, waitV, ray.origin + ray.dir * grid.at(w));
-                if (src.w > Real(0)) {
-                    countVisible(visible);
-                    Composite::blend(acc, src);
-                    if (Composite::done(acc, fp->ertThreshold)) return true;
-                }
-            }
-        }
-    }
-#endif
 };
 
 /// Integrates samples j = 0 … count − 1 of `grid` along `r` (t: the clipped interval, its end
