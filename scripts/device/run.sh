@@ -30,10 +30,9 @@ has() { [[ " $PHASES " == *" $1 "* ]]; }
 # along z to 512 slices (trilinear); and the four stand-in presets.
 torso512() { [ -f "$work/torso512.nrrd" ] || "$vx/bin/voxcast" convert "$torso" "$work/torso512.nrrd" --resample 512 512 512 2>&1 | tail -1; }
 tfs=(--tf "$vx/presets/internal.json" --tf "$vx/presets/muscle.json" --tf "$vx/presets/bones.json" --tf "$vx/presets/native.json")
-# server_ab NAME "VARIANTS" [GTEST_FILTER]: an A/B of the server's frames (breadth-first, hardware
-# sampler, gradient volume, pieces by the launch's rays, breadth-first skipping and half-float
-# tables unless VARIANTS names --gpu-skip or --table-precision; shaded, pre-integrated, step 0.5,
-# 24 views)
+# server_ab NAME "VARIANTS" [GTEST_FILTER]: an A/B of the server's frames (hardware sampler,
+# gradient volume, pieces by the launch's rays; breadth-first skipping and half-float tables unless
+# VARIANTS names --gpu-skip or --table-precision; shaded, pre-integrated, step 0.5, 24 views)
 # over the bench options VARIANTS: 512² with the four presets in batches of 1, 8 and 32, and 1024²
 # with Internal and Bones in batches of 1 and 8 ($OUT/cuda_NAME_{512,1024}.json); then, given a
 # filter, compute-sanitizer memcheck on those GPU tests.
@@ -159,9 +158,6 @@ if has ab; then
     --ray-segments 0 --batch 1 8 --json "$OUT/cuda_ab_512_hardware.json" 2>&1 | tail -1
 fi
 
-# The runs scheme against the TR's breadth-first passes and the fused walk (issue 5): 512² batches of
-# 1, 8 and 32, 1024² of 1 and 8, the hardware sampler and gradient volume (the server's frames),
-# pieces by batch; then the stability suite and a memcheck pass with the runs scheme.
 # The runs scheme against the TR's passes as the server renders them (nineteenth session: last
 # compared in the eighth, before pieces by the launch, the passes in one kernel or in the
 # integration kernel, each ray set up once, tiles by cost and batches in registers).
@@ -170,6 +166,9 @@ if has schemes; then
   server_ab schemes "--gpu-skip breadth-first runs"
 fi
 
+# The runs scheme against the TR's breadth-first passes and the fused walk (issue 5): 512² batches of
+# 1, 8 and 32, 1024² of 1 and 8, the hardware sampler and gradient volume (the server's frames),
+# pieces by batch; then the stability suite and a memcheck pass with the runs scheme.
 if has runs; then
   echo "== skipping schemes: torso resampled along z to 512 slices (trilinear), stand-in presets"
   torso512
