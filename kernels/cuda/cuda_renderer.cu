@@ -50,9 +50,8 @@ struct TileMap {
     /// rows threads), `segment` is the piece, and a ray's pieces are neighbouring lanes of a warp.
     template <int kSegments = 1>
     __device__ void pixel(int& x, int& y, int& segment) const {
-        const int b = int(blockIdx.x) / blocksPerTile;
         const int part = int(blockIdx.x) % blocksPerTile;
-        const int tile = order != nullptr ? order[int(blockIdx.z) * orderStride + b] : b;
+        const int tile = this->tile();
         x = (tile % tilesX) * kTileX + int(threadIdx.x) / kSegments;
         y = (tile / tilesX) * kTileY + part * (kTileY / blocksPerTile) + int(threadIdx.y);
         segment = int(threadIdx.x) % kSegments;
@@ -60,6 +59,11 @@ struct TileMap {
     __device__ void pixel(int& x, int& y) const {
         int segment;
         pixel<1>(x, y, segment);
+    }
+    /// The tile this block renders, numbered row by row.
+    __device__ int tile() const {
+        const int b = int(blockIdx.x) / blocksPerTile;
+        return order != nullptr ? order[int(blockIdx.z) * orderStride + b] : b;
     }
 };
 
@@ -195,10 +199,8 @@ __global__ void __launch_bounds__(kTileThreads, kRayThreadsPerSm / kTileThreads)
     // The lanes still here are one tile's (a warp lies within a tile): one atomic a warp.
     const unsigned lanes = __activemask();
     samples = __reduce_add_sync(lanes, samples);
-    if ((threadIdx.y * blockDim.x + threadIdx.x) % 32 == unsigned(__ffs(int(lanes)) - 1)) {
-        const int tile = (r.y / kTileY) * tiles.tilesX + r.x / kTileX;
-        atomicAdd(&tileCost[std::int64_t(blockIdx.z) * tileCount + tile], samples);
-    }
+    if ((threadIdx.y * blockDim.x + threadIdx.x) % 32 == unsigned(__ffs(int(lanes)) - 1))
+        atomicAdd(&tileCost[std::int64_t(blockIdx.z) * tileCount + tiles.tile()], samples);
 }
 
 /// GpuTileOrder::CostFirst: frame blockIdx.x's tiles by decreasing cost (skipPassesKernel's
