@@ -34,6 +34,10 @@ constexpr int kTile = 8;
 struct Summary {
     double samples = 0, laneSteps = 0;
     std::vector<int> warpMax;
+    /// The warps that take a sample, and the lane-steps and warps were the rays with samples to
+    /// take packed together first (in tile order), the others left out of the integration kernel.
+    int busyWarps = 0, packedWarps = 0;
+    double packedLaneSteps = 0;
 };
 
 /// The frame of view `az` (shaded, pre-integrated, as the benchmarks' frames), its pieces taking
@@ -63,10 +67,12 @@ Summary laneWork(const Volume& v, CpuRenderer& cpu, const TransferFunction& tf, 
     const VolumeView<std::int16_t> view{v.voxels<std::int16_t>().data(), v.dims[0], v.dims[1], v.dims[2]};
     const TrilinearSampler<std::int16_t, float> sampler{view};
     std::vector<int> cost(std::size_t(size) * size * segments, 0);
+    std::vector<char> hasRuns(std::size_t(size) * size, 0);
     for (int i = 0; i < size * size; ++i) {
         const int px = i % size, py = i / size;
         RayStart<float> start;
         const SampleRuns runs = runsOf(px, py, fp, start);
+        hasRuns[std::size_t(i)] = runs.count > 0 && start.count > 0;
         Vec4<float> c;
         PixelStats perPiece[kMaxRayPieces];
         integratePieces<TrilinearSampler<std::int16_t, float>, TfPreintegrated, BlinnPhongHeadlight, float>(
@@ -77,21 +83,32 @@ Summary laneWork(const Volume& v, CpuRenderer& cpu, const TransferFunction& tf, 
     // A warp holds 32 / segments pixels of a tile, row by row: 4 rows of whole rays, 1 row of 4
     // pieces, half a row of 8.
     const int pixelsPerWarp = 32 / segments;
+    std::vector<int> packed;  // the pixels with runs, in the order the kernel's tiles take them
     for (int ty = 0; ty < size / kTile; ++ty)
         for (int tx = 0; tx < size / kTile; ++tx)
             for (int first = 0; first < kTile * kTile; first += pixelsPerWarp) {
                 int longest = 0;
                 for (int p = first; p < first + pixelsPerWarp; ++p) {
                     const int x = p % kTile, y = p / kTile;
+                    const int i = (ty * kTile + y) * size + tx * kTile + x;
+                    if (hasRuns[std::size_t(i)]) packed.push_back(i);
                     for (int k = 0; k < segments; ++k) {
-                        const int c = cost[(std::size_t(ty * kTile + y) * size + tx * kTile + x) * segments + k];
+                        const int c = cost[std::size_t(i) * segments + k];
                         s.samples += c;
                         longest = std::max(longest, c);
                     }
                 }
                 s.laneSteps += 32.0 * longest;
                 s.warpMax.push_back(longest);
+                if (longest > 0) ++s.busyWarps;
             }
+    for (std::size_t first = 0; first < packed.size(); first += std::size_t(pixelsPerWarp)) {
+        int longest = 0;
+        for (std::size_t p = first; p < std::min(packed.size(), first + std::size_t(pixelsPerWarp)); ++p)
+            for (int k = 0; k < segments; ++k) longest = std::max(longest, cost[std::size_t(packed[p]) * segments + k]);
+        s.packedLaneSteps += 32.0 * longest;
+        ++s.packedWarps;
+    }
     std::sort(s.warpMax.begin(), s.warpMax.end());
     return s;
 }
@@ -215,6 +232,11 @@ int main(int argc, char** argv) {
                                 segments > 1 ? (stopBehind ? ", stopping behind" : ", each to its end") : "", s.samples / 1e6,
                                 s.laneSteps / 1e6, s.laneSteps > 0 ? s.samples / s.laneSteps : 0.0,
                                 s.laneSteps / 32.0 / double(m.size()), m[m.size() / 2], m[m.size() * 99 / 100], m.back());
+                    if (segments != 0)
+                        std::printf("    warps %zu, %d of them taking samples; the rays with runs packed: %d warps, "
+                                    "lane-steps %.2f M, SIMT efficiency %.2f\n",
+                                    m.size(), s.busyWarps, s.packedWarps, s.packedLaneSteps / 1e6,
+                                    s.packedLaneSteps > 0 ? s.samples / s.packedLaneSteps : 0.0);
                 }
         }
     } catch (const std::exception& e) {
