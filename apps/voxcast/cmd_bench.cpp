@@ -65,7 +65,7 @@ struct BenchArgs {
 // The CUDA variants' names on the command line (checked before anything loads).
 const std::vector<std::string> kSkipSchemeNames{"fused", "breadth-first", "runs"};
 const std::vector<std::string> kGradientNames{"on-the-fly", "volume"};
-const std::vector<std::string> kTileOrderNames{"row-major", "centre-first", "cost-first"};
+const std::vector<std::string> kTileOrderNames{"row-major", "centre-first", "cost-first", "packed-rays"};
 const std::vector<std::string> kSampleBatchingNames{"single", "batched", "auto"};
 const std::vector<std::string> kOnOffNames{"on", "off"};
 const std::vector<std::string> kSkipPassesNames{"auto", "per-level", "one-kernel", "in-integration"};
@@ -93,7 +93,10 @@ std::optional<GpuSkipPasses> skipPassesNamed(const std::string& n) {
 }
 GpuGradient gradientNamed(const std::string& n) { return n == "volume" ? GpuGradient::Volume : GpuGradient::OnTheFly; }
 GpuTileOrder tileOrderNamed(const std::string& n) {
-    return n == "centre-first" ? GpuTileOrder::CentreFirst : n == "cost-first" ? GpuTileOrder::CostFirst : GpuTileOrder::RowMajor;
+    return n == "centre-first" ? GpuTileOrder::CentreFirst
+           : n == "cost-first" ? GpuTileOrder::CostFirst
+           : n == "packed-rays" ? GpuTileOrder::PackedRays
+                                : GpuTileOrder::RowMajor;
 }
 GpuBlockShape blockShapeNamed(const std::string& n) { return n == "warp" ? GpuBlockShape::Warp : GpuBlockShape::Tile; }
 GpuReadBack readBackNamed(const std::string& n) { return n == "mapped" ? GpuReadBack::Mapped : GpuReadBack::Copy; }
@@ -697,7 +700,7 @@ Command addBenchCommand(CLI::App& app) {
     cmd->add_option("--gradient", a->gradient,
                     "CUDA hardware sampler's gradients to measure: on-the-fly (6 taps), volume (precomputed)")
         ->capture_default_str();
-    cmd->add_option("--tile-order", a->tileOrder, "CUDA tile orders to measure: row-major, centre-first, cost-first")
+    cmd->add_option("--tile-order", a->tileOrder, "CUDA tile orders to measure: row-major, centre-first, cost-first, packed-rays")
         ->capture_default_str();
     cmd->add_option("--sample-batching", a->sampleBatching,
                     "CUDA composite samples to measure: single (one at a time), batched (2 or 4 fetches in flight), "

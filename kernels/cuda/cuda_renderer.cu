@@ -178,24 +178,73 @@ __global__ void __launch_bounds__(kTileThreads, kRayThreadsPerSm / kTileThreads)
     intervals[r.pixel] = iv;
 }
 
+/// GpuTileOrder::PackedRays: the skip kernel lists each tile's rays in the tile's kTileThreads
+/// slots, those with samples to integrate from the front and the others from the back, and counts
+/// them and the tile's samples; packTilesByCostKernel orders each frame's tiles by their samples,
+/// the costliest first, and numbers the rays with samples in that order; the integration kernel's
+/// block b takes rays b · its rays … of that numbering, and writes the pixels of its own tile's
+/// rays without samples (null `slots`: not packed).
+struct PackedRays {
+    int* slots = nullptr;  ///< tile t of frame f: its rays (pixel y · width + x) from slots[(f · tileCount + t) · 64]
+    /// Per tile of each frame: its rays with samples (bits 0–15), without (16–31), and its samples
+    /// (32–63); zero before the skip kernel (packTilesByCostKernel zeroes them after reading).
+    unsigned long long* tileCounts = nullptr;
+    int tileCount = 0;  ///< tiles a frame
+    // Written by packTilesByCostKernel, for the integration kernel:
+    int* order = nullptr;             ///< each frame's tiles by decreasing samples
+    unsigned* offsets = nullptr;      ///< each frame's tileCount + 1: the rays with samples before position i of order
+    int* blockFirst = nullptr;        ///< each frame's blocksPerFrame: the position of order of block b's first ray
+    int blocksPerFrame = 0;
+    unsigned* emptyCounts = nullptr;  ///< per tile of each frame: its rays without samples
+};
+
+/// In the skip kernel under PackedRays: lists the ray in its tile's slots, at the front if it has
+/// samples to take, else at the back, and adds it to its tile's counts (one atomic a warp; a warp
+/// lies within a tile).
+__device__ inline void packRay(const PassRay& r, int tile, const PackedRays& packed, bool hasRuns, unsigned samples) {
+    const unsigned lanes = __activemask();
+    const unsigned listed = __ballot_sync(lanes, hasRuns), empty = lanes & ~listed;
+    const unsigned warpSamples = __reduce_add_sync(lanes, samples);
+    const unsigned lane = (threadIdx.y * blockDim.x + threadIdx.x) % 32u;
+    const int leader = __ffs(int(lanes)) - 1;
+    const std::int64_t t = std::int64_t(blockIdx.z) * packed.tileCount + tile;
+    unsigned long long before = 0;
+    if (int(lane) == leader)
+        before = atomicAdd(&packed.tileCounts[t], (static_cast<unsigned long long>(warpSamples) << 32) |
+                                                      (static_cast<unsigned long long>(__popc(empty)) << 16) |
+                                                      unsigned(__popc(listed)));
+    before = __shfl_sync(lanes, before, leader);
+    const unsigned ahead = (1u << lane) - 1u;  // the lanes before this one
+    const int slot = hasRuns ? int(before & 0xffffu) + __popc(listed & ahead)
+                             : kTileThreads - 1 - (int((before >> 16) & 0xffffu) + __popc(empty & ahead));
+    packed.slots[t * kTileThreads + slot] = r.y * r.fp->width + r.x;
+}
+
 /// Every skip pass of the breadth-first or runs scheme in one launch (breadth_first.h,
 /// skipPasses; GpuSkipPasses::OneKernel): each thread sets up its ray once and takes it through
 /// every level, its interval in registers, writing its runs and its set-up (`starts`, RayStart)
 /// for the integration kernel; with `tileCost` (GpuTileOrder::CostFirst, zeroed before), adding
-/// its samples to its tile's (tiles row by row, tileCount a frame).
+/// its samples to its tile's (tiles row by row, tileCount a frame); with `packed`
+/// (GpuTileOrder::PackedRays), listing it.
 template <class Real>
 __global__ void __launch_bounds__(kTileThreads, kRayThreadsPerSm / kTileThreads)
     skipPassesKernel(const FrameParams* __restrict__ frames, TileMap tiles, bool keepGaps, SampleRuns* runs,
-                     RayStart<Real>* starts, unsigned* tileCost, int tileCount) {
+                     RayStart<Real>* starts, unsigned* tileCost, int tileCount, PackedRays packed) {
     allowNextKernel();  // the integration kernel waits for these runs (waitForPreviousKernel)
     PassRay r;
     if (!passRay(frames, tiles, r)) return;
     // A frame's first kernel: launched in stream order, after the last frame's integration.
     SampleRuns& mine = runs[r.pixel];
-    skipPasses<Real>(r.x, r.y, *r.fp, keepGaps, &mine, &starts[r.pixel]);
-    if (tileCost == nullptr) return;
+    RayStart<Real>& start = starts[r.pixel];
+    skipPasses<Real>(r.x, r.y, *r.fp, keepGaps, &mine, &start);
+    if (tileCost == nullptr && packed.slots == nullptr) return;
     unsigned samples = 0;
     for (int k = 0; k < mine.count; ++k) samples += unsigned(mine.end[k] - mine.begin[k]);
+    if (packed.slots != nullptr) {
+        const bool hasRuns = mine.count > 0 && start.count > 0;
+        packRay(r, tiles.tile(), packed, hasRuns, hasRuns ? samples : 0u);
+        return;
+    }
     // The lanes still here are one tile's (a warp lies within a tile): one atomic a warp.
     const unsigned lanes = __activemask();
     samples = __reduce_add_sync(lanes, samples);
@@ -211,14 +260,13 @@ constexpr int kTileCostBuckets = 128;
 __device__ inline int tileCostBucket(unsigned cost) {
     return cost == 0 ? 0 : vxMin(kTileCostBuckets - 1, 1 + __float2int_rd(__log2f(float(cost)) * 6.0f));
 }
-__global__ void __launch_bounds__(1024) orderTilesByCostKernel(unsigned* __restrict__ tileCost, int tileCount,
-                                                                int* order) {
-    __shared__ unsigned slots[kTileCostBuckets];
-    unsigned* cost = tileCost + std::int64_t(blockIdx.x) * tileCount;
-    int* out = order + std::int64_t(blockIdx.x) * tileCount;
+/// The block's counting sort of a frame's `tileCount` tiles by decreasing cost(t) into `out`,
+/// `slots` its buckets in shared memory; every thread of the block calls it.
+template <class Cost>
+__device__ void sortTilesByCost(int tileCount, Cost cost, int* out, unsigned* slots) {
     for (int b = int(threadIdx.x); b < kTileCostBuckets; b += int(blockDim.x)) slots[b] = 0;
     __syncthreads();
-    for (int t = int(threadIdx.x); t < tileCount; t += int(blockDim.x)) atomicAdd(&slots[tileCostBucket(cost[t])], 1u);
+    for (int t = int(threadIdx.x); t < tileCount; t += int(blockDim.x)) atomicAdd(&slots[tileCostBucket(cost(t))], 1u);
     __syncthreads();
     if (threadIdx.x == 0) {  // each bucket's first slot, the costliest bucket first
         unsigned next = 0;
@@ -229,9 +277,72 @@ __global__ void __launch_bounds__(1024) orderTilesByCostKernel(unsigned* __restr
         }
     }
     __syncthreads();
+    for (int t = int(threadIdx.x); t < tileCount; t += int(blockDim.x)) out[atomicAdd(&slots[tileCostBucket(cost(t))], 1u)] = t;
+    __syncthreads();
+}
+
+__global__ void __launch_bounds__(1024) orderTilesByCostKernel(unsigned* __restrict__ tileCost, int tileCount,
+                                                                int* order) {
+    __shared__ unsigned slots[kTileCostBuckets];
+    unsigned* cost = tileCost + std::int64_t(blockIdx.x) * tileCount;
+    sortTilesByCost(tileCount, [&](int t) { return cost[t]; }, order + std::int64_t(blockIdx.x) * tileCount, slots);
+    for (int t = int(threadIdx.x); t < tileCount; t += int(blockDim.x)) cost[t] = 0;
+}
+
+/// GpuTileOrder::PackedRays: as orderTilesByCostKernel, frame blockIdx.x's tiles by decreasing
+/// samples (PackedRays::tileCounts) into `order`; then numbers the rays with samples in that
+/// order (`offsets`, an exclusive scan), notes for each block of the integration kernel the
+/// position of its first ray (`blockFirst`, `raysPerBlock` rays a block), copies out each tile's
+/// count of rays without samples (`emptyCounts`) and zeroes the counts for the next launch.
+__global__ void __launch_bounds__(1024) packTilesByCostKernel(PackedRays packed, int raysPerBlock) {
+    __shared__ unsigned slots[kTileCostBuckets];
+    __shared__ unsigned warpTotals[32];
+    const int tileCount = packed.tileCount;
+    unsigned long long* counts = packed.tileCounts + std::int64_t(blockIdx.x) * tileCount;
+    int* out = packed.order + std::int64_t(blockIdx.x) * tileCount;
+    unsigned* off = packed.offsets + std::int64_t(blockIdx.x) * (tileCount + 1);
+    int* first = packed.blockFirst + std::int64_t(blockIdx.x) * packed.blocksPerFrame;
+    auto listed = [&](int t) { return unsigned(counts[t] & 0xffffu); };
+    // A tile with rays to integrate never shares the cost-free bucket at the end with those without.
+    auto cost = [&](int t) { return vxMax(unsigned(counts[t] >> 32), listed(t) > 0u ? 1u : 0u); };
+    sortTilesByCost(tileCount, cost, out, slots);
+    // Each thread numbers a run of consecutive positions; the runs' totals are scanned across
+    // the block (a warp's by shuffles, then the warps' totals by the first warp).
+    const int per = (tileCount + int(blockDim.x) - 1) / int(blockDim.x);
+    const int lo = vxMin(tileCount, int(threadIdx.x) * per), hi = vxMin(tileCount, lo + per);
+    unsigned sum = 0;
+    for (int i = lo; i < hi; ++i) sum += listed(out[i]);
+    const unsigned lane = threadIdx.x % 32u, warp = threadIdx.x / 32u;
+    unsigned inclusive = sum;
+    for (unsigned o = 1; o < 32u; o <<= 1) {
+        const unsigned v = __shfl_up_sync(0xffffffffu, inclusive, o);
+        if (lane >= o) inclusive += v;
+    }
+    if (lane == 31u) warpTotals[warp] = inclusive;
+    __syncthreads();
+    if (warp == 0u) {
+        const unsigned warps = blockDim.x / 32u;
+        unsigned w = lane < warps ? warpTotals[lane] : 0u;
+        for (unsigned o = 1; o < 32u; o <<= 1) {
+            const unsigned v = __shfl_up_sync(0xffffffffu, w, o);
+            if (lane >= o) w += v;
+        }
+        if (lane < warps) warpTotals[lane] = w;
+    }
+    __syncthreads();
+    unsigned run = inclusive - sum + (warp > 0u ? warpTotals[warp - 1u] : 0u);
+    for (int i = lo; i < hi; ++i) {
+        const unsigned n = listed(out[i]);
+        off[i] = run;
+        for (unsigned b = (run + unsigned(raysPerBlock) - 1u) / unsigned(raysPerBlock); b * unsigned(raysPerBlock) < run + n; ++b)
+            first[b] = i;
+        run += n;
+    }
+    if (lo < hi && hi == tileCount) off[tileCount] = run;
+    __syncthreads();
     for (int t = int(threadIdx.x); t < tileCount; t += int(blockDim.x)) {
-        out[atomicAdd(&slots[tileCostBucket(cost[t])], 1u)] = t;
-        cost[t] = 0;
+        packed.emptyCounts[std::int64_t(blockIdx.x) * tileCount + t] = unsigned((counts[t] >> 16) & 0xffffu);
+        counts[t] = 0;
     }
 }
 
@@ -269,12 +380,16 @@ enum class RunsFrom : int { SkipKernels, OwnPasses, OwnRunsPasses };
 /// terminated, and if so it stops. With its own passes, each ray's first lane runs them into the
 /// block's shared memory (a ray's lanes are one warp's), and its pieces read the runs there.
 /// The pieces take their ray's set-up from the passes (`starts`, or the passes' own: RayStart).
+/// With `packed` (GpuTileOrder::PackedRays, runs from the skip kernel) the threads take rays with
+/// samples instead of tiles, block b rays b · its rays … of packTilesByCostKernel's numbering,
+/// and its rays' first lanes write the pixels and counts of its own tile's rays without samples,
+/// as RunPiece::start leaves them (transparent black, the ray's samples skipped).
 template <class Sampler, class Config, bool kRgba8, int kSegments>
 __global__ void __launch_bounds__(kTileThreads* kSegments,
                                   kRayThreadsPerSm / (kTileThreads * kSegments))
     integrateRunsKernel(const FrameParams* __restrict__ frames, Sampler sampler, TileMap tiles,
                         const SampleRuns* __restrict__ runs, const RayStart<typename Config::Real>* __restrict__ starts,
-                        RunsFrom from, void* out, unsigned long long* counters) {
+                        RunsFrom from, PackedRays packed, void* out, unsigned long long* counters) {
     using Real = typename Config::Real;
     using Piece = RunPiece<Sampler, typename Config::Tf, typename Config::Shade, Real>;
     __shared__ SampleRuns ownRuns[kTileThreads];  // one per ray of the block
@@ -283,14 +398,67 @@ __global__ void __launch_bounds__(kTileThreads* kSegments,
     const int frame = int(blockIdx.z);
     const FrameParams& fp = frames[frame];
     int x, y, segment;
-    tiles.pixel<kSegments>(x, y, segment);
-    const bool inside = x < fp.width && y < fp.height;
+    bool inside;
+    std::uint32_t emptySkipped = 0;  // packed: the samples of the ray without any this lane wrote
+    if (packed.slots != nullptr) {
+        __shared__ unsigned blockOffsets[kTileThreads + 1];  // the offsets from the block's first position on
+        waitForPreviousKernel();  // the slots, the runs and the order
+        const int raysPerRow = int(blockDim.x) / kSegments, rays = raysPerRow * int(blockDim.y);
+        const int ray = int(threadIdx.y) * raysPerRow + int(threadIdx.x) / kSegments;
+        segment = int(threadIdx.x) % kSegments;
+        const int tile = int(blockIdx.x) / tiles.blocksPerTile, part = int(blockIdx.x) % tiles.blocksPerTile;
+        const std::int64_t frameTiles = std::int64_t(frame) * packed.tileCount;
+        const int emptySlot = part * rays + ray;  // this block's share of its tile's rays without samples
+        if (segment == 0 && emptySlot < int(packed.emptyCounts[frameTiles + tile])) {
+            const std::int64_t p = std::int64_t(frame) * fp.width * fp.height +
+                                   packed.slots[(frameTiles + tile) * kTileThreads + kTileThreads - 1 - emptySlot];
+            const float clear[4] = {0.0f, 0.0f, 0.0f, 0.0f};
+            writePixel<kRgba8>(out, p, clear);
+            emptySkipped = std::uint32_t(vxMax(starts[p].count, 0));
+        }
+        const unsigned* off = packed.offsets + std::int64_t(frame) * (packed.tileCount + 1);
+        const unsigned total = off[packed.tileCount];
+        const unsigned firstRay = blockIdx.x * unsigned(rays);
+        if (firstRay >= total) {  // the whole block: no rays with samples left
+            PixelStats ps;
+            ps.skipped = emptySkipped;
+            addCounts(ps, counters);
+            return;
+        }
+        // The block's rays lie in at most `rays` positions from its first on (each tile before
+        // the cost-free ones at the end has a ray with samples).
+        const int first = packed.blockFirst[std::int64_t(frame) * packed.blocksPerFrame + blockIdx.x];
+        for (int j = int(threadIdx.y * blockDim.x + threadIdx.x); j <= rays; j += int(blockDim.x * blockDim.y))
+            blockOffsets[j] = first + j <= packed.tileCount ? off[first + j] : total;
+        __syncthreads();
+        const unsigned k = firstRay + unsigned(ray);
+        inside = k < total;
+        int p = 0;
+        if (inside) {
+            int lo = 0, hi = rays;  // blockOffsets[lo] <= k < blockOffsets[hi]
+            while (hi - lo > 1) {
+                const int mid = (lo + hi) / 2;
+                if (blockOffsets[mid] <= k) {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            const int t = packed.order[frameTiles + first + lo];
+            p = packed.slots[(frameTiles + t) * kTileThreads + int(k - blockOffsets[lo])];
+        }
+        x = p % fp.width;
+        y = p / fp.width;
+    } else {
+        tiles.pixel<kSegments>(x, y, segment);
+        inside = x < fp.width && y < fp.height;
+    }
     const std::int64_t pixel = std::int64_t(frame) * fp.width * fp.height + y * fp.width + x;
     const SampleRuns* rayRuns = nullptr;
     const RayStart<Real>* rayStart = nullptr;
     RayStart<Real> wholeRayStart;
     if (from == RunsFrom::SkipKernels) {
-        waitForPreviousKernel();  // the last pass's runs
+        if (packed.slots == nullptr) waitForPreviousKernel();  // the last pass's runs (packed: waited for)
         if (inside) {
             rayRuns = &runs[pixel];
             rayStart = &starts[pixel];
@@ -333,7 +501,9 @@ __global__ void __launch_bounds__(kTileThreads* kSegments,
         storePixel(c, rgba);
         writePixel<kRgba8>(out, pixel, rgba);
     }
-    addCounts(piece.stats(segment == kSegments - 1), counters);
+    PixelStats counts = piece.stats(segment == kSegments - 1);
+    counts.skipped += emptySkipped;
+    addCounts(counts, counters);
 }
 
 using Clock = std::chrono::steady_clock;
@@ -432,6 +602,9 @@ struct CudaRenderer::Impl {
     }
     DeviceBuffer tileOrderBuffer;                  ///< the centre-first permutation of the tiles
     DeviceBuffer tileCosts, costOrder;             ///< cost first: each frame's tile costs, their order
+    /// Packed rays (PackedRays): the tiles' slots, their counts, the rays' numbering, the blocks'
+    /// first positions and the tiles' rays without samples (the order is costOrder).
+    DeviceBuffer packedSlots, packedTileCounts, packedOffsets, packedBlockFirst, packedEmptyCounts;
     std::array<int, 2> tileOrderFor{0, 0};        ///< the frame size it was built for
     bool usedBreadthFirst = false;  ///< the last launch ran the breadth-first passes
     bool skipPassesTimed = false;   ///< ... in kernels of their own, timed up to skipDone
@@ -693,6 +866,32 @@ struct CudaRenderer::Impl {
         }
     }
 
+    /// The buffers of a packed launch of `count` frames of `tileCount` tiles each, whose
+    /// integration kernel runs `blocksPerFrame` blocks a frame; the tiles' counts zeroed when
+    /// allocated, then by each launch's packTilesByCostKernel.
+    PackedRays packedRaysFor(int tileCount, int count, int blocksPerFrame) {
+        const std::size_t launchTiles = std::size_t(tileCount) * std::size_t(count);
+        packedSlots.resize(sizeof(int) * kTileThreads * launchTiles);
+        if (packedTileCounts.bytes() < sizeof(unsigned long long) * launchTiles) {
+            packedTileCounts.resize(sizeof(unsigned long long) * launchTiles);
+            VX_CUDA_CHECK(cudaMemsetAsync(packedTileCounts.get<void>(), 0, packedTileCounts.bytes(), stream));
+        }
+        costOrder.resize(sizeof(int) * launchTiles);
+        packedOffsets.resize(sizeof(unsigned) * std::size_t(tileCount + 1) * std::size_t(count));
+        packedBlockFirst.resize(sizeof(int) * std::size_t(blocksPerFrame) * std::size_t(count));
+        packedEmptyCounts.resize(sizeof(unsigned) * launchTiles);
+        PackedRays p;
+        p.slots = packedSlots.get<int>();
+        p.tileCounts = packedTileCounts.get<unsigned long long>();
+        p.tileCount = tileCount;
+        p.order = costOrder.get<int>();
+        p.offsets = packedOffsets.get<unsigned>();
+        p.blockFirst = packedBlockFirst.get<int>();
+        p.blocksPerFrame = blocksPerFrame;
+        p.emptyCounts = packedEmptyCounts.get<unsigned>();
+        return p;
+    }
+
     /// Launches one configuration over `count` frames (already in `frames` on the device): the
     /// breadth-first passes and the integration pass, or the fused kernel, writing to `out`.
     template <bool kRgba8, class Sampler, class C>
@@ -717,6 +916,7 @@ struct CudaRenderer::Impl {
                 const GpuSkipPasses passes = skipPasses ? *skipPasses : skipPassesFor(segments);
                 const bool ownPasses = passes == GpuSkipPasses::InIntegration;
                 const bool costFirst = tileOrder == GpuTileOrder::CostFirst && passes == GpuSkipPasses::OneKernel;
+                const bool packRays = tileOrder == GpuTileOrder::PackedRays && passes == GpuSkipPasses::OneKernel;
                 const RunsFrom from = !ownPasses ? RunsFrom::SkipKernels
                                       : keepGaps ? RunsFrom::OwnRunsPasses
                                                  : RunsFrom::OwnPasses;
@@ -730,6 +930,11 @@ struct CudaRenderer::Impl {
                     rayStarts.resize(sizeof(RayStart<Real>) * rays);
                     starts = rayStarts.get<RayStart<Real>>();
                 }
+                TileMap pieceTiles = tiles;  // the integration kernel's
+                unsigned pieceGridX = 0;
+                const dim3 pieces = blocksFor(segments, pieceTiles, pieceGridX, tileCount);
+                const dim3 pieceGrid(pieceGridX, 1, unsigned(count));
+                PackedRays packed;  // not packed unless packRays
                 if (passes == GpuSkipPasses::OneKernel) {
                     if (costFirst) {  // zeroed when allocated, then by each launch's sort
                         const std::size_t launchTiles = std::size_t(tileCount) * std::size_t(count);
@@ -740,10 +945,16 @@ struct CudaRenderer::Impl {
                         costOrder.resize(sizeof(int) * launchTiles);
                     }
                     unsigned* costs = costFirst ? tileCosts.get<unsigned>() : nullptr;
+                    if (packRays) packed = packedRaysFor(tileCount, count, int(pieceGridX));
                     launchKernel(skipPassesKernel<Real>, grid, block, false, df, tiles, keepGaps, runs, starts, costs,
-                                 tileCount);
+                                 tileCount, packed);
                     if (costFirst) {
                         orderTilesByCostKernel<<<unsigned(count), 1024, 0, stream>>>(costs, tileCount, costOrder.get<int>());
+                        VX_CUDA_CHECK_LAUNCH();
+                    }
+                    if (packRays) {
+                        const int raysPerBlock = int(pieces.x) / segments * int(pieces.y);
+                        packTilesByCostKernel<<<unsigned(count), 1024, 0, stream>>>(packed, raysPerBlock);
                         VX_CUDA_CHECK_LAUNCH();
                     }
                 } else if (passes == GpuSkipPasses::PerLevel) {
@@ -762,16 +973,13 @@ struct CudaRenderer::Impl {
                 // dependent launches the passes are not timed.
                 skipPassesTimed = !ownPasses && !dependentLaunch;
                 if (skipPassesTimed) VX_CUDA_CHECK(cudaEventRecord(skipDone, stream));
-                TileMap pieceTiles = tiles;
                 if (costFirst) {
                     pieceTiles.order = costOrder.get<int>();
                     pieceTiles.orderStride = tileCount;
                 }
-                unsigned pieceGridX = 0;
-                const dim3 pieces = blocksFor(segments, pieceTiles, pieceGridX, tileCount);
-                const dim3 pieceGrid(pieceGridX, 1, unsigned(count));
                 auto integrate = [&](auto kernel) {
-                    launchKernel(kernel, pieceGrid, pieces, !ownPasses, df, s, pieceTiles, runs, starts, from, out, ctr);
+                    launchKernel(kernel, pieceGrid, pieces, !ownPasses, df, s, pieceTiles, runs, starts, from, packed,
+                                 out, ctr);
                 };
                 switch (segments) {
                     case 1: integrate(integrateRunsKernel<Sampler, C, kRgba8, 1>); break;
@@ -872,6 +1080,8 @@ struct CudaRenderer::Impl {
             VX_CUDA_CHECK(cudaEventRecord(readBackDone, stream));
         } catch (...) {
             cudaStreamSynchronize(stream);
+            // A skip kernel without its packing kernel leaves the tiles' counts unzeroed.
+            if (packedTileCounts.bytes() > 0) cudaMemset(packedTileCounts.get<void>(), 0, packedTileCounts.bytes());
             throw;
         }
     }
@@ -949,6 +1159,8 @@ std::uint64_t CudaRenderer::deviceBytes() const {
     for (const auto& s : m.tableSlots) b += s->tables.bytes() + s->tex1d.bytes() + s->tex2d.bytes();
     b += m.intervals.bytes() + m.sampleRuns.bytes() + m.rayStarts.bytes() + m.gradient.bytes();
     b += m.tileOrderBuffer.bytes() + m.tileCosts.bytes() + m.costOrder.bytes();
+    b += m.packedSlots.bytes() + m.packedTileCounts.bytes() + m.packedOffsets.bytes() + m.packedBlockFirst.bytes() +
+         m.packedEmptyCounts.bytes();
     b += m.labelIndex.bytes() + m.segLut1d.bytes() + m.segLut2d.bytes();
     for (const DeviceBuffer& d : m.segOccupancy) b += d.bytes();
     for (const DeviceBuffer& d : m.segMinOpacity) b += d.bytes();

@@ -159,16 +159,20 @@ TEST_P(CudaParity, BreadthFirstSkippingMatchesTheSharedPasses) {
     for (const GpuSkipScheme scheme : {GpuSkipScheme::BreadthFirst, GpuSkipScheme::Runs}) {
         // Whole rays, and rays in 4 and 8 pieces that stop behind a terminated piece round by
         // round: the lanes' ballots give the host's rounds (integratePieces), sample for sample;
-        // the skip passes a kernel a level, in one kernel, and in the integration kernel.
+        // the skip passes a kernel a level, in one kernel (its rays in tiles and packed), and in
+        // the integration kernel.
         for (const int segments : {1, 4, 8}) {
-            for (const GpuSkipPasses passes :
-                 {GpuSkipPasses::PerLevel, GpuSkipPasses::OneKernel, GpuSkipPasses::InIntegration}) {
+            for (const auto& [passes, order] : {std::pair{GpuSkipPasses::PerLevel, GpuTileOrder::CostFirst},
+                                                std::pair{GpuSkipPasses::OneKernel, GpuTileOrder::CostFirst},
+                                                std::pair{GpuSkipPasses::OneKernel, GpuTileOrder::PackedRays},
+                                                std::pair{GpuSkipPasses::InIntegration, GpuTileOrder::CostFirst}}) {
                 const bool runs = scheme == GpuSkipScheme::Runs;
                 const std::string name = std::string(runs ? "runs" : "breadth-first") + ", pieces " + std::to_string(segments) +
-                                         ", passes " + std::to_string(int(passes));
+                                         ", passes " + std::to_string(int(passes)) + ", order " + std::to_string(int(order));
                 gpu.setSkipScheme(scheme);
                 gpu.setRaySegments(segments);
                 gpu.setSkipPasses(passes);
+                gpu.setTileOrder(order);
                 std::vector<float> host, device;
                 const RenderStats hs = test::renderBreadthFirst(v, cpu.prepareFrame(o, tf), o.float64, host, segments, runs);
                 RenderStats gs;
@@ -207,6 +211,7 @@ TEST_P(CudaParity, BreadthFirstSkippingMatchesTheSharedPasses) {
         }
     }
     gpu.setSkipPasses(std::nullopt);
+    gpu.setTileOrder(GpuTileOrder::CostFirst);
 }
 
 TEST_P(CudaParity, GradientVolumeStaysWithinTheHardwareBound) {
@@ -320,9 +325,9 @@ TEST(CudaRenderer, CullingTransparentValuesKeepsEveryBit) {
 
 // The tile order and the blocks' shape (GpuTileOrder, GpuBlockShape) decide only which thread takes
 // which pixel, not what it computes: every combination renders the row-major tile blocks' image to
-// the bit — every scheme, both samplers, rays whole and in 2, 4 and 8 pieces, single frames and
-// batches, on an image of partial tiles on both axes (100 × 70), every pixel of the float frame
-// written.
+// the bit, with its sample counts — every scheme, both samplers, rays whole and in 2, 4 and 8
+// pieces, single frames and batches, on an image of partial tiles on both axes (100 × 70), every
+// pixel of the float frame written (packed rays: the empty ones by the skip kernel).
 TEST(CudaRenderer, TileOrderAndBlockShapeDoNotChangeTheImage) {
     VX_REQUIRE_GPU();
     const Volume v = test::makeCtLikeVolume({96, 100, 80});
@@ -339,18 +344,21 @@ TEST(CudaRenderer, TileOrderAndBlockShapeDoNotChangeTheImage) {
                 gpu.setRaySegments(segments);
                 std::vector<float> base, other;
                 std::vector<std::vector<std::uint8_t>> batchBase, batchOther;
+                RenderStats baseStats, otherStats;
                 gpu.setTileOrder(GpuTileOrder::RowMajor);
                 gpu.setBlockShape(GpuBlockShape::Tile);
-                gpu.render(frames[0], tf, base, sampler);
+                gpu.render(frames[0], tf, base, sampler, nullptr, &baseStats);
                 gpu.renderBatch(frames, tf, batchBase, sampler);
                 for (const auto& [order, shape] : {std::pair{GpuTileOrder::CentreFirst, GpuBlockShape::Tile},
                                                    std::pair{GpuTileOrder::RowMajor, GpuBlockShape::Warp},
                                                    std::pair{GpuTileOrder::CentreFirst, GpuBlockShape::Warp},
                                                    std::pair{GpuTileOrder::CostFirst, GpuBlockShape::Tile},
-                                                   std::pair{GpuTileOrder::CostFirst, GpuBlockShape::Warp}}) {
+                                                   std::pair{GpuTileOrder::CostFirst, GpuBlockShape::Warp},
+                                                   std::pair{GpuTileOrder::PackedRays, GpuBlockShape::Tile},
+                                                   std::pair{GpuTileOrder::PackedRays, GpuBlockShape::Warp}}) {
                     gpu.setTileOrder(order);
                     gpu.setBlockShape(shape);
-                    gpu.render(frames[0], tf, other, sampler);
+                    gpu.render(frames[0], tf, other, sampler, nullptr, &otherStats);
                     gpu.renderBatch(frames, tf, batchOther, sampler);
                     ASSERT_TRUE(allFinite(other)) << "unwritten (poisoned) pixels";
                     EXPECT_EQ(std::memcmp(base.data(), other.data(), base.size() * sizeof(float)), 0)
@@ -358,6 +366,8 @@ TEST(CudaRenderer, TileOrderAndBlockShapeDoNotChangeTheImage) {
                         << " order " << int(order) << " shape " << int(shape);
                     EXPECT_EQ(batchBase, batchOther) << "scheme " << int(scheme) << " pieces " << segments
                                                      << " order " << int(order) << " shape " << int(shape);
+                    EXPECT_EQ(baseStats.samplesTaken, otherStats.samplesTaken) << "order " << int(order);
+                    EXPECT_EQ(baseStats.samplesSkipped, otherStats.samplesSkipped) << "order " << int(order);
                 }
             }
     gpu.setTileOrder(GpuTileOrder::RowMajor);

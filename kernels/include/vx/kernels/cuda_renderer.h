@@ -82,9 +82,13 @@ enum class GpuGradient { OnTheFly, Volume };
 /// single frame), or cost first: each frame's tiles by the samples its skip passes left them, most
 /// first (the longest processing time first: a lone frame's few heavy tiles no longer end it
 /// alone). Cost first needs the passes in a kernel of their own (GpuSkipPasses::OneKernel, the
-/// default for rays in pieces); elsewhere its frames go row by row. The image is the same in
-/// every order.
-enum class GpuTileOrder { RowMajor, CentreFirst, CostFirst };
+/// default for rays in pieces); elsewhere its frames go row by row. Packed rays: cost first, but
+/// the integration kernel's threads take only the rays with samples, packed tile by tile in the
+/// tiles' cost order, and write the other rays' pixels on the way (most of a lone frame's rays
+/// miss the body), so no warp is spent on a ray with nothing to integrate; it needs
+/// GpuSkipPasses::OneKernel too, and measured within ±4 % of cost first (BENCHMARKS.md, twentieth
+/// session). The image and the sample counts are the same in every order.
+enum class GpuTileOrder { RowMajor, CentreFirst, CostFirst, PackedRays };
 
 /// How many threads a block of the ray kernels holds: a whole 8 × 8 tile (with pieces of rays,
 /// 8 × 8 × pieces threads), or one warp (a quarter, half or eighth of the tile). An SM frees a
