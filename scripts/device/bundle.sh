@@ -73,3 +73,11 @@ PY
 fi
 rm -f "$root/.device/torso.nrrd"  # the uncompressed copy of earlier bundles would travel too
 du -h "$root/.device/bundle.tar.xz" "$root/.device/torso.nrrd.xz" >&2
+# A call carries at most 64 MiB, the checkout's files included (and counted a little above their
+# sizes: a 67.09 MB total was refused): say so here, before a call is refused.
+tree_bytes=$(cd "$root" && git ls-files -z | xargs -0 du -b 2>/dev/null | awk '{ n += $1 } END { print n + 0 }')
+bundle_bytes=$(stat -c %s "$root/.device/bundle.tar.xz")
+if (( tree_bytes + bundle_bytes > 62 * 1024 * 1024 )); then
+  echo "bundle: the bundle ($bundle_bytes B) and the checkout ($tree_bytes B) come near the 64 MiB a call" \
+       "carries; bundle a build of Hopper machine code only (scripts/device/prepare.sh)" >&2
+fi
